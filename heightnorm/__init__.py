@@ -1,0 +1,27 @@
+"""heightnorm: height maps and images to tangent-space normal maps, with OpenCL kernels.
+
+Importing the package does no OpenCL work; the device is chosen and programs are built on first use.
+
+Examples
+--------
+>>> import numpy as np, heightnorm
+>>> height = np.random.default_rng(0).random((64, 64), dtype=np.float32)
+>>> heightnorm.normal_map(height).shape
+(64, 64, 3)
+"""
+
+from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
+from .height import SOURCES, height_from_image
+from .io import read_image, write_image
+from .normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
+from .pack import pack_normals, unpack_normals
+from .runtime import list_devices
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "SOURCES", "HeightnormError",
+    "KernelBuildError", "OpenCLUnavailableError", "__version__", "height_from_image",
+    "height_to_normal", "list_devices", "normal_map", "pack_normals", "read_image",
+    "unpack_normals", "write_image",
+]

@@ -1,0 +1,201 @@
+"""The ``heightnorm`` command line: a thin layer over the library.
+
+User errors print one line ``heightnorm: error: ...`` naming the file or argument, with a non-zero
+exit code and no traceback (``--debug`` shows it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import HeightnormError
+from .files import ALPHA_MODES, convert_file, default_output_path
+from .height import SOURCES
+from .io import PNG_COMPRESSION, WRITE_BITS
+from .normals import DEFAULT_STRENGTH, EDGES, FILTERS
+
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
+
+USER_ERRORS = (ValueError, TypeError, OSError, HeightnormError)
+
+
+class Terminated(Exception):
+    """Raised in the main thread on SIGTERM, so cleanup (temporary files) runs as on Ctrl-C."""
+
+
+def finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
+    return value
+
+
+def zlib_level(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 9:
+        raise argparse.ArgumentTypeError(f"must be an integer 0-9, not {text!r}")
+    return value
+
+
+def _add_normal_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("height")
+    g.add_argument("--source", choices=SOURCES, default="luminance",
+                   help="how colour channels become height: Rec. 709 luminance, the average, "
+                        "max or min of RGB, one channel, or alpha (default: %(default)s; a grey "
+                        "image is its own height)")
+    g.add_argument("--srgb", action="store_true",
+                   help="decode sRGB-encoded colour to linear before combining channels")
+    g.add_argument("--invert-height", action="store_true", help="dark is high (h -> 1 - h)")
+    g = p.add_argument_group("normals")
+    g.add_argument("-s", "--strength", type=finite_float, default=DEFAULT_STRENGTH,
+                   metavar="S", help="gain on the slopes, height units per pixel; negative "
+                                     "inverts the relief (default: %(default)g)")
+    g.add_argument("--filter", choices=tuple(FILTERS), default="sobel3",
+                   help="derivative filter, each normalised so a unit ramp has slope 1 "
+                        "(default: %(default)s)")
+    g.add_argument("--edge", choices=tuple(EDGES), default="wrap",
+                   help="pixels beyond the border: wrap (tileable), clamp (repeat the border), "
+                        "mirror (reflect about it) (default: %(default)s)")
+    g.add_argument("--directx", dest="convention", action="store_const", const="directx",
+                   default="opengl",
+                   help="DirectX convention (Y-, green down: Unreal, 3ds Max, Substance); the "
+                        "default is OpenGL (Y+, green up: Blender, Unity, glTF, Maya)")
+    g.add_argument("--invert-x", action="store_true", help="negate the red (x) component")
+    g.add_argument("--invert-y", action="store_true", help="negate the green (y) component")
+    g = p.add_argument_group("output")
+    g.add_argument("--bits", type=int, choices=(8, 16, 32), default=8,
+                   help="bits per channel: 8, 16 (PNG/TIFF; half for EXR) or 32 (float, EXR or "
+                        "TIFF) (default: %(default)s)")
+    g.add_argument("--alpha", choices=ALPHA_MODES, default="none",
+                   help="alpha channel of the output: none (RGB), keep (the input's alpha, when "
+                        "it has one) or height (the height used) (default: %(default)s)")
+    g.add_argument("--png-compression", type=zlib_level, default=PNG_COMPRESSION, metavar="N",
+                   help="zlib level 0-9 for PNG output; 9 is smallest and slowest "
+                        "(default: %(default)s)")
+    g.add_argument("--overwrite", action="store_true", help="replace existing output files "
+                                                            "(never an input)")
+    p.add_argument("--device", metavar="SPEC",
+                   help="OpenCL device: gpu, cpu, P:D indices or part of a name from "
+                        "'heightnorm devices' (default: $HEIGHTNORM_DEVICE, $PYOPENCL_CTX, the "
+                        "first GPU, else the PoCL CPU device)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="heightnorm",
+        description="Turn height maps and images into tangent-space normal maps (OpenCL).",
+        epilog="Run 'heightnorm COMMAND --help' for a command's options.")
+    parser.add_argument("--version", action="version", version=f"heightnorm {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser(
+        "normal", help="make normal maps from images or height maps",
+        description="Make a tangent-space normal map from each INPUT image (its luminance, a "
+                    "channel, or a height map), written as '<stem>_normal.png' beside it unless "
+                    "-o is given. Output is OpenGL (Y+) unless --directx; normal maps are "
+                    "stored as raw data, not sRGB.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="image or height-map file")
+    p.add_argument("-o", "--output", metavar="OUTPUT",
+                   help="output file (one INPUT only); the extension picks the format: "
+                        f"{', '.join(sorted(WRITE_BITS))}")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    _add_normal_options(p)
+
+    sub.add_parser("devices", help="list OpenCL devices",
+                   description="List the OpenCL devices; '*' marks the one used by default.")
+    return parser
+
+
+def _error(message: str) -> None:
+    print(f"heightnorm: error: {message}", file=sys.stderr)
+
+
+def _cmd_devices(args) -> int:
+    from .runtime import list_devices, resolve_device
+    default = resolve_device(None)
+    for info in list_devices():
+        mark = "*" if info.name == default.name.strip() and \
+            info.platform == default.platform.name.strip() else " "
+        print(f"{mark} {info}")
+    return 0
+
+
+def _cmd_normal(args, parser) -> int:
+    if args.output is not None and len(args.inputs) > 1:
+        parser.error("-o/--output takes one INPUT; several inputs are written beside each input")
+    extension = ".exr" if args.bits == 32 else ".png"
+    options = dict(bits=args.bits, alpha=args.alpha, overwrite=args.overwrite,
+                   png_compression=args.png_compression, source=args.source, srgb=args.srgb,
+                   invert=args.invert_height, strength=args.strength, filter=args.filter,
+                   edge=args.edge, convention=args.convention, invert_x=args.invert_x,
+                   invert_y=args.invert_y, device=args.device)
+    failed = 0
+    for name in args.inputs:
+        output = Path(args.output) if args.output else default_output_path(name,
+                                                                            extension=extension)
+        try:
+            convert_file(name, output, **options)
+        except USER_ERRORS as exc:
+            if args.debug:
+                raise
+            failed += 1
+            _error(str(exc))
+            continue
+        if not args.quiet:
+            print(output)
+    return EXIT_FAILED if failed else 0
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def main(argv=None) -> int:
+    """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread
+        pass
+    try:
+        if args.command == "devices":
+            return _cmd_devices(args)
+        return _cmd_normal(args, parser)
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return EXIT_SIGINT
+    except Terminated:
+        _error("terminated")
+        return EXIT_SIGTERM
+    except USER_ERRORS as exc:
+        if args.debug:
+            raise
+        _error(str(exc))
+        return EXIT_FAILED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,228 @@
+"""Height -> tangent-space normals (kernels/normals.cl), and the fused image -> packed map pipeline.
+
+Contract: dx, dy estimate dh/dcolumn and dh/drow in height units per pixel (every filter is
+normalised so a ramp ``a*column + b*row`` gives exactly ``(a, b)``). OpenGL (Y+):
+``n = normalize(-s*dx, +s*dy, 1)``; DirectX (Y-): ``normalize(-s*dx, -s*dy, 1)``; ``invert_x`` and
+``invert_y`` then negate x and y. The host folds all of that into two gains ``kx``, ``ky``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pyopencl as cl
+
+from .height import ImageData, check_choice, enqueue_height, height_weights, prepare_image
+from .runtime import Runtime, get_runtime
+
+__all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_normal",
+           "normal_map"]
+
+#: Filter name -> radius in pixels.
+FILTERS = {"central": 1, "sobel3": 1, "scharr3": 1, "prewitt3": 1, "sobel5": 2, "prewitt5": 2}
+#: Edge name -> the kernels' EDGE_* value (kernels/common.h).
+EDGES = {"wrap": 0, "clamp": 1, "mirror": 2}
+CONVENTIONS = ("opengl", "directx")
+#: Default gain on the slope. An 8-bit photo texture's neighbouring pixels differ by a few levels,
+#: slopes of ~0.01-0.03 per pixel; 8 tilts those by ~5-15 degrees, the look of the GIMP plugin's
+#: Sobel at scale 1 (its effective gain is 8 in these units).
+DEFAULT_STRENGTH = 8.0
+
+_BITS = {8: ("u8", np.uint8), 16: ("u16", np.uint16), 32: ("f32", np.float32)}
+
+
+@dataclass(frozen=True)
+class NormalSettings:
+    """Validated options of the normals stage; ``gains`` folds them into the kernel's kx, ky."""
+
+    strength: float = DEFAULT_STRENGTH
+    filter: str = "sobel3"
+    edge: str = "wrap"
+    convention: str = "opengl"
+    invert_x: bool = False
+    invert_y: bool = False
+
+    def __post_init__(self):
+        if isinstance(self.strength, bool) or not isinstance(self.strength, (int, float, np.number)):
+            raise TypeError(f"strength must be a real number, not {type(self.strength).__name__}")
+        strength = float(self.strength)
+        if not math.isfinite(strength) or abs(strength) > 1e6:
+            raise ValueError(f"strength must be a finite number with |strength| <= 1e6, "
+                             f"not {self.strength!r}")
+        object.__setattr__(self, "strength", strength)
+        check_choice("filter", self.filter, tuple(FILTERS))
+        check_choice("edge", self.edge, tuple(EDGES))
+        check_choice("convention", self.convention, CONVENTIONS)
+
+    @property
+    def radius(self) -> int:
+        return FILTERS[self.filter]
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        kx = -self.strength * (-1.0 if self.invert_x else 1.0)
+        ky = self.strength * (1.0 if self.convention == "opengl" else -1.0)
+        ky *= -1.0 if self.invert_y else 1.0
+        return kx, ky
+
+
+def _border_rects(width: int, height: int, r: int) -> list[tuple[int, int, int, int]]:
+    """(x, y, w, h) rectangles covering the pixels whose footprint leaves the image."""
+    if width <= 2 * r or height <= 2 * r:
+        return [(0, 0, width, height)]
+    return [(0, 0, width, r), (0, height - r, width, r),
+            (0, r, r, height - 2 * r), (width - r, r, r, height - 2 * r)]
+
+
+def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: tuple[int, int],
+                    settings: NormalSettings, output: str, wait_for=None) -> list["cl.Event"]:
+    """Launch the normals kernels over ``shape`` (H, W); ``output`` is normals/u8/u16/f32."""
+    height, width = shape
+    r = settings.radius
+    kx, ky = settings.gains
+    base = f"normals_{settings.filter}_{output}"
+    args = (heights, out, np.int32(width), np.int32(height), np.float32(kx), np.float32(ky))
+    events = []
+    if width > 2 * r and height > 2 * r:
+        kernel = rt.kernel("normals", base + "_interior")
+        kernel.set_args(*args)
+        events.append(cl.enqueue_nd_range_kernel(
+            rt.queue, kernel, (width - 2 * r, height - 2 * r), None, global_work_offset=(r, r),
+            wait_for=wait_for))
+    kernel = rt.kernel("normals", base + "_border")
+    kernel.set_args(*args, np.int32(EDGES[settings.edge]))
+    for x, y, w, h in _border_rects(width, height, r):
+        events.append(cl.enqueue_nd_range_kernel(
+            rt.queue, kernel, (w, h), None, global_work_offset=(x, y), wait_for=wait_for))
+    return events
+
+
+def _prepare_height(height) -> np.ndarray:
+    if not isinstance(height, np.ndarray):
+        raise TypeError(f"height must be a numpy array, not {type(height).__name__}")
+    if height.dtype.kind != "f" or height.dtype.itemsize not in (2, 4, 8):
+        hint = " (use normal_map() or height_from_image() for integer images)" \
+            if height.dtype.kind in "ui" else ""
+        raise TypeError(f"height must be a float16/32/64 array, not {height.dtype}{hint}")
+    if height.ndim != 2:
+        raise ValueError(f"height must be a 2-D (H, W) array, not {height.ndim}-D with shape "
+                         f"{height.shape}")
+    if height.size == 0:
+        raise ValueError(f"height has no pixels (shape {height.shape})")
+    if height.size >= 2**31:
+        raise ValueError("height has more than 2**31 - 1 pixels; process it in bands")
+    height = np.ascontiguousarray(height, dtype=np.float32)
+    if not np.isfinite(height).all():
+        raise ValueError("height contains NaN or infinite values")
+    return height
+
+
+def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
+                     edge: str = "wrap", convention: str = "opengl", invert_x: bool = False,
+                     invert_y: bool = False, device=None) -> np.ndarray:
+    """Compute unit tangent-space normals from a height map.
+
+    Parameters
+    ----------
+    height : ndarray
+        (H, W) float array of heights (any float dtype; finite).
+    strength : float
+        Gain ``s`` on the slopes; negative inverts the relief. Default 8.
+    filter : {"sobel3", "central", "scharr3", "prewitt3", "sobel5", "prewitt5"}
+        Derivative filter, normalised so a unit ramp gives a slope of exactly 1.
+    edge : {"wrap", "clamp", "mirror"}
+        Neighbours beyond the border: tileable wrap, repeated border pixel, or reflection about
+        the border pixel.
+    convention : {"opengl", "directx"}
+        OpenGL (Y+, green up): ``normalize(-s*dx, s*dy, 1)``; DirectX (Y-): y negated.
+    invert_x, invert_y : bool
+        Negate the x or y component after the convention is applied.
+    device : pyopencl.Device or str, optional
+        OpenCL device (see :func:`heightnorm.runtime.resolve_device`).
+
+    Returns
+    -------
+    ndarray
+        float32 (H, W, 3) unit normals.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> ramp = np.tile(np.arange(8, dtype=np.float32) * 0.1, (8, 1))
+    >>> n = heightnorm.height_to_normal(ramp, strength=10, edge="clamp")
+    >>> n[4, 4].round(4)  # slope 0.1 * 10 = 1: tilted 45 degrees towards -x
+    array([-0.7071,  0.    ,  0.7071], dtype=float32)
+    """
+    settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
+    height = _prepare_height(height)
+    rt = get_runtime(device)
+    out = np.empty(height.shape + (3,), np.float32)
+    src = rt.input_buffer(height)
+    dst = rt.output_buffer(out)
+    events = enqueue_normals(rt, src, dst, height.shape, settings, "normals")
+    rt.read_into(out, dst, wait_for=events)
+    return out
+
+
+def check_bits(bits) -> tuple[str, np.dtype]:
+    """Kernel output name and dtype for ``bits`` (8, 16 or 32)."""
+    if isinstance(bits, bool) or bits not in _BITS:
+        raise ValueError(f"bits must be 8, 16 or 32, not {bits!r}")
+    return _BITS[bits]
+
+
+def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.Buffer", *,
+                       output: str, source: str, srgb: bool, invert: bool,
+                       settings: NormalSettings) -> list["cl.Event"]:
+    """Image in ``src`` -> packed normals in ``out``: height and normals kernels, on the device."""
+    heights = rt.scratch_buffer(data.shape[0] * data.shape[1] * 4)
+    event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert)
+    return enqueue_normals(rt, heights, out, data.shape, settings, output, wait_for=[event])
+
+
+def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = False,
+               invert: bool = False, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
+               edge: str = "wrap", convention: str = "opengl", invert_x: bool = False,
+               invert_y: bool = False, device=None) -> np.ndarray:
+    """Turn an image or height map into a packed tangent-space normal map, all on the device.
+
+    Equivalent to ``pack_normals(height_to_normal(height_from_image(image, ...), ...), bits=bits)``
+    without host round trips between the stages.
+
+    Parameters
+    ----------
+    image : ndarray
+        (H, W) or (H, W, C) uint8, uint16 or float image; see :func:`height_from_image`.
+    bits : {8, 16, 32}
+        8 or 16: round-to-nearest of ``(n + 1) / 2 * (2**bits - 1)`` as uint8/uint16;
+        32: float32 ``(n + 1) / 2``.
+    source, srgb, invert
+        Height extraction, see :func:`height_from_image`.
+    strength, filter, edge, convention, invert_x, invert_y, device
+        See :func:`height_to_normal`.
+
+    Returns
+    -------
+    ndarray
+        (H, W, 3) packed normal map of uint8, uint16 or float32.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> heightnorm.normal_map(np.zeros((4, 4), np.uint8))[0, 0]
+    array([128, 128, 255], dtype=uint8)
+    """
+    output, dtype = check_bits(bits)
+    settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
+    data = prepare_image(image)
+    height_weights(data.channels, source)  # validate before any OpenCL work
+    rt = get_runtime(device)
+    out = np.empty(data.shape + (3,), dtype)
+    src = rt.input_buffer(data.array)
+    dst = rt.output_buffer(out)
+    events = enqueue_normal_map(rt, data, src, dst, output=output, source=source, srgb=srgb,
+                                invert=invert, settings=settings)
+    rt.read_into(out, dst, wait_for=events)
+    return out

@@ -1,0 +1,318 @@
+"""OpenCL devices, contexts, queues, program cache and host buffers: the one place for them.
+
+Nothing here touches OpenCL at import time. A :class:`Runtime` (context, per-thread queue,
+per-thread kernels, programs built once) is created on first use for each device and reused.
+
+Device choice, in order: an explicit ``device=`` argument (a :class:`pyopencl.Device` or a spec
+string), the ``HEIGHTNORM_DEVICE`` environment variable, ``PYOPENCL_CTX`` (pyopencl's own grammar),
+the first GPU, the PoCL CPU device, any device.
+
+A spec string is one of ``"gpu"``, ``"cpu"``, ``"pocl"``, ``"P"`` or ``"P:D"`` (platform and device
+indices, as in ``PYOPENCL_CTX``), or a case-insensitive part of ``"<platform> <device>"``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import threading
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pyopencl as cl
+
+from .errors import KernelBuildError, OpenCLUnavailableError
+
+__all__ = ["DeviceInfo", "Runtime", "get_runtime", "list_devices", "resolve_device"]
+
+_INSTALL_HINT = (
+    "no OpenCL platform found; install the PoCL CPU driver with "
+    "'pip install \"pyopencl[pocl]\"' (or a GPU vendor's OpenCL driver)"
+)
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    """One OpenCL device as listed by :func:`list_devices`."""
+
+    spec: str  #: "P:D" indices, accepted by ``device=`` and ``--device``
+    platform: str
+    name: str
+    type: str  #: "GPU", "CPU", ...
+    version: str
+    compute_units: int
+    global_mem_mib: int
+
+    def __str__(self) -> str:
+        return (f"[{self.spec}] {self.type:<4} {self.name} ({self.platform}; {self.version}; "
+                f"{self.compute_units} compute units, {self.global_mem_mib} MiB)")
+
+
+def _platforms() -> list:
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error as exc:  # CL_PLATFORM_NOT_FOUND_KHR and friends
+        raise OpenCLUnavailableError(f"{_INSTALL_HINT} ({exc})") from None
+    if not platforms:
+        raise OpenCLUnavailableError(_INSTALL_HINT)
+    return platforms
+
+
+def _all_devices() -> list[tuple[int, int, "cl.Device"]]:
+    found = []
+    for p_index, platform in enumerate(_platforms()):
+        try:
+            devices = platform.get_devices()
+        except cl.Error:
+            continue
+        found.extend((p_index, d_index, dev) for d_index, dev in enumerate(devices))
+    if not found:
+        raise OpenCLUnavailableError(_INSTALL_HINT)
+    return found
+
+
+def _device_type(dev: "cl.Device") -> str:
+    for flag, name in ((cl.device_type.GPU, "GPU"), (cl.device_type.CPU, "CPU"),
+                       (cl.device_type.ACCELERATOR, "ACCELERATOR")):
+        if dev.type & flag:
+            return name
+    return "OTHER"
+
+
+def list_devices() -> list[DeviceInfo]:
+    """List the OpenCL devices this machine offers.
+
+    Returns
+    -------
+    list of DeviceInfo
+        One entry per device; ``str(entry)`` is a readable line and ``entry.spec`` is a string
+        accepted by every ``device=`` argument.
+
+    Raises
+    ------
+    OpenCLUnavailableError
+        If there is no OpenCL platform at all (the message says how to install PoCL).
+
+    Examples
+    --------
+    >>> import heightnorm
+    >>> any(d.type in ("CPU", "GPU") for d in heightnorm.list_devices())
+    True
+    """
+    return [
+        DeviceInfo(
+            spec=f"{p}:{d}",
+            platform=dev.platform.name.strip(),
+            name=dev.name.strip(),
+            type=_device_type(dev),
+            version=dev.version.strip(),
+            compute_units=int(dev.max_compute_units),
+            global_mem_mib=int(dev.global_mem_size) // (1 << 20),
+        )
+        for p, d, dev in _all_devices()
+    ]
+
+
+def _device_from_spec(spec: str) -> "cl.Device":
+    text = spec.strip()
+    devices = _all_devices()
+    low = text.lower()
+    if low in ("gpu", "cpu", "accelerator"):
+        wanted = {"gpu": cl.device_type.GPU, "cpu": cl.device_type.CPU,
+                  "accelerator": cl.device_type.ACCELERATOR}[low]
+        for _, _, dev in devices:
+            if dev.type & wanted:
+                return dev
+        raise ValueError(f"device {spec!r}: no {low.upper()} device found "
+                         f"(see 'heightnorm devices')")
+    match = re.fullmatch(r"(\d+)(?::(\d+))?", text)
+    if match:
+        p, d = int(match.group(1)), int(match.group(2) or 0)
+        for pi, di, dev in devices:
+            if (pi, di) == (p, d):
+                return dev
+        raise ValueError(f"device {spec!r}: no device with platform {p} and index {d} "
+                         f"(see 'heightnorm devices')")
+    for _, _, dev in devices:
+        names = f"{dev.platform.name} {dev.name}".lower()
+        if low == "pocl" and "portable computing language" in names:
+            return dev
+        if low and low in names:
+            return dev
+    raise ValueError(f"device {spec!r}: matches no OpenCL device; use 'gpu', 'cpu', 'pocl', "
+                     f"'P:D' indices or part of a name from 'heightnorm devices'")
+
+
+def resolve_device(device: "cl.Device | str | None" = None) -> "cl.Device":
+    """Pick the OpenCL device for ``device`` (see the module docstring for the order).
+
+    Parameters
+    ----------
+    device : pyopencl.Device or str or None
+        An explicit device, a spec string, or None for the default choice.
+
+    Returns
+    -------
+    pyopencl.Device
+
+    Examples
+    --------
+    >>> from heightnorm.runtime import resolve_device
+    >>> resolve_device("cpu").type & 2 != 0  # CL_DEVICE_TYPE_CPU
+    True
+    """
+    if isinstance(device, cl.Device):
+        return device
+    if device is not None:
+        if not isinstance(device, str):
+            raise TypeError(f"device must be a pyopencl.Device, a spec string or None, "
+                            f"not {type(device).__name__}")
+        return _device_from_spec(device)
+    env = os.environ.get("HEIGHTNORM_DEVICE", "").strip()
+    if env:
+        return _device_from_spec(env)
+    if os.environ.get("PYOPENCL_CTX", "").strip():
+        _platforms()
+        return cl.create_some_context(interactive=False).devices[0]
+    devices = [dev for _, _, dev in _all_devices()]
+    for dev in devices:
+        if dev.type & cl.device_type.GPU:
+            return dev
+    for dev in devices:
+        if "portable computing language" in dev.platform.name.lower():
+            return dev
+    return devices[0]
+
+
+def kernel_folder():
+    """The folder holding the OpenCL sources: ``kernels/`` of a source checkout (editable
+    installs), else the ``heightnorm.kernels`` package data of an installed wheel."""
+    checkout = Path(__file__).resolve().parent.parent / "kernels"
+    if (checkout / "common.h").is_file():
+        return checkout
+    return resources.files("heightnorm.kernels")
+
+
+def _kernel_source(name: str) -> str:
+    """The text of ``kernels/<name>.cl`` with ``#include "x.h"`` lines replaced by the header.
+
+    Headers are inlined on the host so that no driver include path (or a driver's stale header
+    cache) is involved.
+    """
+    folder = kernel_folder()
+    text = (folder / f"{name}.cl").read_text(encoding="utf-8")
+
+    def include(match: re.Match) -> str:
+        return (folder / match.group(1)).read_text(encoding="utf-8")
+
+    return re.sub(r'^\s*#include\s+"([\w.]+)"\s*$', include, text, flags=re.MULTILINE)
+
+
+class Runtime:
+    """Context, per-thread queues and kernels, and the program cache for one device.
+
+    Get one with :func:`get_runtime`; do not construct it per call.
+    """
+
+    def __init__(self, device: "cl.Device"):
+        self.device = device
+        self.context = cl.Context([device])
+        #: True where device memory is host memory (PoCL CPU): buffers wrap numpy arrays.
+        self.zero_copy = bool(device.host_unified_memory)
+        self._programs: dict[str, cl.Program] = {}
+        self._lock = threading.Lock()
+        self._local = threading.local()
+
+    def __repr__(self) -> str:
+        return f"<heightnorm.Runtime {self.device.name.strip()!r}>"
+
+    @property
+    def queue(self) -> "cl.CommandQueue":
+        """This thread's in-order command queue (created on first use)."""
+        q = getattr(self._local, "queue", None)
+        if q is None:
+            q = self._local.queue = cl.CommandQueue(
+                self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
+        return q
+
+    def program(self, name: str) -> "cl.Program":
+        """The built program ``kernels/<name>.cl``, built once per context."""
+        with self._lock:
+            prog = self._programs.get(name)
+            if prog is None:
+                source = _kernel_source(name)
+                try:
+                    prog = cl.Program(self.context, source).build()
+                except cl.Error as exc:
+                    log = getattr(exc, "what", None)
+                    raise KernelBuildError(
+                        f"OpenCL build of kernels/{name}.cl failed on "
+                        f"{self.device.name.strip()}:\n{exc}", build_log=str(log or exc)) from None
+                self._programs[name] = prog
+            return prog
+
+    def kernel(self, program: str, name: str) -> "cl.Kernel":
+        """This thread's :class:`pyopencl.Kernel` ``name`` from ``program`` (not shared)."""
+        cache = getattr(self._local, "kernels", None)
+        if cache is None:
+            cache = self._local.kernels = {}
+        key = (program, name)
+        kern = cache.get(key)
+        if kern is None:
+            kern = cache[key] = cl.Kernel(self.program(program), name)
+        return kern
+
+    # -- host buffers -----------------------------------------------------------------------
+
+    def input_buffer(self, array: np.ndarray) -> "cl.Buffer":
+        """A read-only buffer holding ``array`` (wrapping it without a copy where possible)."""
+        array = np.ascontiguousarray(array)
+        flags = cl.mem_flags.READ_ONLY
+        flags |= cl.mem_flags.USE_HOST_PTR if self.zero_copy else cl.mem_flags.COPY_HOST_PTR
+        return cl.Buffer(self.context, flags, hostbuf=array)
+
+    def scratch_buffer(self, nbytes: int) -> "cl.Buffer":
+        """A device-only buffer of ``nbytes`` for intermediate results."""
+        return cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=max(int(nbytes), 1))
+
+    def output_buffer(self, array: np.ndarray) -> "cl.Buffer":
+        """A write buffer for ``array``; read it back with :meth:`read_into`."""
+        if self.zero_copy:
+            return cl.Buffer(self.context, cl.mem_flags.WRITE_ONLY | cl.mem_flags.USE_HOST_PTR,
+                             hostbuf=array)
+        return cl.Buffer(self.context, cl.mem_flags.WRITE_ONLY, size=max(array.nbytes, 1))
+
+    def read_into(self, array: np.ndarray, buffer: "cl.Buffer", wait_for=None) -> None:
+        """Make ``array`` hold the contents of ``buffer`` (a map on zero-copy devices)."""
+        if self.zero_copy:
+            mapped, event = cl.enqueue_map_buffer(
+                self.queue, buffer, cl.map_flags.READ, 0, array.shape, array.dtype,
+                wait_for=wait_for, is_blocking=True)
+            mapped.base.release(self.queue)
+        else:
+            cl.enqueue_copy(self.queue, array, buffer, wait_for=wait_for, is_blocking=True)
+
+
+_runtimes: dict[int, Runtime] = {}
+_runtimes_lock = threading.Lock()
+
+
+def get_runtime(device: "cl.Device | str | None" = None) -> Runtime:
+    """The shared :class:`Runtime` for ``device`` (created on first use).
+
+    Examples
+    --------
+    >>> from heightnorm.runtime import get_runtime
+    >>> rt = get_runtime("cpu")
+    >>> rt is get_runtime("cpu")
+    True
+    """
+    dev = resolve_device(device)
+    key = dev.int_ptr
+    with _runtimes_lock:
+        rt = _runtimes.get(key)
+        if rt is None:
+            rt = _runtimes[key] = Runtime(dev)
+        return rt

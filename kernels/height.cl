@@ -1,0 +1,69 @@
+/* Height extraction: an image (1 to 4 interleaved channels of uchar, ushort, half or float) to a
+ * float height per pixel.
+ *
+ * Arguments shared by every kernel:
+ *   scale   multiplies raw values (1/255, 1/65535 or 1) so integers map to [0, 1]
+ *   weights per-channel weights for mode 0 (the host builds them from `source`)
+ *   mode    0: weighted sum, 1: max of the colour channels, 2: min of the colour channels
+ *   srgb    non-zero: decode the colour channels from sRGB to linear first (alpha never)
+ *   invert  non-zero: height = 1 - height
+ * Colour channels: channel 0 for 1 or 2 channels (grey, grey+alpha), channels 0-2 otherwise.
+ */
+#include "common.h"
+
+inline float srgb_to_linear(float c)
+{
+    return c <= 0.04045f ? c * (1.0f / 12.92f) : pow((c + 0.055f) * (1.0f / 1.055f), 2.4f);
+}
+
+inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, float4 weights,
+                        int mode, int srgb, int invert)
+{
+    if (srgb) {
+        c0 = srgb_to_linear(c0);
+        if (ncolor == 3) {
+            c1 = srgb_to_linear(c1);
+            c2 = srgb_to_linear(c2);
+        }
+    }
+    float h;
+    if (mode == 0) {
+        h = weights.x * c0 + weights.y * c1 + weights.z * c2 + weights.w * c3;
+    } else if (ncolor == 1) {
+        h = c0;
+    } else if (mode == 1) {
+        h = c0 > c1 ? c0 : c1;
+        h = h > c2 ? h : c2;
+    } else {
+        h = c0 < c1 ? c0 : c1;
+        h = h < c2 ? h : c2;
+    }
+    return invert ? 1.0f - h : h;
+}
+
+#define LOAD_PLAIN(src, k) ((float)(src)[k])
+#define LOAD_HALF(src, k) vload_half((k), (src))
+
+#define HEIGHT_KERNEL(TN, T, LOAD, NC, NCOLOR)                                                  \
+    __kernel void height_##TN##_c##NC(__global const T *src, __global float *dst, float scale, \
+                                      float4 weights, int mode, int srgb, int invert)           \
+    {                                                                                           \
+        size_t i = get_global_id(0);                                                            \
+        size_t b = i * NC;                                                                      \
+        float c0 = LOAD(src, b) * scale;                                                        \
+        float c1 = NC > 1 ? LOAD(src, b + (NC > 1 ? 1 : 0)) * scale : 0.0f;                     \
+        float c2 = NC > 2 ? LOAD(src, b + (NC > 2 ? 2 : 0)) * scale : 0.0f;                     \
+        float c3 = NC > 3 ? LOAD(src, b + (NC > 3 ? 3 : 0)) * scale : 0.0f;                     \
+        dst[i] = mix_height(c0, c1, c2, c3, NCOLOR, weights, mode, srgb, invert);               \
+    }
+
+#define HEIGHT_KERNELS(TN, T, LOAD)          \
+    HEIGHT_KERNEL(TN, T, LOAD, 1, 1)         \
+    HEIGHT_KERNEL(TN, T, LOAD, 2, 1)         \
+    HEIGHT_KERNEL(TN, T, LOAD, 3, 3)         \
+    HEIGHT_KERNEL(TN, T, LOAD, 4, 3)
+
+HEIGHT_KERNELS(u8, uchar, LOAD_PLAIN)
+HEIGHT_KERNELS(u16, ushort, LOAD_PLAIN)
+HEIGHT_KERNELS(f16, half, LOAD_HALF)
+HEIGHT_KERNELS(f32, float, LOAD_PLAIN)

@@ -1,0 +1,94 @@
+import threading
+
+import numpy as np
+import pytest
+
+import heightnorm as hn
+from heightnorm import runtime
+
+
+def test_list_devices_and_specs():
+    devices = hn.list_devices()
+    assert devices and all(d.spec.count(":") == 1 for d in devices)
+    for d in devices:
+        assert runtime.resolve_device(d.spec).name.strip() == d.name
+    assert runtime.resolve_device("cpu").type & 2
+
+
+def test_bad_device_specs():
+    with pytest.raises(ValueError, match="no-such-device"):
+        runtime.resolve_device("no-such-device")
+    with pytest.raises(ValueError, match="99:0"):
+        runtime.resolve_device("99:0")
+    with pytest.raises(TypeError):
+        runtime.resolve_device(3.5)
+
+
+def test_env_and_explicit_choice(monkeypatch):
+    spec = hn.list_devices()[0].spec
+    monkeypatch.setenv("HEIGHTNORM_DEVICE", spec)
+    assert runtime.resolve_device().int_ptr == runtime.resolve_device(spec).int_ptr
+    monkeypatch.delenv("HEIGHTNORM_DEVICE")
+    monkeypatch.setenv("PYOPENCL_CTX", "0")
+    assert runtime.resolve_device() is not None
+
+
+def test_programs_cached_and_kernels_per_thread():
+    rt = runtime.get_runtime()
+    assert rt is runtime.get_runtime()
+    assert rt.program("normals") is rt.program("normals")
+    k = rt.kernel("normals", "normals_sobel3_u8_interior")
+    assert k is rt.kernel("normals", "normals_sobel3_u8_interior")
+    other = []
+    t = threading.Thread(target=lambda: other.append(rt.kernel("normals",
+                                                               "normals_sobel3_u8_interior")))
+    t.start()
+    t.join()
+    assert other[0] is not k
+
+
+def test_build_error_carries_log(monkeypatch, tmp_path):
+    (tmp_path / "common.h").write_text("")
+    (tmp_path / "broken.cl").write_text("__kernel void f(__global float *x) { x[0] = y; }")
+    monkeypatch.setattr(runtime, "kernel_folder", lambda: tmp_path)
+    rt = runtime.Runtime(runtime.resolve_device())
+    with pytest.raises(hn.KernelBuildError) as info:
+        rt.program("broken")
+    assert "broken.cl" in str(info.value) and "y" in info.value.build_log
+
+
+def test_no_platform_message(monkeypatch):
+    import pyopencl as cl
+
+    def none():
+        raise cl.LogicError("clGetPlatformIDs failed: PLATFORM_NOT_FOUND_KHR")
+    monkeypatch.setattr(cl, "get_platforms", none)
+    with pytest.raises(hn.OpenCLUnavailableError, match="pocl"):
+        hn.list_devices()
+
+
+def test_threads_give_serial_results():
+    rng = np.random.default_rng(3)
+    images = [rng.random((64 + i, 48), dtype=np.float32) for i in range(8)]
+    serial = [hn.normal_map(im) for im in images]
+    results = [None] * 8
+
+    def work(i):
+        for _ in range(3):
+            results[i] = hn.normal_map(images[i])
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(results, serial):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_no_opencl_at_import():
+    import subprocess
+    import sys
+    code = ("import heightnorm, heightnorm.runtime as r; "
+            "assert not r._runtimes; print('ok')")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.stdout.strip() == "ok", run.stderr

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 from pathlib import Path
 
 from . import __version__
 from .errors import HeightnormError
-from .files import ALPHA_MODES, convert_file, default_output_path
+from .files import ALPHA_MODES, DEFAULT_MAX_MEMORY
 from .height import SOURCES
 from .io import PNG_COMPRESSION, WRITE_BITS
 from .normals import DEFAULT_STRENGTH, EDGES, FILTERS
@@ -39,6 +40,30 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
     return value
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, not {text!r}")
+    return value
+
+
+def byte_size(text: str) -> int:
+    """'2G', '512M', '64k' or a plain number of bytes."""
+    units = {"": 1, "B": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+    body = text.strip().upper().removesuffix("IB").removesuffix("B")
+    unit = body[-1:] if body[-1:] in units else ""
+    try:
+        value = float(body[:-1] if unit else body) * units[unit]
+    except ValueError:
+        value = 0
+    if not math.isfinite(value) or value < 1:
+        raise argparse.ArgumentTypeError(f"must be a size such as 512M or 2G, not {text!r}")
+    return int(value)
 
 
 def zlib_level(text: str) -> int:
@@ -109,11 +134,32 @@ def build_parser() -> argparse.ArgumentParser:
                     "channel, or a height map), written as '<stem>_normal.png' beside it unless "
                     "-o is given. Output is OpenGL (Y+) unless --directx; normal maps are "
                     "stored as raw data, not sRGB.")
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="image or height-map file")
+    p.add_argument("inputs", nargs="+", metavar="INPUT",
+                   help="image or height-map files, folders (their image files) or quoted glob "
+                        "patterns such as 'textures/*.png'")
     p.add_argument("-o", "--output", metavar="OUTPUT",
                    help="output file (one INPUT only); the extension picks the format: "
                         f"{', '.join(sorted(WRITE_BITS))}")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    g = p.add_argument_group("batches and large files")
+    g.add_argument("--out-dir", metavar="DIR",
+                   help="write outputs into DIR (created if missing) instead of beside each input")
+    g.add_argument("--suffix", default="_normal",
+                   help="appended to each input's stem to name its output; files already ending "
+                        "in it are left out of folders and globs (default: %(default)s)")
+    g.add_argument("--format", choices=sorted({e.lstrip(".") for e in WRITE_BITS} - {"gif"}),
+                   help="output format for named outputs (default: png, exr for --bits 32)")
+    g.add_argument("-j", "--jobs", type=positive_int, default=os.cpu_count() or 1, metavar="N",
+                   help="files converted at once, overlapping reading, computing and writing "
+                        "(default: the number of cores, %(default)s)")
+    g.add_argument("--skip-existing", action="store_true",
+                   help="skip inputs whose output exists (default: report them as errors)")
+    g.add_argument("--max-memory", type=byte_size, default=DEFAULT_MAX_MEMORY, metavar="SIZE",
+                   help="memory budget per image, e.g. 512M or 4G; larger images are processed "
+                        "in bands, with identical results (default: 2G)")
+    g.add_argument("--tile-rows", type=positive_int, metavar="N",
+                   help="process every image in bands of N rows")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="print nothing but errors (no paths, progress bar or summary)")
     _add_normal_options(p)
 
     sub.add_parser("devices", help="list OpenCL devices",
@@ -135,30 +181,85 @@ def _cmd_devices(args) -> int:
     return 0
 
 
+def _progress(total: int, quiet: bool):
+    """A tqdm bar on stderr when it is a terminal and there is more than one file."""
+    if quiet or total < 2 or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, unit="file", file=sys.stderr, dynamic_ncols=True)
+
+
 def _cmd_normal(args, parser) -> int:
-    if args.output is not None and len(args.inputs) > 1:
-        parser.error("-o/--output takes one INPUT; several inputs are written beside each input")
-    extension = ".exr" if args.bits == 32 else ".png"
+    from .files import convert_batch, default_output_path, expand_inputs
+
+    inputs, problems = expand_inputs(args.inputs, suffix=args.suffix)
+    if args.output is not None and (len(inputs) != 1 or problems or args.out_dir):
+        parser.error("-o/--output takes exactly one INPUT file and no --out-dir; use "
+                     "--out-dir for several inputs")
+    for message in problems:
+        _error(message)
+    extension = "." + (args.format or ("exr" if args.bits == 32 else "png"))
+    if args.out_dir:
+        try:
+            os.makedirs(args.out_dir, exist_ok=True)
+        except OSError as exc:
+            _error(f"{args.out_dir}: cannot create the output folder ({exc.strerror})")
+            return EXIT_FAILED
+    pairs, owner = [], {}
+    failed = len(problems)
+    for name in inputs:
+        output = Path(args.output) if args.output else default_output_path(
+            name, out_dir=args.out_dir, suffix=args.suffix, extension=extension)
+        key = os.path.abspath(output)
+        if key in owner:
+            _error(f"{name}: its output {output} is also the output of {owner[key]}; skipped")
+            failed += 1
+            continue
+        owner[key] = name
+        pairs.append((name, output))
+
+    bar = _progress(len(pairs), args.quiet)
+
+    def report(inp, status, detail):
+        if status == "failed":
+            _error(detail)
+        elif status == "skipped":
+            if not args.quiet:
+                _note(f"skipped {inp}: {detail}", bar)
+        elif not args.quiet:
+            if bar is not None:
+                bar.write(detail, file=sys.stdout)
+            else:
+                print(detail, flush=True)
+        if bar is not None:
+            bar.update(1)
+
     options = dict(bits=args.bits, alpha=args.alpha, overwrite=args.overwrite,
-                   png_compression=args.png_compression, source=args.source, srgb=args.srgb,
+                   png_compression=args.png_compression, max_memory=args.max_memory,
+                   tile_rows=args.tile_rows, source=args.source, srgb=args.srgb,
                    invert=args.invert_height, strength=args.strength, filter=args.filter,
                    edge=args.edge, convention=args.convention, invert_x=args.invert_x,
                    invert_y=args.invert_y, device=args.device)
-    failed = 0
-    for name in args.inputs:
-        output = Path(args.output) if args.output else default_output_path(name,
-                                                                            extension=extension)
-        try:
-            convert_file(name, output, **options)
-        except USER_ERRORS as exc:
-            if args.debug:
-                raise
-            failed += 1
-            _error(str(exc))
-            continue
+    try:
+        result = convert_batch(pairs, jobs=args.jobs, skip_existing=args.skip_existing,
+                               on_done=report, errors=() if args.debug else USER_ERRORS,
+                               **options)
+    finally:
+        if bar is not None:
+            bar.close()
+    failed += len(result.failed)
+    if len(args.inputs) > 1 or len(inputs) > 1 or problems:
         if not args.quiet:
-            print(output)
+            print(f"heightnorm: converted {len(result.converted)}, skipped "
+                  f"{len(result.skipped)}, failed {failed}", file=sys.stderr)
     return EXIT_FAILED if failed else 0
+
+
+def _note(message: str, bar=None) -> None:
+    if bar is not None:
+        bar.write(f"heightnorm: {message}", file=sys.stderr)
+    else:
+        print(f"heightnorm: {message}", file=sys.stderr)
 
 
 def _on_sigterm(signum, frame):

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-__all__ = ["READ_EXTENSIONS", "WRITE_BITS", "read_image", "write_image", "image_extension_ok"]
+__all__ = ["READ_EXTENSIONS", "WRITE_BITS", "ImageReader", "ImageWriter", "image_extension_ok",
+           "read_image", "write_image"]
 
 #: Extensions read_image is meant for (OpenImageIO reads more).
 READ_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".tga", ".jpg", ".jpeg", ".bmp")
@@ -55,6 +56,94 @@ def image_extension_ok(path) -> bool:
                if ":" in entry)
 
 
+class ImageReader:
+    """An open image file: its size and pixel type, and rows read on demand.
+
+    Use as a context manager. ``read_rows`` reads scanlines ``[y0, y1)`` as (rows, W, C), so a
+    huge file can be processed in bands; :func:`read_image` reads everything at once.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm, tempfile, os
+    >>> from heightnorm.io import ImageReader
+    >>> path = os.path.join(tempfile.mkdtemp(), "h.png")
+    >>> heightnorm.write_image(path, np.arange(12, dtype=np.uint8).reshape(4, 3, 1))
+    >>> with ImageReader(path) as r:
+    ...     (r.height, r.width, r.channels), r.read_rows(1, 2)[0, :, 0].tolist()
+    ((4, 3, 1), [3, 4, 5])
+    """
+
+    def __init__(self, path):
+        path = os.fspath(path)
+        self.path = path
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"{path}: no such file")
+        if os.path.isdir(path):
+            raise IsADirectoryError(f"{path}: is a folder, not an image file")
+        if not os.access(path, os.R_OK):
+            raise PermissionError(f"{path}: not readable (permission denied)")
+        if os.path.getsize(path) == 0:
+            raise OSError(f"{path}: empty file (0 bytes)")
+        inp = oiio.ImageInput.open(path, _unassociated_config())
+        if inp is None:
+            raise OSError(f"{path}: not a readable image ({_oiio_message(oiio.geterror())})")
+        self._input = inp
+        try:
+            spec = inp.spec()
+            if spec.deep:
+                raise OSError(f"{path}: deep images are not supported")
+            if spec.depth > 1:
+                raise OSError(f"{path}: volume images (depth {spec.depth}) are not supported")
+            self.width, self.height, self.channels = spec.width, spec.height, spec.nchannels
+            self._y0 = spec.y
+            if self.width <= 0 or self.height <= 0 or self.channels <= 0:
+                raise OSError(f"{path}: image has no pixels ({self.width}x{self.height}, "
+                              f"{self.channels} channels)")
+            self._format = _READ_TYPES.get(spec.format.basetype, "float")
+            self.dtype = np.dtype({"uint8": np.uint8, "uint16": np.uint16, "half": np.float16,
+                                   "float": np.float32}[self._format])
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the decoded pixels."""
+        return self.width * self.height * self.channels * self.dtype.itemsize
+
+    def _failed(self, what: str) -> OSError:
+        return OSError(f"{self.path}: could not read {what}, the file may be truncated or "
+                       f"corrupt ({_oiio_message(self._input.geterror())})")
+
+    def read_rows(self, y0: int, y1: int) -> np.ndarray:
+        """Scanlines ``[y0, y1)`` as a (y1 - y0, W, C) array."""
+        if not 0 <= y0 < y1 <= self.height:
+            raise ValueError(f"{self.path}: rows [{y0}, {y1}) outside 0..{self.height}")
+        pixels = self._input.read_scanlines(0, 0, self._y0 + y0, self._y0 + y1, 0, 0,
+                                            self.channels, self._format)
+        if pixels is None or not isinstance(pixels, np.ndarray):
+            raise self._failed(f"rows {y0}-{y1 - 1}")
+        return np.ascontiguousarray(pixels.reshape(y1 - y0, self.width, self.channels))
+
+    def read_all(self) -> np.ndarray:
+        """All pixels as an (H, W, C) array."""
+        pixels = self._input.read_image(0, 0, 0, self.channels, self._format)
+        if pixels is None or not isinstance(pixels, np.ndarray):
+            raise self._failed("the pixels")
+        return np.ascontiguousarray(pixels.reshape(self.height, self.width, self.channels))
+
+    def close(self) -> None:
+        if self._input is not None:
+            self._input.close()
+            self._input = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 def read_image(path, *, max_bytes: int = MAX_READ_BYTES) -> np.ndarray:
     """Read an image file into an (H, W, C) array.
 
@@ -86,57 +175,28 @@ def read_image(path, *, max_bytes: int = MAX_READ_BYTES) -> np.ndarray:
     >>> heightnorm.read_image(path).shape
     (4, 6, 1)
     """
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise IsADirectoryError(f"{path}: is a folder, not an image file")
-    if not os.access(path, os.R_OK):
-        raise PermissionError(f"{path}: not readable (permission denied)")
-    if os.path.getsize(path) == 0:
-        raise OSError(f"{path}: empty file (0 bytes)")
-    inp = oiio.ImageInput.open(path, _unassociated_config())
-    if inp is None:
-        raise OSError(f"{path}: not a readable image ({_oiio_message(oiio.geterror())})")
-    try:
-        spec = inp.spec()
-        if spec.deep:
-            raise OSError(f"{path}: deep images are not supported")
-        if spec.depth > 1:
-            raise OSError(f"{path}: volume images (depth {spec.depth}) are not supported")
-        width, height, channels = spec.width, spec.height, spec.nchannels
-        if width <= 0 or height <= 0 or channels <= 0:
-            raise OSError(f"{path}: image has no pixels ({width}x{height}, {channels} channels)")
-        fmt = _READ_TYPES.get(spec.format.basetype, "float")
-        itemsize = {"uint8": 1, "uint16": 2, "half": 2, "float": 4}[fmt]
-        nbytes = width * height * channels * itemsize
-        if nbytes > max_bytes:
-            raise OSError(f"{path}: {width}x{height} with {channels} channels needs "
-                          f"{nbytes / 2**30:.1f} GiB, over the {max_bytes / 2**30:.1f} GiB limit")
-        pixels = inp.read_image(0, 0, 0, channels, fmt)
-        if pixels is None or not isinstance(pixels, np.ndarray):
-            raise OSError(f"{path}: could not read the pixels, the file may be truncated or "
-                          f"corrupt ({_oiio_message(inp.geterror())})")
-    finally:
-        inp.close()
-    pixels = pixels.reshape(height, width, channels)
-    return np.ascontiguousarray(pixels)
+    with ImageReader(path) as reader:
+        if reader.nbytes > max_bytes:
+            raise OSError(f"{reader.path}: {reader.width}x{reader.height} with "
+                          f"{reader.channels} channels needs {reader.nbytes / 2**30:.1f} GiB, "
+                          f"over the {max_bytes / 2**30:.1f} GiB limit")
+        return reader.read_all()
 
 
-def _choose_bits(path: str, array: np.ndarray, bits) -> int:
+def _choose_bits(path: str, dtype: np.dtype, bits) -> int:
     ext = Path(path).suffix.lower()
     if ext not in WRITE_BITS:
         raise ValueError(f"{path}: cannot write {ext or 'files without an extension'}; "
                          f"use one of {', '.join(sorted(WRITE_BITS))}")
     allowed = WRITE_BITS[ext]
     if bits is None:
-        bits = _DTYPE_BITS.get(array.dtype)
+        bits = _DTYPE_BITS.get(dtype)
         if bits is None:
-            raise TypeError(f"{path}: cannot write an array of dtype {array.dtype}")
+            raise TypeError(f"{path}: cannot write an array of dtype {dtype}")
         if bits not in allowed:
-            if array.dtype.kind == "f" and 16 in allowed:
+            if dtype.kind == "f" and 16 in allowed:
                 bits = 16
-            elif array.dtype.kind == "f" and 32 not in allowed:
+            elif dtype.kind == "f" and 32 not in allowed:
                 raise ValueError(f"{path}: {ext} stores {'/'.join(map(str, allowed))}-bit "
                                  f"integers; pass bits= or write .exr or .tif for float data")
             else:
@@ -147,6 +207,123 @@ def _choose_bits(path: str, array: np.ndarray, bits) -> int:
         raise ValueError(f"{path}: {ext} cannot store {bits}-bit data "
                          f"(it stores {', '.join(map(str, allowed))}-bit)")
     return bits
+
+
+class ImageWriter:
+    """An image file being written, atomically: rows go to a temporary file in the same folder,
+    renamed over ``path`` by :meth:`commit` (or on leaving the ``with`` block without error).
+    Anything else (an error, Ctrl-C) removes the temporary file and leaves ``path`` untouched.
+
+    Parameters are those of :func:`write_image`, with the array's shape and dtype given as
+    ``height, width, channels, dtype``. Rows must be written in order, top to bottom.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> from heightnorm.io import ImageWriter
+    >>> path = os.path.join(tempfile.mkdtemp(), "n.png")
+    >>> with ImageWriter(path, height=2, width=3, channels=3, dtype=np.uint8) as w:
+    ...     w.write_rows(0, np.zeros((2, 3, 3), np.uint8))
+    >>> os.path.exists(path)
+    True
+    """
+
+    def __init__(self, path, *, height: int, width: int, channels: int, dtype,
+                 bits: int | None = None, srgb: bool = False, overwrite: bool = False,
+                 png_compression: int = PNG_COMPRESSION):
+        path = os.fspath(path)
+        self.path = path
+        dtype = np.dtype(dtype)
+        if height <= 0 or width <= 0 or not 1 <= channels <= 4:
+            raise ValueError(f"{path}: image must be at least 1x1 with 1 to 4 channels, not "
+                             f"{width}x{height} with {channels}")
+        self.bits = _choose_bits(path, dtype, bits)
+        if not isinstance(png_compression, int) or not 0 <= png_compression <= 9:
+            raise ValueError(f"png_compression must be an integer 0-9, not {png_compression!r}")
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise FileNotFoundError(f"{path}: output folder {folder} does not exist")
+        if os.path.isdir(path):
+            raise IsADirectoryError(f"{path}: is a folder")
+        if os.path.exists(path) and not overwrite:
+            raise FileExistsError(f"{path}: already exists (pass overwrite=True / --overwrite)")
+        self._overwrite = overwrite
+        self.height, self.width, self.channels = height, width, channels
+        ext = Path(path).suffix.lower()
+        fmt = "half" if (ext == ".exr" and self.bits == 16) else _WRITE_TYPES[self.bits]
+        spec = oiio.ImageSpec(width, height, channels, fmt)
+        spec.attribute("oiio:ColorSpace", "sRGB" if srgb else "Raw")
+        spec.attribute("oiio:UnassociatedAlpha", 1)
+        if ext == ".png":
+            spec.attribute("png:compressionLevel", png_compression)
+        self._half = fmt == "half"
+        self._next_row = 0
+        self._output = None
+        try:
+            fd, self._tmp = tempfile.mkstemp(prefix=f".{Path(path).stem}.", suffix=f".tmp{ext}",
+                                             dir=folder)
+        except OSError as exc:
+            raise PermissionError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
+        os.close(fd)
+        try:
+            out = oiio.ImageOutput.create(self._tmp)
+            if out is None:
+                raise OSError(f"{path}: no writer for {ext} ({_oiio_message(oiio.geterror())})")
+            if not out.open(self._tmp, spec):
+                raise OSError(f"{path}: cannot open for writing ({_oiio_message(out.geterror())})")
+            self._output = out
+        except BaseException:
+            self.abort()
+            raise
+
+    def write_rows(self, y0: int, rows: np.ndarray) -> None:
+        """Write (n, W, C) ``rows`` as scanlines ``[y0, y0 + n)``; ``y0`` must follow the last."""
+        if rows.ndim == 2:
+            rows = rows[:, :, None]
+        if y0 != self._next_row or rows.shape[1:] != (self.width, self.channels) \
+                or y0 + rows.shape[0] > self.height:
+            raise ValueError(f"{self.path}: rows of shape {rows.shape} at {y0} do not continue "
+                             f"the {self.width}x{self.height}x{self.channels} image at "
+                             f"{self._next_row}")
+        if rows.dtype == np.float64 or (rows.dtype == np.float16 and not self._half):
+            rows = rows.astype(np.float32)
+        rows = np.ascontiguousarray(rows)
+        if not self._output.write_scanlines(y0, y0 + rows.shape[0], 0, rows):
+            raise OSError(f"{self.path}: write failed ({_oiio_message(self._output.geterror())})")
+        self._next_row += rows.shape[0]
+
+    def commit(self) -> None:
+        """Finish the file and rename it into place."""
+        if self._next_row != self.height:
+            raise ValueError(f"{self.path}: only {self._next_row} of {self.height} rows written")
+        out, self._output = self._output, None
+        try:
+            if not out.close():
+                raise OSError(f"{self.path}: write failed ({_oiio_message(out.geterror())})")
+            os.chmod(self._tmp, 0o666 & ~_UMASK)
+            if not self._overwrite and os.path.exists(self.path):
+                raise FileExistsError(f"{self.path}: appeared while writing; not replaced")
+            os.replace(self._tmp, self.path)
+        except BaseException:
+            self.abort()
+            raise
+
+    def abort(self) -> None:
+        """Drop the temporary file; ``path`` is left as it was."""
+        if self._output is not None:
+            self._output.close()
+            self._output = None
+        if os.path.exists(self._tmp):
+            os.unlink(self._tmp)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.commit()
+        else:
+            self.abort()
 
 
 def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
@@ -191,46 +368,8 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
             or not 1 <= array.shape[2] <= 4:
         raise ValueError(f"{path}: array must be (H, W) or (H, W, C) with 1 to 4 channels, not "
                          f"shape {array.shape}")
-    bits = _choose_bits(path, array, bits)
-    if not isinstance(png_compression, int) or not 0 <= png_compression <= 9:
-        raise ValueError(f"png_compression must be an integer 0-9, not {png_compression!r}")
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise FileNotFoundError(f"{path}: output folder {folder} does not exist")
-    if os.path.isdir(path):
-        raise IsADirectoryError(f"{path}: is a folder")
-    if os.path.exists(path) and not overwrite:
-        raise FileExistsError(f"{path}: already exists (pass overwrite=True / --overwrite)")
-    ext = Path(path).suffix.lower()
-    fmt = "half" if (ext == ".exr" and bits == 16) else _WRITE_TYPES[bits]
-    if array.dtype == np.float64 or (array.dtype == np.float16 and fmt != "half"):
-        array = array.astype(np.float32)
-    array = np.ascontiguousarray(array)
     height, width, channels = array.shape
-    spec = oiio.ImageSpec(width, height, channels, fmt)
-    spec.attribute("oiio:ColorSpace", "sRGB" if srgb else "Raw")
-    spec.attribute("oiio:UnassociatedAlpha", 1)
-    if ext == ".png":
-        spec.attribute("png:compressionLevel", png_compression)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{Path(path).stem}.", suffix=f".tmp{ext}", dir=folder)
-    except OSError as exc:
-        raise PermissionError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
-    os.close(fd)
-    try:
-        out = oiio.ImageOutput.create(tmp)
-        if out is None:
-            raise OSError(f"{path}: no writer for {ext} ({_oiio_message(oiio.geterror())})")
-        try:
-            if not out.open(tmp, spec):
-                raise OSError(f"{path}: cannot open for writing ({_oiio_message(out.geterror())})")
-            if not out.write_image(array):
-                raise OSError(f"{path}: write failed ({_oiio_message(out.geterror())})")
-        finally:
-            out.close()
-        os.chmod(tmp, 0o666 & ~_UMASK)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with ImageWriter(path, height=height, width=width, channels=channels, dtype=array.dtype,
+                     bits=bits, srgb=srgb, overwrite=overwrite,
+                     png_compression=png_compression) as writer:
+        writer.write_rows(0, array)

@@ -79,7 +79,7 @@ def test_alpha_modes(tmp_path):
     (["normal", "{sample}", "-o", "{tmp}/nodir/o.png"], "does not exist"),
     (["normal", "{sample}", "-o", "{tmp}/o.png", "--bits", "32"], "32-bit"),
     (["normal", "{tmp}/nan.exr", "-o", "{tmp}/o.png"], "NaN"),
-    (["normal", "{tmp}"], "folder"),
+    (["normal", "{sample}", "-o", "{tmp}"], "folder"),
 ])
 def test_bad_input_messages(sample, tmp_path, capsys, args, words):
     (tmp_path / "junk.png").write_bytes(b"not a png at all" * 10)

@@ -14,7 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from .height import ImageData, check_choice, enqueue_height, height_weights, prepare_image
+from .daskarray import is_dask_array, lazy_normals
+from .height import (SOURCES, ImageData, check_choice, enqueue_height, height_weights,
+                     prepare_image)
 from .runtime import Runtime, get_runtime
 
 __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_normal",
@@ -126,8 +128,9 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
 
     Parameters
     ----------
-    height : ndarray
-        (H, W) float array of heights (any float dtype; finite).
+    height : ndarray or dask.array.Array
+        (H, W) float array of heights (any float dtype; finite). A dask array gives a lazy dask
+        array, computed block by block with a halo (identical to the in-memory result).
     strength : float
         Gain ``s`` on the slopes; negative inverts the relief. Default 8.
     filter : {"sobel3", "central", "scharr3", "prewitt3", "sobel5", "prewitt5"}
@@ -156,6 +159,14 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
     array([-0.7071,  0.    ,  0.7071], dtype=float32)
     """
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
+    if is_dask_array(height):
+        if height.dtype.kind != "f":
+            raise TypeError(f"height must be a float array, not {height.dtype}")
+        return lazy_normals(height, kind="height", halo=settings.radius, edge=edge,
+                            dtype=np.float32, options=dict(
+                                strength=strength, filter=filter, edge=edge,
+                                convention=convention, invert_x=invert_x, invert_y=invert_y,
+                                device=device))
     height = _prepare_height(height)
     rt = get_runtime(device)
     out = np.empty(height.shape + (3,), np.float32)
@@ -193,8 +204,9 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
 
     Parameters
     ----------
-    image : ndarray
-        (H, W) or (H, W, C) uint8, uint16 or float image; see :func:`height_from_image`.
+    image : ndarray or dask.array.Array
+        (H, W) or (H, W, C) uint8, uint16 or float image; see :func:`height_from_image`. A dask
+        array gives a lazy dask array (the channel axis must fit one chunk; it is rechunked).
     bits : {8, 16, 32}
         8 or 16: round-to-nearest of ``(n + 1) / 2 * (2**bits - 1)`` as uint8/uint16;
         32: float32 ``(n + 1) / 2``.
@@ -216,6 +228,13 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     """
     output, dtype = check_bits(bits)
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
+    if is_dask_array(image):
+        check_choice("source", source, SOURCES)
+        return lazy_normals(image, kind="image", halo=settings.radius, edge=edge, dtype=dtype,
+                            options=dict(bits=bits, source=source, srgb=srgb, invert=invert,
+                                         strength=strength, filter=filter, edge=edge,
+                                         convention=convention, invert_x=invert_x,
+                                         invert_y=invert_y, device=device))
     data = prepare_image(image)
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)

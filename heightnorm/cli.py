@@ -109,8 +109,8 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                    help="alpha channel of the output: none (RGB), keep (the input's alpha, when "
                         "it has one) or height (the height used) (default: %(default)s)")
     g.add_argument("--png-compression", type=zlib_level, default=PNG_COMPRESSION, metavar="N",
-                   help="zlib level 0-9 for PNG output; 9 is smallest and slowest "
-                        "(default: %(default)s)")
+                   help="zlib level 0-9 for PNG output, 9 is smallest and slowest; TIFF "
+                        "output uses LZW up to 3 and ZIP above (default: %(default)s)")
     g.add_argument("--overwrite", action="store_true", help="replace existing output files "
                                                             "(never an input)")
     p.add_argument("--device", metavar="SPEC",

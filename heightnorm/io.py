@@ -256,6 +256,8 @@ class ImageWriter:
         spec.attribute("oiio:UnassociatedAlpha", 1)
         if ext == ".png":
             spec.attribute("png:compressionLevel", png_compression)
+        elif ext in (".tif", ".tiff"):  # OpenImageIO's ZIP is ~4x slower than LZW at any level
+            spec.attribute("compression", "lzw" if png_compression <= 3 else "zip")
         self._half = fmt == "half"
         self._next_row = 0
         self._output = None
@@ -349,7 +351,8 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
     overwrite : bool
         Replace an existing file; default False raises FileExistsError.
     png_compression : int
-        zlib level 0-9 for PNG (default 1: fast).
+        zlib level 0-9 for PNG (default 1: fast); for TIFF, levels up to 3 pick LZW (fast) and
+        higher ones ZIP (smaller, ~4x slower).
 
     Examples
     --------

@@ -266,6 +266,40 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+class _NativeStderrSilenced:
+    """Point file descriptor 2 at /dev/null while ``sys.stderr`` keeps the real stream.
+
+    Native libraries (libpng, libtiff, the OpenCL driver) print their own complaints straight to
+    fd 2; heightnorm reports each problem in one line of its own, which already carries the
+    library's message. Only done when sys.stderr really is fd 2 (not under a capturing test).
+    """
+
+    def __enter__(self):
+        self.saved = None
+        try:
+            if sys.stderr.fileno() != 2:
+                return self
+        except (AttributeError, OSError, ValueError):
+            return self
+        sys.stderr.flush()
+        real = os.dup(2)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 2)
+        os.close(devnull)
+        self.saved = (real, sys.stderr)
+        sys.stderr = open(real, "w", buffering=1, encoding=sys.stderr.encoding or "utf-8",
+                          errors="backslashreplace", closefd=False)
+        return self
+
+    def __exit__(self, *exc):
+        if self.saved is not None:
+            real, original = self.saved
+            sys.stderr.flush()
+            sys.stderr = original
+            os.dup2(real, 2)
+            os.close(real)
+
+
 def main(argv=None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
@@ -273,6 +307,13 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
+    if args.debug:
+        return _run(args, parser)
+    with _NativeStderrSilenced():
+        return _run(args, parser)
+
+
+def _run(args, parser) -> int:
     previous = None
     try:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)

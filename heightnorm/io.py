@@ -56,6 +56,18 @@ def image_extension_ok(path) -> bool:
                if ":" in entry)
 
 
+def _check_png_complete(path: str) -> None:
+    """Refuse a PNG file without its closing IEND chunk (truncated) before libpng reads it and
+    prints its own complaints to stderr."""
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89PNG\r\n\x1a\n":
+            return
+        size = f.seek(0, os.SEEK_END)
+        f.seek(max(8, size - 1024))
+        if b"IEND" not in f.read():
+            raise OSError(f"{path}: truncated PNG (the file ends before its IEND chunk)")
+
+
 class ImageReader:
     """An open image file: its size and pixel type, and rows read on demand.
 
@@ -84,6 +96,7 @@ class ImageReader:
             raise PermissionError(f"{path}: not readable (permission denied)")
         if os.path.getsize(path) == 0:
             raise OSError(f"{path}: empty file (0 bytes)")
+        _check_png_complete(path)
         inp = oiio.ImageInput.open(path, _unassociated_config())
         if inp is None:
             raise OSError(f"{path}: not a readable image ({_oiio_message(oiio.geterror())})")

@@ -10,6 +10,7 @@ Examples
 (64, 64, 3)
 """
 
+from .detail import DETAIL_SIGMAS, DetailSettings, blur_height, filter_height
 from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
 from .height import SOURCES, height_from_image
 from .io import read_image, write_image
@@ -20,8 +21,9 @@ from .runtime import list_devices
 __version__ = "0.1.0"
 
 __all__ = [
-    "CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "SOURCES", "HeightnormError",
-    "KernelBuildError", "OpenCLUnavailableError", "__version__", "height_from_image",
+    "CONVENTIONS", "DEFAULT_STRENGTH", "DETAIL_SIGMAS", "EDGES", "FILTERS", "SOURCES",
+    "DetailSettings", "HeightnormError", "KernelBuildError", "OpenCLUnavailableError",
+    "__version__", "blur_height", "filter_height", "height_from_image",
     "height_to_normal", "list_devices", "normal_map", "pack_normals", "read_image",
     "unpack_normals", "write_image",
 ]

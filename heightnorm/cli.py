@@ -17,6 +17,7 @@ from .errors import HeightnormError
 from .files import ALPHA_MODES, convert_file, default_output_path
 from .height import SOURCES
 from .io import PNG_COMPRESSION, WRITE_BITS
+from .detail import DETAIL_SIGMAS, MAX_SIGMA
 from .normals import DEFAULT_STRENGTH, EDGES, FILTERS
 
 EXIT_FAILED = 1
@@ -39,6 +40,43 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
     return value
+
+
+def sigma_pixels(text: str) -> float:
+    """A Gaussian sigma in pixels: a finite number 0..MAX_SIGMA (0 is off)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or not 0.0 <= value <= MAX_SIGMA:
+        raise argparse.ArgumentTypeError(f"must be a sigma in pixels from 0 to {MAX_SIGMA:g}, "
+                                         f"not {text!r}")
+    return value
+
+
+def band_weights(text: str) -> tuple[float, float, float, float]:
+    """Four comma-separated finite weights, fine to large: 'W0,W1,W2,W3'."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f"must be 4 comma-separated weights W0,W1,W2,W3 "
+                                         f"(fine to large), not {text!r}")
+    weights = []
+    for part in parts:
+        try:
+            value = float(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {part!r} in {text!r}") from None
+        if not math.isfinite(value) or abs(value) > 1e6:
+            raise argparse.ArgumentTypeError(f"weights must be finite numbers with |w| <= 1e6, "
+                                             f"not {part!r} in {text!r}")
+        weights.append(value)
+    return tuple(weights)
+
+
+def detail_options(args) -> dict:
+    """The detail-stage keyword arguments of normal_map / convert_file from parsed ``args``."""
+    return dict(blur=args.blur, detail=args.detail, flatten=args.flatten,
+                dequantize=args.dequantize)
 
 
 def zlib_level(text: str) -> int:
@@ -76,6 +114,25 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                         "default is OpenGL (Y+, green up: Blender, Unity, glTF, Maya)")
     g.add_argument("--invert-x", action="store_true", help="negate the red (x) component")
     g.add_argument("--invert-y", action="store_true", help="negate the green (y) component")
+    g = p.add_argument_group(
+        "detail", "applied to the height before the normals, in this order: dequantize, flatten, "
+                  "blur, detail bands (see the README's 'Settings for real height maps vs "
+                  "photos')")
+    g.add_argument("--dequantize", action="store_true",
+                   help="smooth the staircase of 8-bit heights (stripes on gentle slopes): each "
+                        "pixel moves by at most half a level, so edges stay")
+    g.add_argument("--flatten", type=sigma_pixels, default=None, metavar="SIGMA",
+                   help="subtract the height blurred with this sigma in pixels, removing "
+                        "large-scale shading baked into photos (try 1/16 of the image width; "
+                        "default: off)")
+    g.add_argument("--blur", type=sigma_pixels, default=0.0, metavar="SIGMA",
+                   help="Gaussian blur of the height, sigma in pixels, against photo noise "
+                        "(try 1-2; default: 0, off)")
+    bands = ", ".join(f"{s:g}" for s in DETAIL_SIGMAS)
+    g.add_argument("--detail", type=band_weights, default=None, metavar="W0,W1,W2,W3",
+                   help=f"weights of four detail bands, fine to large, split at Gaussian sigmas "
+                        f"{bands} pixels; 1,1,1,1 is the plain height, 0.5,1,1.5,2 favours the "
+                        f"large shapes (default: off)")
     g = p.add_argument_group("output")
     g.add_argument("--bits", type=int, choices=(8, 16, 32), default=8,
                    help="bits per channel: 8, 16 (PNG/TIFF; half for EXR) or 32 (float, EXR or "
@@ -143,7 +200,7 @@ def _cmd_normal(args, parser) -> int:
                    png_compression=args.png_compression, source=args.source, srgb=args.srgb,
                    invert=args.invert_height, strength=args.strength, filter=args.filter,
                    edge=args.edge, convention=args.convention, invert_x=args.invert_x,
-                   invert_y=args.invert_y, device=args.device)
+                   invert_y=args.invert_y, device=args.device, **detail_options(args))
     failed = 0
     for name in args.inputs:
         output = Path(args.output) if args.output else default_output_path(name,

@@ -66,7 +66,8 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
                  source: str = "luminance", srgb: bool = False, invert: bool = False,
                  strength: float = DEFAULT_STRENGTH, filter: str = "sobel3", edge: str = "wrap",
                  convention: str = "opengl", invert_x: bool = False, invert_y: bool = False,
-                 device=None) -> np.ndarray:
+                 blur: float = 0.0, detail=None, flatten: float | None = None,
+                 dequantize: bool = False, device=None) -> np.ndarray:
     """Read an image file, make its normal map and write it (atomically).
 
     Parameters
@@ -78,13 +79,15 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
         Bit depth of the stored map (32: float, for .exr or .tif).
     alpha : {"none", "keep", "height"}
         "none": RGB; "keep": carry the input's alpha over (RGB when it has none); "height":
-        store the height used in alpha.
+        store the extracted height in alpha (before the detail options).
     overwrite : bool
         Replace an existing output (never the input).
     png_compression : int, optional
         zlib level for PNG output (default: fast, see :data:`heightnorm.io.PNG_COMPRESSION`).
     source, srgb, invert, strength, filter, edge, convention, invert_x, invert_y, device
         See :func:`heightnorm.normal_map`.
+    blur, detail, flatten, dequantize
+        Detail controls on the height, see :func:`heightnorm.normal_map`.
 
     Returns
     -------
@@ -111,6 +114,7 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
     try:
         packed = normal_map(data.array, bits=bits, strength=strength, filter=filter, edge=edge,
                             convention=convention, invert_x=invert_x, invert_y=invert_y,
+                            blur=blur, detail=detail, flatten=flatten, dequantize=dequantize,
                             device=device, **height_options)
     except ValueError as exc:
         raise ValueError(f"{input_path}: {exc}") from None

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
+from .detail import FLOAT_LEVEL, DetailSettings, enqueue_detail
 from .height import ImageData, check_choice, enqueue_height, height_weights, prepare_image
 from .runtime import Runtime, get_runtime
 
@@ -121,7 +122,9 @@ def _prepare_height(height) -> np.ndarray:
 
 def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
                      edge: str = "wrap", convention: str = "opengl", invert_x: bool = False,
-                     invert_y: bool = False, device=None) -> np.ndarray:
+                     invert_y: bool = False, blur: float = 0.0, detail=None,
+                     flatten: float | None = None, dequantize: bool = False,
+                     device=None) -> np.ndarray:
     """Compute unit tangent-space normals from a height map.
 
     Parameters
@@ -139,6 +142,16 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
         OpenGL (Y+, green up): ``normalize(-s*dx, s*dy, 1)``; DirectX (Y-): y negated.
     invert_x, invert_y : bool
         Negate the x or y component after the convention is applied.
+    blur : float
+        Gaussian sigma in pixels applied to the height first (0: off); against photo noise.
+    detail : sequence of 4 floats, optional
+        Weights of the detail bands, fine to large (bands between the height and its Gaussians
+        of sigma 1, 2, 4, 8 pixels); None or all ones: off. See :mod:`heightnorm.detail`.
+    flatten : float, optional
+        Subtract the height's Gaussian of this sigma first (removes baked-in shading); None: off.
+    dequantize : bool
+        Smooth the staircase of 8-bit heights, moving each pixel by at most half a level
+        (float heights are taken to be 8-bit levels, 1/255).
     device : pyopencl.Device or str, optional
         OpenCL device (see :func:`heightnorm.runtime.resolve_device`).
 
@@ -146,6 +159,11 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
     -------
     ndarray
         float32 (H, W, 3) unit normals.
+
+    Notes
+    -----
+    The detail options act on the height in the order dequantize, flatten, blur, detail bands,
+    before the derivative filter; :func:`heightnorm.filter_height` returns that height.
 
     Examples
     --------
@@ -156,12 +174,16 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
     array([-0.7071,  0.    ,  0.7071], dtype=float32)
     """
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
+    detail_settings = DetailSettings(blur, detail, flatten, dequantize)
     height = _prepare_height(height)
     rt = get_runtime(device)
     out = np.empty(height.shape + (3,), np.float32)
     src = rt.input_buffer(height)
     dst = rt.output_buffer(out)
-    events = enqueue_normals(rt, src, dst, height.shape, settings, "normals")
+    heights, waits = enqueue_detail(rt, src, height.shape, detail_settings, edge=edge,
+                                    level=FLOAT_LEVEL)
+    events = enqueue_normals(rt, heights, dst, height.shape, settings, "normals",
+                             wait_for=waits)
     rt.read_into(out, dst, wait_for=events)
     return out
 
@@ -175,17 +197,27 @@ def check_bits(bits) -> tuple[str, np.dtype]:
 
 def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.Buffer", *,
                        output: str, source: str, srgb: bool, invert: bool,
-                       settings: NormalSettings) -> list["cl.Event"]:
-    """Image in ``src`` -> packed normals in ``out``: height and normals kernels, on the device."""
+                       settings: NormalSettings,
+                       detail_settings: DetailSettings | None = None) -> list["cl.Event"]:
+    """Image in ``src`` -> packed normals in ``out``: height, detail and normals kernels, on the
+    device."""
     heights = rt.scratch_buffer(data.shape[0] * data.shape[1] * 4)
     event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert)
-    return enqueue_normals(rt, heights, out, data.shape, settings, output, wait_for=[event])
+    waits = [event]
+    if detail_settings is not None:
+        level = data.scale if data.type_name in ("u8", "u16") else FLOAT_LEVEL
+        heights, waits = enqueue_detail(rt, heights, data.shape, detail_settings,
+                                        edge=settings.edge, level=level, srgb=srgb,
+                                        invert=invert, wait_for=waits)
+    return enqueue_normals(rt, heights, out, data.shape, settings, output, wait_for=waits)
 
 
 def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = False,
                invert: bool = False, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
                edge: str = "wrap", convention: str = "opengl", invert_x: bool = False,
-               invert_y: bool = False, device=None) -> np.ndarray:
+               invert_y: bool = False, blur: float = 0.0, detail=None,
+               flatten: float | None = None, dequantize: bool = False,
+               device=None) -> np.ndarray:
     """Turn an image or height map into a packed tangent-space normal map, all on the device.
 
     Equivalent to ``pack_normals(height_to_normal(height_from_image(image, ...), ...), bits=bits)``
@@ -202,6 +234,10 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
         Height extraction, see :func:`height_from_image`.
     strength, filter, edge, convention, invert_x, invert_y, device
         See :func:`height_to_normal`.
+    blur, detail, flatten, dequantize
+        Detail controls on the extracted height, see :func:`height_to_normal`. ``dequantize``
+        works in levels of the input (1/255 for 8-bit, 1/65535 for 16-bit, 1/255 assumed for
+        float images), in the sRGB-encoded domain with ``srgb``.
 
     Returns
     -------
@@ -216,6 +252,7 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     """
     output, dtype = check_bits(bits)
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
+    detail_settings = DetailSettings(blur, detail, flatten, dequantize)
     data = prepare_image(image)
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
@@ -223,6 +260,7 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
     events = enqueue_normal_map(rt, data, src, dst, output=output, source=source, srgb=srgb,
-                                invert=invert, settings=settings)
+                                invert=invert, settings=settings,
+                                detail_settings=detail_settings)
     rt.read_into(out, dst, wait_for=events)
     return out

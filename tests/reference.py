@@ -118,3 +118,69 @@ def height(image: np.ndarray, source="luminance", srgb=False, invert=False) -> n
     else:
         h = colour[..., {"red": 0, "green": 1, "blue": 2}[source]]
     return 1 - h if invert else h
+
+
+# -- detail stage (heightnorm.detail) ---------------------------------------------------------
+
+SCIPY_MODES = {"wrap": "wrap", "clamp": "nearest", "mirror": "mirror"}  # scipy.ndimage names
+
+
+def gaussian(h, sigma, edge):
+    """scipy.ndimage.gaussian_filter in float64 with the matching mode (truncate 4, its default)."""
+    from scipy import ndimage
+    return ndimage.gaussian_filter(np.asarray(h, np.float64), sigma, mode=SCIPY_MODES[edge])
+
+
+def detail_bands(h, weights, edge):
+    """G8 + w0 (h - G1) + w1 (G1 - G2) + w2 (G2 - G4) + w3 (G4 - G8), as written."""
+    h = np.asarray(h, np.float64)
+    g1, g2, g4, g8 = (gaussian(h, s, edge) for s in (1, 2, 4, 8))
+    w0, w1, w2, w3 = weights
+    return g8 + w0 * (h - g1) + w1 * (g1 - g2) + w2 * (g2 - g4) + w3 * (g4 - g8)
+
+
+def srgb_encode(v):
+    v = np.asarray(v, np.float64)
+    return np.where(v <= 0.0031308, v * 12.92, 1.055 * np.abs(v) ** (1 / 2.4) - 0.055)
+
+
+def dequantize_bounds(h, level, srgb=False, invert=False):
+    h = np.asarray(h, np.float64)
+    v = 1 - h if invert else h
+    if srgb:
+        e = srgb_encode(v)
+        a, b = srgb_to_linear(e - level / 2), srgb_to_linear(e + level / 2)
+    else:
+        a, b = v - level / 2, v + level / 2
+    return (1 - b, 1 - a) if invert else (a, b)
+
+
+def dequantize(h, level, edge, schedule=((4, 8), (2, 8), (1, 16)), srgb=False, invert=False):
+    """Box-constrained smoothing: v = 2 B3(h) - B5(h) over edge-consistent taps, clamped."""
+    h0 = np.asarray(h, np.float64)
+    lo, hi = dequantize_bounds(h0, level, srgb, invert)
+    step = hi - lo
+    H, W = h0.shape
+    b5 = np.array([1.0, 4.0, 6.0, 4.0, 1.0])
+    b3 = np.array([0.0, 1.0, 2.0, 1.0, 0.0])
+    cur = h0
+    for dil, count in schedule:
+        rows = [edge_indices(np.arange(H) + a * dil, H, edge) for a in range(-2, 3)]
+        cols = [edge_indices(np.arange(W) + b * dil, W, edge) for b in range(-2, 3)]
+        taps = []
+        for a in range(5):
+            for b in range(5):
+                d = dil * max(abs(a - 2), abs(b - 2))
+                nb0 = h0[np.ix_(rows[a], cols[b])]
+                ok = np.abs(nb0 - h0) <= (1.5 + 2.0 * d) * step
+                taps.append((a, b, ok))
+        for _ in range(count):
+            s3 = n3 = s5 = n5 = 0.0
+            for a, b, ok in taps:
+                v = cur[np.ix_(rows[a], cols[b])]
+                w5 = b5[a] * b5[b] * ok
+                w3 = b3[a] * b3[b] * ok
+                s5, n5 = s5 + w5 * v, n5 + w5
+                s3, n3 = s3 + w3 * v, n3 + w3
+            cur = np.clip(2 * s3 / n3 - s5 / n5, lo, hi)
+    return cur

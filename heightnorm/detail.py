@@ -1,0 +1,401 @@
+"""Detail controls on the height before the normals (kernels/filters.cl), all on the device.
+
+The chain, each step optional, runs in this order between height extraction and the normals:
+
+1. **dequantize**: removes the staircase of 8-bit heights. Every pixel may move only within the
+   heights its stored level stands for (plus or minus half a level), so no edge moves by more than
+   half a level; inside that box an iterated smoothing that keeps planes and quadrics makes
+   smooth ramps smooth. See :data:`DEQUANTIZE_SCHEDULE`.
+2. **flatten** (sigma ``f``): ``h - G_f(h)``, removing large-scale shading baked into photos.
+3. **blur** (sigma ``b``): ``G_b(h)``, against photo noise.
+4. **detail bands** (weights ``w0..w3``): with ``G_s`` the Gaussian of sigma ``s`` pixels,
+
+   ``h' = G8 + w0 (h - G1) + w1 (G1 - G2) + w2 (G2 - G4) + w3 (G4 - G8)``
+
+   i.e. the bands finest (below ~1 px) to largest (4-8 px) scaled by ``w0..w3`` on top of the
+   base ``G8``; computed as the equal sum ``w0 h + (w1 - w0) G1 + (w2 - w1) G2 + (w3 - w2) G4 +
+   (1 - w3) G8``. All ones is the identity and is skipped, so it reproduces the plain result
+   bit for bit.
+
+``G_s`` is the separable Gaussian ``scipy.ndimage.gaussian_filter(h, s, truncate=4)`` computes:
+weights ``exp(-k^2 / (2 s^2))`` for ``|k| <= radius = int(4 s + 0.5)``, normalised to sum 1, with the
+normals' edge rule (``wrap`` = scipy's ``"wrap"``, ``clamp`` = ``"nearest"``, ``mirror`` =
+``"mirror"``) for any image size.
+
+Tiled or streamed processing needs :attr:`DetailSettings.radius` more halo pixels on each side
+than the normals filter's radius to give the same result as the whole image.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import pyopencl as cl
+
+from .height import check_choice
+from .runtime import Runtime, get_runtime
+
+__all__ = ["DEQUANTIZE_RADIUS", "DEQUANTIZE_SCHEDULE", "DETAIL_SIGMAS", "MAX_SIGMA",
+           "DetailSettings", "blur_height", "enqueue_blur", "enqueue_detail", "filter_height",
+           "gaussian_radius", "gaussian_weights"]
+
+#: Gaussian sigmas (pixels) separating the four detail bands, finest first.
+DETAIL_SIGMAS = (1.0, 2.0, 4.0, 8.0)
+#: Largest accepted blur / flatten sigma in pixels (radius 4000).
+MAX_SIGMA = 1000.0
+#: Gaussian truncation in sigmas, as scipy.ndimage's default.
+TRUNCATE = 4.0
+#: Dequantize iterations as (dilation, count): taps 4 pixels apart first for the long ramps, then
+#: 2 and 1 for the detail. 32 iterations in all.
+DEQUANTIZE_SCHEDULE = ((4, 8), (2, 8), (1, 16))
+#: Halo of the dequantize stage: each iteration reaches 2 * dilation pixels.
+DEQUANTIZE_RADIUS = sum(2 * dil * count for dil, count in DEQUANTIZE_SCHEDULE)
+#: Assumed quantisation step of float heights (8-bit sources are the usual staircases).
+FLOAT_LEVEL = 1.0 / 255.0
+
+_EDGES = {"wrap": 0, "clamp": 1, "mirror": 2}  # kernels/common.h EDGE_*, as normals.EDGES
+
+
+def _real(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, not {type(value).__name__}")
+    return float(value)
+
+
+def _sigma(name: str, value, *, allow_none: bool) -> float | None:
+    if value is None and allow_none:
+        return None
+    sigma = _real(name, value)
+    if not math.isfinite(sigma) or not 0.0 <= sigma <= MAX_SIGMA:
+        off = " (or None for off)" if allow_none else ""
+        raise ValueError(f"{name} must be a finite sigma in pixels, 0 <= {name} <= {MAX_SIGMA:g}"
+                         f"{off}, not {value!r}")
+    return sigma
+
+
+@lru_cache(maxsize=64)
+def gaussian_radius(sigma: float) -> int:
+    """Half-width in pixels of the Gaussian of ``sigma``: ``int(4 * sigma + 0.5)`` (scipy's).
+
+    Examples
+    --------
+    >>> from heightnorm.detail import gaussian_radius
+    >>> gaussian_radius(1.0), gaussian_radius(2.5), gaussian_radius(0.1)
+    (4, 10, 0)
+    """
+    return int(TRUNCATE * float(sigma) + 0.5)
+
+
+@lru_cache(maxsize=64)
+def gaussian_weights(sigma: float) -> np.ndarray:
+    """The ``2 * radius + 1`` float32 weights of the Gaussian of ``sigma`` (sum 1, read-only).
+
+    Computed in float64 as scipy.ndimage does, then rounded to float32.
+
+    Examples
+    --------
+    >>> from heightnorm.detail import gaussian_weights
+    >>> gaussian_weights(1.0).shape, round(float(gaussian_weights(1.0).sum()), 6)
+    ((9,), 1.0)
+    """
+    radius = gaussian_radius(sigma)
+    k = np.arange(-radius, radius + 1, dtype=np.float64)
+    w = np.exp(-0.5 / (float(sigma) ** 2) * k * k) if radius > 0 else np.ones(1)
+    w = (w / w.sum()).astype(np.float32)
+    w.setflags(write=False)
+    return w
+
+
+@dataclass(frozen=True)
+class DetailSettings:
+    """Validated options of the detail stage (see the module docstring for the exact math).
+
+    Parameters
+    ----------
+    blur : float
+        Gaussian sigma in pixels applied to the height; 0 is off.
+    detail : tuple of 4 floats or None
+        Weights of the bands finest to largest; None or (1, 1, 1, 1) is off (stored as None).
+    flatten : float or None
+        Sigma of the blurred copy subtracted from the height; None or 0 is off (stored as None).
+    dequantize : bool
+        Smooth the quantisation staircase within half a level per pixel.
+    """
+
+    blur: float = 0.0
+    detail: tuple[float, float, float, float] | None = None
+    flatten: float | None = None
+    dequantize: bool = False
+
+    def __post_init__(self):
+        object.__setattr__(self, "blur", _sigma("blur", self.blur, allow_none=False))
+        flatten = _sigma("flatten", self.flatten, allow_none=True)
+        object.__setattr__(self, "flatten", flatten or None)
+        weights = self.detail
+        if weights is not None:
+            if isinstance(weights, (str, bytes)) or not hasattr(weights, "__len__"):
+                raise TypeError(f"detail must be a sequence of 4 weights (fine to large) or "
+                                f"None, not {type(weights).__name__}")
+            if len(weights) != 4:
+                raise ValueError(f"detail must have 4 weights (fine to large), not "
+                                 f"{len(weights)}: {tuple(weights)!r}")
+            weights = tuple(_real("detail weight", w) for w in weights)
+            if not all(math.isfinite(w) and abs(w) <= 1e6 for w in weights):
+                raise ValueError(f"detail weights must be finite with |w| <= 1e6, not "
+                                 f"{weights!r}")
+            if weights == (1.0, 1.0, 1.0, 1.0):
+                weights = None
+        object.__setattr__(self, "detail", weights)
+        if not isinstance(self.dequantize, (bool, np.bool_)):
+            raise TypeError(f"dequantize must be True or False, not {self.dequantize!r}")
+        object.__setattr__(self, "dequantize", bool(self.dequantize))
+
+    @property
+    def active(self) -> bool:
+        """False when every step is off (the height passes through untouched)."""
+        return (self.dequantize or self.flatten is not None or gaussian_radius(self.blur) > 0
+                or self.detail is not None)
+
+    @property
+    def band_terms(self) -> tuple[float, tuple[tuple[float, float], ...]]:
+        """``(c, ((sigma, c_s), ...))`` with ``h' = c h + sum c_s G_sigma(h)``, zero terms left out."""
+        w0, w1, w2, w3 = self.detail if self.detail is not None else (1.0, 1.0, 1.0, 1.0)
+        coeffs = (w1 - w0, w2 - w1, w3 - w2, 1.0 - w3)
+        return w0, tuple((s, c) for s, c in zip(DETAIL_SIGMAS, coeffs) if c != 0.0)
+
+    @property
+    def radius(self) -> int:
+        """Pixels of halo the detail stage needs on each side (on top of the normals radius)."""
+        r = DEQUANTIZE_RADIUS if self.dequantize else 0
+        if self.flatten is not None:
+            r += gaussian_radius(self.flatten)
+        r += gaussian_radius(self.blur)
+        if self.detail is not None:
+            r += max((gaussian_radius(s) for s, _ in self.band_terms[1]), default=0)
+        return r
+
+
+# -- launching --------------------------------------------------------------------------------
+
+#: Pixels per work-item of the ``*_interior`` kernels (LANES in kernels/filters.cl).
+LANES = 8
+#: Work-group width of the ``*_interior`` launches (any device allows 32 x 1).
+GROUP = 32
+
+
+def _rects(width: int, height: int, rx: int, ry: int):
+    """(interior, borders) for footprint half-widths rx, ry: the rectangle (x, y, w, h) whose
+    footprint stays inside the image, its width a multiple of LANES (or None), and the
+    rectangles covering the rest, including the interior's leftover columns."""
+    if width <= 2 * rx or height <= 2 * ry:
+        return None, [(0, 0, width, height)]
+    inner_w = width - 2 * rx
+    vec_w = inner_w - inner_w % LANES
+    borders = [(0, 0, width, ry), (0, height - ry, width, ry),
+               (0, ry, rx, height - 2 * ry), (rx + vec_w, ry, width - rx - vec_w, height - 2 * ry)]
+    borders = [b for b in borders if b[2] > 0 and b[3] > 0]
+    interior = (rx, ry, vec_w, height - 2 * ry) if vec_w > 0 else None
+    return interior, borders
+
+
+def _enqueue_split(rt: Runtime, name: str, args, edge: str, shape, rx: int, ry: int,
+                   wait_for) -> list["cl.Event"]:
+    """Launch ``name``_interior (LANES pixels per work-item) and ``name``_border over ``shape``."""
+    height, width = shape
+    interior, borders = _rects(width, height, rx, ry)
+    events = []
+    if interior is not None:
+        kernel = rt.kernel("filters", name + "_interior")
+        x, y, w, h = interior
+        kernel.set_args(*args, np.int32(x), np.int32(x + w))
+        items = -(-(w // LANES) // GROUP) * GROUP  # rounded up; the kernel skips the excess
+        events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (items, h), (GROUP, 1),
+                                                 global_work_offset=(0, y), wait_for=wait_for))
+    kernel = rt.kernel("filters", name + "_border")
+    kernel.set_args(*args, np.int32(_EDGES[edge]))
+    for x, y, w, h in borders:
+        events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (w, h), None,
+                                                 global_work_offset=(x, y), wait_for=wait_for))
+    return events
+
+
+def _enqueue_axpby(rt: Runtime, x, y, dst, a: float, b: float, npix: int, wait_for):
+    kernel = rt.kernel("filters", "axpby")
+    kernel.set_args(x, y, dst, np.float32(a), np.float32(b))
+    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)]
+
+
+def enqueue_blur(rt: Runtime, src: "cl.Buffer", dst: "cl.Buffer", shape: tuple[int, int],
+                 sigma: float, edge: str, wait_for=None) -> list["cl.Event"]:
+    """Gaussian of ``sigma`` from ``src`` into ``dst`` (H, W floats; must differ from ``src``)."""
+    height, width = shape
+    weights = gaussian_weights(float(sigma))
+    radius = (weights.size - 1) // 2
+    wbuf = rt.input_buffer(weights)
+    tmp = rt.scratch_buffer(height * width * 4)
+    common = (np.int32(width), np.int32(height), wbuf, np.int32(radius))
+    events = _enqueue_split(rt, "blur_rows", (src, tmp, *common), edge, shape, radius, 0,
+                            wait_for)
+    return _enqueue_split(rt, "blur_cols", (tmp, dst, *common), edge, shape, 0, radius, events)
+
+
+def _enqueue_dequantize(rt: Runtime, heights, shape, edge: str, *, level: float, srgb: bool,
+                        invert: bool, wait_for):
+    height, width = shape
+    npix = height * width
+    lo, hi = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
+    kernel = rt.kernel("filters", "dequantize_bounds")
+    kernel.set_args(heights, lo, hi, np.float32(level), np.int32(bool(srgb)),
+                    np.int32(bool(invert)))
+    events = [cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)]
+    ping, pong = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
+    src = heights
+    for dil, count in DEQUANTIZE_SCHEDULE:
+        for _ in range(count):
+            dst = ping if src is not ping else pong
+            args = (heights, lo, hi, src, dst, np.int32(width), np.int32(height), np.int32(dil))
+            events = _enqueue_split(rt, "dequantize", args, edge, shape, 2 * dil, 2 * dil,
+                                    events)
+            src = dst
+    return src, events
+
+
+def enqueue_detail(rt: Runtime, heights: "cl.Buffer", shape: tuple[int, int],
+                   settings: DetailSettings, *, edge: str, level: float = FLOAT_LEVEL,
+                   srgb: bool = False, invert: bool = False, wait_for=None):
+    """Run the detail chain on the float heights in ``heights`` (not modified).
+
+    ``level`` is one quantisation step of the input in height units (1/255 for 8-bit) and
+    ``srgb`` / ``invert`` say how the height was extracted (for dequantize only).
+
+    Returns
+    -------
+    (buffer, events)
+        The buffer holding the result (``heights`` itself when nothing is active) and the events
+        to wait for (``wait_for`` when nothing is active).
+    """
+    if not settings.active:
+        return heights, wait_for
+    height, width = shape
+    npix = height * width
+    cur, events = heights, wait_for
+    if settings.dequantize:
+        cur, events = _enqueue_dequantize(rt, cur, shape, edge, level=level, srgb=srgb,
+                                          invert=invert, wait_for=events)
+    if settings.flatten is not None:
+        low, out = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
+        events = enqueue_blur(rt, cur, low, shape, settings.flatten, edge, events)
+        events = _enqueue_axpby(rt, cur, low, out, 1.0, -1.0, npix, events)
+        cur = out
+    if gaussian_radius(settings.blur) > 0:
+        out = rt.scratch_buffer(npix * 4)
+        events = enqueue_blur(rt, cur, out, shape, settings.blur, edge, events)
+        cur = out
+    if settings.detail is not None:
+        c0, terms = settings.band_terms
+        out, low = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
+        first = True
+        for sigma, c in terms:
+            events = enqueue_blur(rt, cur, low, shape, sigma, edge, events)
+            if first:
+                events = _enqueue_axpby(rt, cur, low, out, c0, c, npix, events)
+                first = False
+            else:
+                events = _enqueue_axpby(rt, out, low, out, 1.0, c, npix, events)
+        if first:  # no blurred terms (cannot happen unless all weights are 1, handled above)
+            events = _enqueue_axpby(rt, cur, cur, out, c0, 0.0, npix, events)
+        cur = out
+    return cur, events
+
+
+# -- public functions -------------------------------------------------------------------------
+
+def _prepare(height) -> np.ndarray:
+    from .normals import _prepare_height  # the one validation of float height arrays
+    return _prepare_height(height)
+
+
+def filter_height(height, *, blur: float = 0.0, detail=None, flatten: float | None = None,
+                  dequantize: bool = False, edge: str = "wrap", device=None) -> np.ndarray:
+    """Apply the detail chain (dequantize, flatten, blur, detail bands) to a height map.
+
+    This is the height :func:`heightnorm.height_to_normal` differentiates for the same options.
+
+    Parameters
+    ----------
+    height : ndarray
+        (H, W) float array (any float dtype; finite).
+    blur : float
+        Gaussian sigma in pixels (0: off). Radius ``int(4 * sigma + 0.5)`` as scipy.ndimage.
+    detail : sequence of 4 floats, optional
+        Band weights fine to large: ``h' = G8 + w0 (h - G1) + w1 (G1 - G2) + w2 (G2 - G4) +
+        w3 (G4 - G8)`` (``G_s``: Gaussian of sigma ``s``). None or all ones: off.
+    flatten : float, optional
+        Subtract the Gaussian of this sigma (remove large-scale shading). None or 0: off.
+    dequantize : bool
+        Smooth the 8-bit staircase: each pixel moves by at most half a level (1/510).
+    edge : {"wrap", "clamp", "mirror"}
+        Pixels beyond the border, as for the normals (scipy modes "wrap", "nearest", "mirror").
+    device : pyopencl.Device or str, optional
+        OpenCL device (see :func:`heightnorm.runtime.resolve_device`).
+
+    Returns
+    -------
+    ndarray
+        float32 (H, W) heights.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> h = np.zeros((9, 9), np.float32); h[4, 4] = 1
+    >>> out = heightnorm.filter_height(h, blur=1.0)
+    >>> round(float(out.sum()), 5), round(float(out[4, 4]), 4)
+    (1.0, 0.1621)
+    """
+    settings = DetailSettings(blur, detail, flatten, dequantize)
+    check_choice("edge", edge, tuple(_EDGES))
+    height = _prepare(height)
+    rt = get_runtime(device)
+    out = np.empty(height.shape, np.float32)
+    src = rt.input_buffer(height)
+    dst = rt.output_buffer(out)
+    result, events = enqueue_detail(rt, src, height.shape, settings, edge=edge)
+    if result is src:
+        return height.copy()
+    copy = cl.enqueue_copy(rt.queue, dst, result, byte_count=out.nbytes, wait_for=events)
+    rt.read_into(out, dst, wait_for=[copy])
+    return out
+
+
+def blur_height(height, *, sigma: float, edge: str = "wrap", device=None) -> np.ndarray:
+    """Gaussian blur of a height map on the device (scipy.ndimage.gaussian_filter's kernel).
+
+    Parameters
+    ----------
+    height : ndarray
+        (H, W) float array (any float dtype; finite).
+    sigma : float
+        Standard deviation in pixels, 0 <= sigma <= 1000; weights ``exp(-k^2 / (2 sigma^2))``
+        for ``|k| <= int(4 * sigma + 0.5)``, normalised to sum 1.
+    edge : {"wrap", "clamp", "mirror"}
+        scipy modes "wrap", "nearest" and "mirror" (reflection about the border pixel).
+    device : pyopencl.Device or str, optional
+        OpenCL device.
+
+    Returns
+    -------
+    ndarray
+        float32 (H, W).
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> h = np.full((5, 7), 0.25, np.float32)
+    >>> bool(np.allclose(heightnorm.blur_height(h, sigma=3.0), 0.25))
+    True
+    """
+    return filter_height(height, blur=_sigma("sigma", sigma, allow_none=False), edge=edge,
+                         device=device)

@@ -13,11 +13,11 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .detail import DETAIL_SIGMAS, MAX_SIGMA
 from .errors import HeightnormError
 from .files import ALPHA_MODES, convert_file, default_output_path
 from .height import SOURCES
 from .io import PNG_COMPRESSION, WRITE_BITS
-from .detail import DETAIL_SIGMAS, MAX_SIGMA
 from .normals import DEFAULT_STRENGTH, EDGES, FILTERS
 
 EXIT_FAILED = 1
@@ -132,7 +132,8 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--detail", type=band_weights, default=None, metavar="W0,W1,W2,W3",
                    help=f"weights of four detail bands, fine to large, split at Gaussian sigmas "
                         f"{bands} pixels; 1,1,1,1 is the plain height, 0.5,1,1.5,2 favours the "
-                        f"large shapes (default: off)")
+                        f"large shapes; write --detail=-1,... for a negative first weight "
+                        f"(default: off)")
     g = p.add_argument_group("output")
     g.add_argument("--bits", type=int, choices=(8, 16, 32), default=8,
                    help="bits per channel: 8, 16 (PNG/TIFF; half for EXR) or 32 (float, EXR or "

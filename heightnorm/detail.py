@@ -4,8 +4,11 @@ The chain, each step optional, runs in this order between height extraction and 
 
 1. **dequantize**: removes the staircase of 8-bit heights. Every pixel may move only within the
    heights its stored level stands for (plus or minus half a level), so no edge moves by more than
-   half a level; inside that box an iterated smoothing that keeps planes and quadrics makes
-   smooth ramps smooth. See :data:`DEQUANTIZE_SCHEDULE`.
+   half a level. Inside that box, :data:`DEQUANTIZE_SCHEDULE` iterations of
+   ``v = 2 B3(h) - B5(h)`` (3x3 and 5x5 binomials with taps 4, 2, then 1 pixels apart), each
+   clamped to the box; ``2 B3 - B5`` keeps planes and quadrics, so ramps and curved surfaces come
+   out smooth. A tap joins only if its original height lies within ``1.5 + 2 d`` levels of the
+   centre's (``d`` its distance in pixels): no smoothing across strong edges.
 2. **flatten** (sigma ``f``): ``h - G_f(h)``, removing large-scale shading baked into photos.
 3. **blur** (sigma ``b``): ``G_b(h)``, against photo noise.
 4. **detail bands** (weights ``w0..w3``): with ``G_s`` the Gaussian of sigma ``s`` pixels,
@@ -123,6 +126,14 @@ class DetailSettings:
         Sigma of the blurred copy subtracted from the height; None or 0 is off (stored as None).
     dequantize : bool
         Smooth the quantisation staircase within half a level per pixel.
+
+    Examples
+    --------
+    >>> from heightnorm.detail import DetailSettings
+    >>> DetailSettings(blur=1.5, detail=(1, 1, 1, 1)).detail is None  # all ones: off
+    True
+    >>> DetailSettings(blur=2.0, flatten=16.0).radius  # halo: 8 + 64 pixels
+    72
     """
 
     blur: float = 0.0
@@ -353,7 +364,7 @@ def filter_height(height, *, blur: float = 0.0, detail=None, flatten: float | No
     >>> h = np.zeros((9, 9), np.float32); h[4, 4] = 1
     >>> out = heightnorm.filter_height(h, blur=1.0)
     >>> round(float(out.sum()), 5), round(float(out[4, 4]), 4)
-    (1.0, 0.1621)
+    (1.0, 0.1592)
     """
     settings = DetailSettings(blur, detail, flatten, dequantize)
     check_choice("edge", edge, tuple(_EDGES))

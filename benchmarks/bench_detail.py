@@ -3,10 +3,10 @@
     python benchmarks/bench_detail.py [--size 4096] [--repeat 5] [--sigmas 1,4,16] [--edge wrap]
         [--device SPEC] [--dequantize]
 
-Times the device blur alone (both passes, events' profiling time and wall time of a blocking
-call on buffers already on the device), scipy's gaussian_filter on the same float32 image with the
-matching mode and truncate, and prints medians and scipy / heightnorm ratios. ``--dequantize``
-also times the 32-iteration dequantize stage.
+Times the device blur alone (both passes, wall time from enqueue to completion on buffers already
+on the device) and scipy's gaussian_filter on the same float32 image with the matching mode and
+truncate (single-threaded), and prints medians, scipy / heightnorm ratios and the largest
+difference. ``--dequantize`` also times the 32-iteration dequantize stage.
 """
 
 from __future__ import annotations

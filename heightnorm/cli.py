@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .detail import DETAIL_SIGMAS, MAX_SIGMA
 from .errors import HeightnormError
 from .files import ALPHA_MODES, DEFAULT_MAX_MEMORY
 from .height import SOURCES
@@ -66,6 +67,43 @@ def byte_size(text: str) -> int:
     return int(value)
 
 
+def sigma_pixels(text: str) -> float:
+    """A Gaussian sigma in pixels: a finite number 0..MAX_SIGMA (0 is off)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or not 0.0 <= value <= MAX_SIGMA:
+        raise argparse.ArgumentTypeError(f"must be a sigma in pixels from 0 to {MAX_SIGMA:g}, "
+                                         f"not {text!r}")
+    return value
+
+
+def band_weights(text: str) -> tuple[float, float, float, float]:
+    """Four comma-separated finite weights, fine to large: 'W0,W1,W2,W3'."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 4:
+        raise argparse.ArgumentTypeError(f"must be 4 comma-separated weights W0,W1,W2,W3 "
+                                         f"(fine to large), not {text!r}")
+    weights = []
+    for part in parts:
+        try:
+            value = float(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {part!r} in {text!r}") from None
+        if not math.isfinite(value) or abs(value) > 1e6:
+            raise argparse.ArgumentTypeError(f"weights must be finite numbers with |w| <= 1e6, "
+                                             f"not {part!r} in {text!r}")
+        weights.append(value)
+    return tuple(weights)
+
+
+def detail_options(args) -> dict:
+    """The detail-stage keyword arguments of normal_map / convert_file from parsed ``args``."""
+    return dict(blur=args.blur, detail=args.detail, flatten=args.flatten,
+                dequantize=args.dequantize)
+
+
 def zlib_level(text: str) -> int:
     try:
         value = int(text)
@@ -101,6 +139,26 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                         "default is OpenGL (Y+, green up: Blender, Unity, glTF, Maya)")
     g.add_argument("--invert-x", action="store_true", help="negate the red (x) component")
     g.add_argument("--invert-y", action="store_true", help="negate the green (y) component")
+    g = p.add_argument_group(
+        "detail", "applied to the height before the normals, in this order: dequantize, flatten, "
+                  "blur, detail bands (see the README's 'Settings for real height maps vs "
+                  "photos')")
+    g.add_argument("--dequantize", action="store_true",
+                   help="smooth the staircase of 8-bit heights (stripes on gentle slopes): each "
+                        "pixel moves by at most half a level, so edges stay")
+    g.add_argument("--flatten", type=sigma_pixels, default=None, metavar="SIGMA",
+                   help="subtract the height blurred with this sigma in pixels, removing "
+                        "large-scale shading baked into photos (try 1/16 of the image width; "
+                        "default: off)")
+    g.add_argument("--blur", type=sigma_pixels, default=0.0, metavar="SIGMA",
+                   help="Gaussian blur of the height, sigma in pixels, against photo noise "
+                        "(try 1-2; default: 0, off)")
+    bands = ", ".join(f"{s:g}" for s in DETAIL_SIGMAS)
+    g.add_argument("--detail", type=band_weights, default=None, metavar="W0,W1,W2,W3",
+                   help=f"weights of four detail bands, fine to large, split at Gaussian sigmas "
+                        f"{bands} pixels; 1,1,1,1 is the plain height, 0.5,1,1.5,2 favours the "
+                        f"large shapes; write --detail=-1,... for a negative first weight "
+                        f"(default: off)")
     g = p.add_argument_group("output")
     g.add_argument("--bits", type=int, choices=(8, 16, 32), default=8,
                    help="bits per channel: 8, 16 (PNG/TIFF; half for EXR) or 32 (float, EXR or "
@@ -239,7 +297,7 @@ def _cmd_normal(args, parser) -> int:
                    tile_rows=args.tile_rows, source=args.source, srgb=args.srgb,
                    invert=args.invert_height, strength=args.strength, filter=args.filter,
                    edge=args.edge, convention=args.convention, invert_x=args.invert_x,
-                   invert_y=args.invert_y, device=args.device)
+                   invert_y=args.invert_y, device=args.device, **detail_options(args))
     try:
         result = convert_batch(pairs, jobs=args.jobs, skip_existing=args.skip_existing,
                                on_done=report, errors=() if args.debug else USER_ERRORS,

@@ -17,7 +17,10 @@ import numpy as np
 
 from .height import check_choice, height_from_image, height_weights, prepare_image
 from .io import PNG_COMPRESSION, ImageReader, ImageWriter, image_extension_ok
+from .detail import DetailSettings
 from .normals import DEFAULT_STRENGTH, NormalSettings, check_bits, normal_map
+
+DETAIL_OPTIONS = ("blur", "detail", "flatten", "dequantize")
 
 __all__ = ["ALPHA_MODES", "DEFAULT_MAX_MEMORY", "BatchResult", "Cancelled", "convert_batch",
            "convert_file", "default_output_path", "expand_inputs"]
@@ -140,7 +143,9 @@ class _Job:
     @property
     def halo(self) -> int:
         """Rows of context above and below a band that its pixels depend on."""
-        return NormalSettings(**self.normal_options).radius
+        detail = DetailSettings(**{k: self.normal_options[k] for k in DETAIL_OPTIONS})
+        others = {k: v for k, v in self.normal_options.items() if k not in DETAIL_OPTIONS}
+        return NormalSettings(**others).radius + detail.radius
 
     def bytes_per_pixel(self, channels: int, itemsize: int) -> int:
         """Host working set per pixel: input (and its prepared copy), height, output, alpha."""
@@ -171,22 +176,23 @@ class _Job:
 
 
 def _band_rows(reader: ImageReader, y0: int, y1: int, halo: int, edge: str,
-               cache: dict[int, np.ndarray]) -> np.ndarray:
-    """Rows ``y0 - halo .. y1 + halo - 1`` of the image, outside rows mapped by ``edge``.
+               cache: dict[int, np.ndarray]) -> tuple[np.ndarray, int]:
+    """The rows a band ``[y0, y1)`` needs, and how many of them lie above ``y0``.
 
-    Rows near the image's top and bottom are cached, so wrap reads the far end only once.
+    Inside the image the band gets ``halo`` real rows above and below. At the image's top and
+    bottom, ``wrap`` continues with the rows of the other end (wrapping commutes with every
+    stage, so the result is exact), while ``clamp`` and ``mirror`` bands simply end there and
+    the kernels apply the edge rule themselves, as for the whole image (a padded copy would not
+    be exact once a blur runs before the derivative). Rows near the top and bottom are cached,
+    so wrap reads the far end once.
     """
     height = reader.height
-    wanted = np.arange(y0 - halo, y1 + halo)
     if edge == "wrap":
-        index = np.mod(wanted, height)
-    elif edge == "clamp":
-        index = np.clip(wanted, 0, height - 1)
+        index = np.mod(np.arange(y0 - halo, y1 + halo), height)
+        above = halo
     else:
-        period = 2 * (height - 1)
-        index = np.zeros_like(wanted) if period == 0 else np.mod(wanted, period)
-        if period:
-            index = np.where(index >= height, period - index, index)
+        index = np.arange(max(0, y0 - halo), min(height, y1 + halo))
+        above = y0 - index[0]
     lo, hi = max(0, y0 - halo), min(height, y1 + halo)
     window = reader.read_rows(lo, hi)
     for i in range(lo, hi):
@@ -200,7 +206,7 @@ def _band_rows(reader: ImageReader, y0: int, y1: int, halo: int, edge: str,
             if i not in cache:
                 cache[i] = reader.read_rows(i, i + 1)[0]
             rows.append(cache[i])
-    return np.stack(rows)
+    return np.stack(rows), above
 
 
 def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
@@ -209,7 +215,9 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
                  cancel: threading.Event | None = None, source: str = "luminance",
                  srgb: bool = False, invert: bool = False, strength: float = DEFAULT_STRENGTH,
                  filter: str = "sobel3", edge: str = "wrap", convention: str = "opengl",
-                 invert_x: bool = False, invert_y: bool = False, device=None) -> str:
+                 invert_x: bool = False, invert_y: bool = False, blur: float = 0.0,
+                 detail=None, flatten: float | None = None, dequantize: bool = False,
+                 device=None) -> str:
     """Read an image file, make its normal map and write it (atomically).
 
     Images whose working set would exceed ``max_memory`` bytes (or any image when ``tile_rows``
@@ -226,7 +234,7 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
         Bit depth of the stored map (32: float, for .exr or .tif).
     alpha : {"none", "keep", "height"}
         "none": RGB; "keep": carry the input's alpha over (RGB when it has none); "height":
-        store the height used in alpha.
+        store the extracted height in alpha (before the detail options).
     overwrite : bool
         Replace an existing output (never the input).
     png_compression : int
@@ -239,6 +247,8 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
         When set (by another thread), stop before writing and raise :class:`Cancelled`.
     source, srgb, invert, strength, filter, edge, convention, invert_x, invert_y, device
         See :func:`heightnorm.normal_map`.
+    blur, detail, flatten, dequantize
+        Detail controls on the height, see :func:`heightnorm.normal_map`.
 
     Returns
     -------
@@ -258,9 +268,11 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
     """
     check_choice("alpha", alpha, ALPHA_MODES)
     check_bits(bits)
+    NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
+    DetailSettings(blur, detail, flatten, dequantize)
     normal_options = dict(strength=strength, filter=filter, edge=edge, convention=convention,
-                          invert_x=invert_x, invert_y=invert_y)
-    NormalSettings(**normal_options)
+                          invert_x=invert_x, invert_y=invert_y, blur=blur, detail=detail,
+                          flatten=flatten, dequantize=dequantize)
     if tile_rows is not None and (isinstance(tile_rows, bool) or not isinstance(tile_rows, int)
                                   or tile_rows < 1):
         raise ValueError(f"tile_rows must be a positive integer, not {tile_rows!r}")
@@ -299,9 +311,9 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
             for y0 in range(0, height, band):
                 stop_requested()
                 y1 = min(height, y0 + band)
-                rows = _band_rows(reader, y0, y1, halo, edge, cache)
+                rows, above = _band_rows(reader, y0, y1, halo, edge, cache)
                 packed = job.convert(rows, name)
-                writer.write_rows(y0, packed[halo:halo + (y1 - y0)])
+                writer.write_rows(y0, packed[above:above + (y1 - y0)])
         return "bands"
 
 

@@ -53,3 +53,13 @@ def test_distributed_local_cluster(rng):
         lazy = hn.height_to_normal(da.from_array(h, chunks=(25, 30)), edge="wrap")
         got = client.compute(lazy).result()
     np.testing.assert_array_equal(got, hn.height_to_normal(h, edge="wrap"))
+
+
+@pytest.mark.parametrize("edge", list(hn.EDGES))
+@pytest.mark.parametrize("chunks", [(9, 7), (40, 5), (3, 3)])
+@pytest.mark.parametrize("opts", [dict(blur=1.5), dict(flatten=2.0, detail=(2, 1, 0.5, 1)),
+                                  dict(dequantize=True)])
+def test_detail_options(rng, edge, chunks, opts):
+    img = (rng.random((40, 29)) * 255).astype(np.uint8)
+    lazy = hn.normal_map(da.from_array(img, chunks=chunks), edge=edge, **opts)
+    np.testing.assert_array_equal(lazy.compute(), hn.normal_map(img, edge=edge, **opts))

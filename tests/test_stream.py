@@ -82,3 +82,17 @@ def test_nan_in_a_band_is_reported(tmp_path):
     with pytest.raises(ValueError, match="nan.exr.*NaN"):
         convert_file(tmp_path / "nan.exr", tmp_path / "o.png", tile_rows=3)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["nan.exr"]
+
+
+@pytest.mark.parametrize("edge", list(hn.EDGES))
+@pytest.mark.parametrize("rows", [1, 6, 20])
+@pytest.mark.parametrize("opts", [dict(blur=2.0), dict(flatten=3.0, detail=(0.5, 1, 2, 1)),
+                                  dict(dequantize=True, blur=0.7)])
+def test_bands_with_detail_equal_whole(tmp_path, edge, rows, opts):
+    rng = np.random.default_rng(11)
+    img = (rng.random((41, 23)) * 255).astype(np.uint8)
+    hn.write_image(tmp_path / "h.png", img)
+    convert_file(tmp_path / "h.png", tmp_path / "n.png", tile_rows=rows, edge=edge, bits=16,
+                 **opts)
+    want = hn.normal_map(img, edge=edge, bits=16, **opts)
+    np.testing.assert_array_equal(hn.read_image(tmp_path / "n.png"), want)

@@ -141,7 +141,7 @@ def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
     --------
     >>> import numpy as np, heightnorm
     >>> rgb = np.zeros((2, 2, 3), np.uint8); rgb[..., 1] = 255
-    >>> heightnorm.height_from_image(rgb)[0, 0].round(4)
+    >>> round(float(heightnorm.height_from_image(rgb)[0, 0]), 4)
     0.7152
     """
     data = prepare_image(image)

@@ -13,15 +13,18 @@ Examples
 from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
 from .height import SOURCES, height_from_image
 from .io import read_image, write_image
+from .mesh import compute_tangents
 from .normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
 from .pack import pack_normals, unpack_normals
+from .preview import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 from .runtime import list_devices
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "SOURCES", "HeightnormError",
-    "KernelBuildError", "OpenCLUnavailableError", "__version__", "height_from_image",
-    "height_to_normal", "list_devices", "normal_map", "pack_normals", "read_image",
-    "unpack_normals", "write_image",
+    "CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "SHAPES", "SOURCES",
+    "HeightnormError", "KernelBuildError", "OpenCLUnavailableError", "__version__",
+    "compute_tangents", "height_from_image", "height_to_normal", "list_devices", "normal_map",
+    "normal_map_with_preview", "pack_normals", "read_image", "render_preview",
+    "render_preview_frames", "unpack_normals", "write_image",
 ]

@@ -214,6 +214,24 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     >>> heightnorm.normal_map(np.zeros((4, 4), np.uint8))[0, 0]
     array([128, 128, 255], dtype=uint8)
     """
+    rt, out, dst, events = launch_normal_map(
+        image, bits=bits, source=source, srgb=srgb, invert=invert, strength=strength,
+        filter=filter, edge=edge, convention=convention, invert_x=invert_x, invert_y=invert_y,
+        device=device)
+    rt.read_into(out, dst, wait_for=events)
+    return out
+
+
+def launch_normal_map(image, *, bits: int, source: str, srgb: bool, invert: bool,
+                      strength: float, filter: str, edge: str, convention: str, invert_x: bool,
+                      invert_y: bool, device, device_reads: bool = False):
+    """Validate and enqueue :func:`normal_map`'s work without reading the result back.
+
+    Returns ``(runtime, out, buffer, events)``: ``buffer`` will hold the packed map once
+    ``events`` complete (``runtime.read_into(out, buffer, wait_for=events)`` fetches it), so
+    later kernels on the same queue can use it in place. ``device_reads`` makes the buffer
+    readable by kernels.
+    """
     output, dtype = check_bits(bits)
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
     data = prepare_image(image)
@@ -221,8 +239,7 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     rt = get_runtime(device)
     out = np.empty(data.shape + (3,), dtype)
     src = rt.input_buffer(data.array)
-    dst = rt.output_buffer(out)
+    dst = rt.output_buffer(out, device_reads=device_reads)
     events = enqueue_normal_map(rt, data, src, dst, output=output, source=source, srgb=srgb,
                                 invert=invert, settings=settings)
-    rt.read_into(out, dst, wait_for=events)
-    return out
+    return rt, out, dst, events

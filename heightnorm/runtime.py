@@ -277,12 +277,15 @@ class Runtime:
         """A device-only buffer of ``nbytes`` for intermediate results."""
         return cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=max(int(nbytes), 1))
 
-    def output_buffer(self, array: np.ndarray) -> "cl.Buffer":
-        """A write buffer for ``array``; read it back with :meth:`read_into`."""
+    def output_buffer(self, array: np.ndarray, *, device_reads: bool = False) -> "cl.Buffer":
+        """A write buffer for ``array``; read it back with :meth:`read_into`.
+
+        ``device_reads=True`` makes it read-write, for results that later kernels also read.
+        """
+        access = cl.mem_flags.READ_WRITE if device_reads else cl.mem_flags.WRITE_ONLY
         if self.zero_copy:
-            return cl.Buffer(self.context, cl.mem_flags.WRITE_ONLY | cl.mem_flags.USE_HOST_PTR,
-                             hostbuf=array)
-        return cl.Buffer(self.context, cl.mem_flags.WRITE_ONLY, size=max(array.nbytes, 1))
+            return cl.Buffer(self.context, access | cl.mem_flags.USE_HOST_PTR, hostbuf=array)
+        return cl.Buffer(self.context, access, size=max(array.nbytes, 1))
 
     def read_into(self, array: np.ndarray, buffer: "cl.Buffer", wait_for=None) -> None:
         """Make ``array`` hold the contents of ``buffer`` (a map on zero-copy devices)."""

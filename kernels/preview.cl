@@ -66,12 +66,26 @@ typedef int8 vi;
 #define VI_FROM_VF(x) convert_int8(x)
 #define VF_FROM_VI(x) convert_float8(x)
 #endif
-/* Per-lane loads (gathers) p[i.s0], ..., p[i.s7]. */
+/* Per-lane loads (gathers) p[i.s0], ..., p[i.s7]. With clang on an AVX2 CPU (PoCL) they are
+ * the hardware gather instruction, about twice as fast as eight loads; PoCL's CPU device has one
+ * flat address space, so the __global pointer may pass through an integer. Elsewhere (GPUs,
+ * other CPUs) they are eight plain loads. */
 #define GATHER_AS(T, p, i)                                                                      \
     ((T)((p)[(i).s0], (p)[(i).s1], (p)[(i).s2], (p)[(i).s3], (p)[(i).s4], (p)[(i).s5],         \
          (p)[(i).s6], (p)[(i).s7]))
+#if defined(__clang__) && defined(__AVX2__) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_gatherd_ps256) && __has_builtin(__builtin_ia32_gatherd_d256)
+#define GATHER(p, i)                                                                            \
+    __builtin_ia32_gatherd_ps256((vf)(0.0f), (const float *)(size_t)(p), (i),                   \
+                                 as_float8((vi)(-1)), 4)
+#define GATHER_I(p, i)                                                                          \
+    as_int8(__builtin_ia32_gatherd_d256((vi)(0), (const int *)(size_t)(p), (i), (vi)(-1), 4))
+#endif
+#endif
+#ifndef GATHER
 #define GATHER(p, i) GATHER_AS(vf, p, i)
 #define GATHER_I(p, i) GATHER_AS(vi, p, i)
+#endif
 
 /* Layout of the `scene` array (floats), filled by heightnorm/preview.py. */
 #define SC_OBJECT 0     /* 3x3 row-major: world direction -> object direction (inverse world) */
@@ -89,8 +103,9 @@ typedef int8 vi;
 
 /* Slack on barycentric tests, so rays through a shared edge never fall between triangles. */
 #define BARY_EPS 1e-5f
-/* Cell-walk steps for the sphere (each moves at most one ring and one segment). */
-#define SPHERE_STEPS 3
+/* Most cell-walk steps for the sphere (each moves at most one ring and one segment; one or two
+ * are the rule, more only at grazing angles on coarse meshes). */
+#define SPHERE_MAX_STEPS 8
 
 /* ---- scalar and lane-wise math ------------------------------------------------------------
  * One definition for float (suffix none) and vf (suffix v). No library calls: floor by
@@ -248,15 +263,50 @@ PV_INLINE v3 mat3_mul(__constant const float *m, v3 a)
     return v3_make(m[0] * a.x + m[1] * a.y + m[2] * a.z, m[3] * a.x + m[4] * a.y + m[5] * a.z,
                    m[6] * a.x + m[7] * a.y + m[8] * a.z);
 }
-/* p[3i], p[3i+1], p[3i+2] per lane. */
-PV_INLINE v3 gather3(__global const float *p, vi i)
-{
-    vi b = 3 * i;
-    return v3_make(GATHER(p, b), GATHER(p, b + 1), GATHER(p, b + 2));
-}
 PV_INLINE v3 load3(__global const float *p, int i)
 {
     return v3_splat(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+}
+/* All lanes equal: the work-item's pixels share a triangle or cell (the common case), so its
+ * data is one load per value instead of a gather. Both paths load the same values. */
+PV_INLINE int lanes_equal(vi a)
+{
+    vi e = a == (vi)(a.s0);
+    return (e.s0 & e.s1 & e.s2 & e.s3 & e.s4 & e.s5 & e.s6 & e.s7) != 0;
+}
+PV_INLINE int any_lane(vi a)
+{
+    return (a.s0 | a.s1 | a.s2 | a.s3 | a.s4 | a.s5 | a.s6 | a.s7) != 0;
+}
+PV_INLINE vf fetch(__global const float *p, vi i, int uniform)
+{
+    vf r;
+    if (uniform)
+        r = (vf)(p[i.s0]);
+    else
+        r = GATHER(p, i);
+    return r;
+}
+PV_INLINE vi fetch_i(__global const int *p, vi i, int uniform)
+{
+    vi r;
+    if (uniform)
+        r = (vi)(p[i.s0]);
+    else
+        r = GATHER_I(p, i);
+    return r;
+}
+/* p[3i], p[3i+1], p[3i+2] per lane. */
+PV_INLINE v3 fetch3(__global const float *p, vi i, int uniform)
+{
+    v3 r;
+    if (uniform) {
+        r = load3(p, i.s0);
+    } else {
+        vi b = 3 * i;
+        r = v3_make(GATHER(p, b), GATHER(p, b + 1), GATHER(p, b + 2));
+    }
+    return r;
 }
 /* Integer lanes that are NaN-safe to convert: non-finite or huge values become 0. */
 PV_INLINE vf v_finite(vf x)
@@ -360,28 +410,30 @@ PV_INLINE void shade_and_store(__global uchar *out, int width, int px0, int py,
                                __global const float *tangents, __global const float *uvs,
                                __global const int *triangles)
 {
-    tri = hit ? tri : (vi)(0);
+    /* Misses take a hit lane's triangle (any valid index does), keeping the lanes uniform. */
+    tri = hit ? tri : (vi)(hit.s0 ? tri.s0 : tri.s7);
+    tri = tri < 0 ? (vi)(0) : tri;
     b1 = hit ? b1 : (vf)(0.0f);
     b2 = hit ? b2 : (vf)(0.0f);
+    int same = lanes_equal(tri);
     vi t3 = 3 * tri;
-    vi i0 = GATHER_I(triangles, t3), i1 = GATHER_I(triangles, t3 + 1);
-    vi i2 = GATHER_I(triangles, t3 + 2);
+    vi i0 = fetch_i(triangles, t3, same), i1 = fetch_i(triangles, t3 + 1, same);
+    vi i2 = fetch_i(triangles, t3 + 2, same);
     vf b0 = 1.0f - b1 - b2;
     /* Interpolated vertex attributes. */
-    v3 n = v_add(v_add(v_scale(gather3(normals, i0), b0), v_scale(gather3(normals, i1), b1)),
-                 v_scale(gather3(normals, i2), b2));
+    v3 n = v_add(v_add(v_scale(fetch3(normals, i0, same), b0),
+                       v_scale(fetch3(normals, i1, same), b1)),
+                 v_scale(fetch3(normals, i2, same), b2));
     vi j0 = 4 * i0, j1 = 4 * i1, j2 = 4 * i2;
-    v3 t = v3_make(b0 * GATHER(tangents, j0) + b1 * GATHER(tangents, j1)
-                       + b2 * GATHER(tangents, j2),
-                   b0 * GATHER(tangents, j0 + 1) + b1 * GATHER(tangents, j1 + 1)
-                       + b2 * GATHER(tangents, j2 + 1),
-                   b0 * GATHER(tangents, j0 + 2) + b1 * GATHER(tangents, j1 + 2)
-                       + b2 * GATHER(tangents, j2 + 2));
-    vf w = b0 * GATHER(tangents, j0 + 3) + b1 * GATHER(tangents, j1 + 3)
-           + b2 * GATHER(tangents, j2 + 3);
+#define BLEND(p, a, b, c, k)                                                                    \
+    (b0 * fetch(p, (a) + k, same) + b1 * fetch(p, (b) + k, same) + b2 * fetch(p, (c) + k, same))
+    v3 t = v3_make(BLEND(tangents, j0, j1, j2, 0), BLEND(tangents, j0, j1, j2, 1),
+                   BLEND(tangents, j0, j1, j2, 2));
+    vf w = BLEND(tangents, j0, j1, j2, 3);
     vi k0 = 2 * i0, k1 = 2 * i1, k2 = 2 * i2;
-    vf u = b0 * GATHER(uvs, k0) + b1 * GATHER(uvs, k1) + b2 * GATHER(uvs, k2);
-    vf v = b0 * GATHER(uvs, k0 + 1) + b1 * GATHER(uvs, k1 + 1) + b2 * GATHER(uvs, k2 + 1);
+    vf u = BLEND(uvs, k0, k1, k2, 0);
+    vf v = BLEND(uvs, k0, k1, k2, 1);
+#undef BLEND
     /* Tangent frame in world space. */
     n = v_normalize(mat3_mul(scene + SC_NORMAL, n));
     t = mat3_mul(scene + SC_WORLD, t);
@@ -429,14 +481,28 @@ PV_INLINE void shade_and_store(__global uchar *out, int width, int px0, int py,
 
 /* ---- shapes ------------------------------------------------------------------------------- */
 
-/* Every triangle tested (the same triangle for every lane, so its vertices are plain loads). */
+/* Every triangle tested (the same triangle for every lane, so its vertices are plain loads),
+ * except those whose front side faces away from the eye: every ray from the eye sees their
+ * back, which ray_triangle rejects anyway. */
 #define BRUTE_FORCE_KERNEL(NAME, NTRI)                                                          \
     __kernel void preview_##NAME(PREVIEW_ARGS)                                                  \
     {                                                                                           \
         CAMERA_RAYS                                                                             \
         vi hit = (vi)(0), tri = (vi)(0);                                                        \
         vf best = (vf)(INFINITY), b1 = (vf)(0.0f), b2 = (vf)(0.0f);                             \
+        float ex = scene[SC_EYE_OBJ], ey = scene[SC_EYE_OBJ + 1], ez = scene[SC_EYE_OBJ + 2];  \
         for (int k = 0; k < NTRI; k++) {                                                        \
+            int a = 3 * triangles[3 * k], b = 3 * triangles[3 * k + 1];                         \
+            int c = 3 * triangles[3 * k + 2];                                                   \
+            float ux = positions[b] - positions[a], uy = positions[b + 1] - positions[a + 1];   \
+            float uz = positions[b + 2] - positions[a + 2];                                     \
+            float wx = positions[c] - positions[a], wy = positions[c + 1] - positions[a + 1];   \
+            float wz = positions[c + 2] - positions[a + 2];                                     \
+            float facing = (uy * wz - uz * wy) * (ex - positions[a])                            \
+                           + (uz * wx - ux * wz) * (ey - positions[a + 1])                      \
+                           + (ux * wy - uy * wx) * (ez - positions[a + 2]);                     \
+            if (facing <= 0.0f)                                                                 \
+                continue;                                                                       \
             v3 p0 = load3(positions, triangles[3 * k]);                                         \
             v3 p1 = load3(positions, triangles[3 * k + 1]);                                     \
             v3 p2 = load3(positions, triangles[3 * k + 2]);                                     \
@@ -505,10 +571,12 @@ __kernel void preview_sphere(PREVIEW_ARGS)
     /* Walk to the cell holding the ray's hit on the polyhedron. A surface point of cell (r, s)
      * lies between the y of rings r and r + 1 and between the meridian planes through columns
      * s and s + 1; move one cell toward wherever the ray meets the current cell's plane. */
-    for (int step = 0; step < SPHERE_STEPS; step++) {
+    for (int step = 0; step < SPHERE_MAX_STEPS; step++) {
         vi v00 = r * stride + s;
-        v3 c00 = gather3(positions, v00), c01 = gather3(positions, v00 + 1);
-        v3 c10 = gather3(positions, v00 + stride), c11 = gather3(positions, v00 + stride + 1);
+        int same = lanes_equal(v00);
+        v3 c00 = fetch3(positions, v00, same), c01 = fetch3(positions, v00 + 1, same);
+        v3 c10 = fetch3(positions, v00 + stride, same);
+        v3 c11 = fetch3(positions, v00 + stride + 1, same);
         v3 third = v_select(r == rings - 1, c01, c11); /* the south cap's c11 is the pole */
         v3 pn = v_cross(v_sub(c10, c00), v_sub(third, c00));
         vf den = v_dot(rd, pn);
@@ -519,23 +587,31 @@ __kernel void preview_sphere(PREVIEW_ARGS)
         v3 m0 = v_select(cap, c10, c00), m1 = v_select(cap, c11, c01);
         vi west = q.x * m0.z - q.z * m0.x < (vf)(0.0f); /* west of column s */
         vi east = q.x * m1.z - q.z * m1.x > (vf)(0.0f); /* east of column s + 1 */
-        s = west ? s - 1 : (east ? s + 1 : s);
-        s = s < 0 ? (vi)(segments - 1) : (s >= segments ? (vi)(0) : s);
-        r = q.y > c00.y ? r - 1 : (q.y < c10.y ? r + 1 : r);
-        r = r < 0 ? (vi)(0) : (r >= rings ? (vi)(rings - 1) : r);
+        vi ns = west ? s - 1 : (east ? s + 1 : s);
+        ns = ns < 0 ? (vi)(segments - 1) : (ns >= segments ? (vi)(0) : ns);
+        vi nr = q.y > c00.y ? r - 1 : (q.y < c10.y ? r + 1 : r);
+        nr = nr < 0 ? (vi)(0) : (nr >= rings ? (vi)(rings - 1) : nr);
+        vi moved = (nr != r) | (ns != s);
+        r = nr;
+        s = ns;
+        if (!any_lane(moved & hit))
+            break; /* every lane's plane hit lies in its cell */
     }
     /* Intersect the cell's triangles: the first, and for a two-triangle cell the second when
      * the hit lies beyond the diagonal (the first's weight of its second vertex < 0). */
     vi tri_a = sphere_triangle(r, s, 0, rings, segments);
     vi tri_b = sphere_triangle(r, s, 1, rings, segments);
     vi ta = 3 * tri_a, tb = 3 * tri_b;
+    int same_a = lanes_equal(ta), same_b = lanes_equal(tb);
     vf t0, u0, v0, t1, u1, v1;
-    vi hit_a = ray_triangle(ro, rd, gather3(positions, GATHER_I(triangles, ta)),
-                            gather3(positions, GATHER_I(triangles, ta + 1)),
-                            gather3(positions, GATHER_I(triangles, ta + 2)), &t0, &u0, &v0);
-    vi hit_b = ray_triangle(ro, rd, gather3(positions, GATHER_I(triangles, tb)),
-                            gather3(positions, GATHER_I(triangles, tb + 1)),
-                            gather3(positions, GATHER_I(triangles, tb + 2)), &t1, &u1, &v1);
+    vi hit_a = ray_triangle(ro, rd, fetch3(positions, fetch_i(triangles, ta, same_a), same_a),
+                            fetch3(positions, fetch_i(triangles, ta + 1, same_a), same_a),
+                            fetch3(positions, fetch_i(triangles, ta + 2, same_a), same_a),
+                            &t0, &u0, &v0);
+    vi hit_b = ray_triangle(ro, rd, fetch3(positions, fetch_i(triangles, tb, same_b), same_b),
+                            fetch3(positions, fetch_i(triangles, tb + 1, same_b), same_b),
+                            fetch3(positions, fetch_i(triangles, tb + 2, same_b), same_b),
+                            &t1, &u1, &v1);
     vi two = (r > 0) & (r < rings - 1);
     vi use_b = two & hit_b & (~hit_a | (u0 < (vf)(0.0f)));
     hit = hit & (hit_a | use_b);

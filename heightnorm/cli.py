@@ -51,6 +51,118 @@ def zlib_level(text: str) -> int:
     return value
 
 
+def light_direction(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    try:
+        xyz = tuple(float(part) for part in parts)
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3 or not all(math.isfinite(c) for c in xyz):
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z (toward the light; +x "
+                                         f"right, +y up, +z toward the viewer), not {text!r}")
+    if not any(xyz):
+        raise argparse.ArgumentTypeError(f"the light direction must not be zero, not {text!r}")
+    return xyz
+
+
+def image_size(text: str) -> tuple[int, int]:
+    parts = text.lower().split("x")
+    try:
+        values = tuple(int(part) for part in parts)
+    except ValueError:
+        values = ()
+    if len(values) == 1:
+        values = values * 2
+    if len(values) != 2 or not all(1 <= v <= 16384 for v in values):
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (or one number for a square), "
+                                         f"each 1 to 16384, not {text!r}")
+    return values
+
+
+def frame_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"must be an integer 1-1000, not {text!r}")
+    return value
+
+
+def _add_preview_parser(sub) -> None:
+    from .preview import (DEFAULT_AMBIENT, DEFAULT_LIGHT, DEFAULT_SHININESS, DEFAULT_SIZE,
+                          DEFAULT_SPECULAR, SHAPES)
+    p = sub.add_parser(
+        "preview", help="render a normal map on a lit quad, sphere or cube",
+        description="Render NORMAL_MAP (a tangent-space normal map, OpenGL unless --directx) on "
+                    "a lit, normal-mapped quad, sphere or cube: ambient + Lambert + Blinn-Phong "
+                    "from one directional light, times an optional albedo, as an sRGB image. "
+                    "Written as '<stem>_preview.png' beside the map unless -o is given.")
+    p.add_argument("normal_map", metavar="NORMAL_MAP", help="normal-map image file")
+    p.add_argument("-o", "--output", metavar="OUTPUT",
+                   help="output image; with --frames a .gif animation, or numbered images from "
+                        "a pattern such as frames_%%03d.png (or --png-frames)")
+    p.add_argument("--albedo", metavar="IMAGE",
+                   help="colour texture multiplied into the shading (integer images are "
+                        "sRGB-decoded, float images taken as linear)")
+    p.add_argument("--shape", choices=SHAPES, default="quad",
+                   help="mesh: a camera-facing quad, a UV sphere or a cube "
+                        "(default: %(default)s)")
+    p.add_argument("--light", type=light_direction, default=DEFAULT_LIGHT, metavar="X,Y,Z",
+                   help="direction toward the light in camera space: +x right, +y up, +z toward "
+                        "the viewer (default: %s)" % ",".join(f"{c:g}" for c in DEFAULT_LIGHT))
+    for name, what in (("yaw", "about the vertical axis (positive shows the left side)"),
+                       ("pitch", "about the horizontal axis (positive shows the top)"),
+                       ("roll", "about the view axis (positive is counter-clockwise)")):
+        p.add_argument(f"--{name}", type=finite_float, default=0.0, metavar="DEG",
+                       help=f"turn the object {what}, degrees (default: 0)")
+    p.add_argument("--size", type=image_size, default=DEFAULT_SIZE, metavar="WxH",
+                   help="image size in pixels, width x height (default: %dx%d)" % DEFAULT_SIZE)
+    p.add_argument("--directx", dest="convention", action="store_const", const="directx",
+                   default="opengl",
+                   help="the map is DirectX (Y-, green down); default OpenGL (Y+, green up)")
+    p.add_argument("--strength", type=finite_float, default=1.0, metavar="S",
+                   help="scale the map's tilt: 1 as stored, 0 flat, 2 exaggerated "
+                        "(default: %(default)g)")
+    p.add_argument("--ambient", type=finite_float, default=DEFAULT_AMBIENT, metavar="A",
+                   help="fraction of the albedo lit where the light does not reach, 0-1 "
+                        "(default: %(default)g)")
+    p.add_argument("--specular", type=finite_float, default=DEFAULT_SPECULAR, metavar="K",
+                   help="Blinn-Phong highlight intensity (default: %(default)g)")
+    p.add_argument("--shininess", type=finite_float, default=DEFAULT_SHININESS, metavar="N",
+                   help="Blinn-Phong exponent (default: %(default)g)")
+    p.add_argument("--compare", action="store_true",
+                   help="two panels side by side: the shape lit without the normal map (left) "
+                        "and with it (right)")
+    p.add_argument("--frames", type=frame_count, metavar="N",
+                   help="an animation of N frames with the light circling the object")
+    p.add_argument("--fps", type=finite_float, default=12.0, metavar="F",
+                   help="frames per second of a GIF animation (default: %(default)g)")
+    p.add_argument("--png-frames", action="store_true",
+                   help="write --frames as numbered images OUTPUT_000.png, ... instead of a GIF")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--device", metavar="SPEC",
+                   help="OpenCL device: gpu, cpu, P:D indices or part of a name from "
+                        "'heightnorm devices'")
+
+
+def _add_normal_preview_options(p: argparse.ArgumentParser) -> None:
+    from .preview import SHAPES
+    g = p.add_argument_group("preview (one INPUT)")
+    g.add_argument("--preview", metavar="IMAGE",
+                   help="also render the new map on a lit shape to IMAGE (see 'heightnorm "
+                        "preview'), in the map's convention")
+    g.add_argument("--preview-shape", choices=SHAPES, default="sphere",
+                   help="shape of --preview (default: %(default)s)")
+    g.add_argument("--preview-size", type=image_size, default=(512, 512), metavar="WxH",
+                   help="size of --preview (default: 512x512)")
+    g.add_argument("--preview-light", type=light_direction, metavar="X,Y,Z",
+                   help="light of --preview, toward the light in camera space")
+    g.add_argument("--preview-albedo", metavar="IMAGE",
+                   help="colour texture for --preview ('input' for the INPUT image itself)")
+
+
 def _add_normal_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("height")
     g.add_argument("--source", choices=SOURCES, default="luminance",
@@ -115,6 +227,9 @@ def build_parser() -> argparse.ArgumentParser:
                         f"{', '.join(sorted(WRITE_BITS))}")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     _add_normal_options(p)
+    _add_normal_preview_options(p)
+
+    _add_preview_parser(sub)
 
     sub.add_parser("devices", help="list OpenCL devices",
                    description="List the OpenCL devices; '*' marks the one used by default.")
@@ -144,12 +259,17 @@ def _cmd_normal(args, parser) -> int:
                    invert=args.invert_height, strength=args.strength, filter=args.filter,
                    edge=args.edge, convention=args.convention, invert_x=args.invert_x,
                    invert_y=args.invert_y, device=args.device)
+    preview = _normal_preview_hook(args, parser)
     failed = 0
     for name in args.inputs:
         output = Path(args.output) if args.output else default_output_path(name,
                                                                             extension=extension)
         try:
-            convert_file(name, output, **options)
+            if preview:
+                preview.check(name, output)
+            packed = convert_file(name, output, **options)
+            if preview:
+                preview.write(name, packed)
         except USER_ERRORS as exc:
             if args.debug:
                 raise
@@ -158,7 +278,117 @@ def _cmd_normal(args, parser) -> int:
             continue
         if not args.quiet:
             print(output)
+            if preview:
+                print(preview.path)
     return EXIT_FAILED if failed else 0
+
+
+class _NormalPreview:
+    """``heightnorm normal --preview``: render the map just made (see _cmd_preview)."""
+
+    def __init__(self, args):
+        self.args = args
+        self.path = Path(args.preview)
+
+    def check(self, input_name, output) -> None:
+        from .files import check_output_path
+        for other in (input_name, output, self.args.preview_albedo):
+            if other not in (None, "input"):
+                check_output_path(other, self.path, overwrite=self.args.overwrite)
+        if Path(output).resolve() == self.path.resolve():
+            raise ValueError(f"{self.path}: --preview is the normal-map output")
+
+    def write(self, input_name, packed) -> None:
+        from .io import read_image, write_image
+        from .preview import DEFAULT_LIGHT, render_preview
+        a = self.args
+        albedo = None
+        if a.preview_albedo is not None:
+            albedo = read_image(input_name if a.preview_albedo == "input" else a.preview_albedo)
+        image = render_preview(
+            packed[..., :3], albedo=albedo, shape=a.preview_shape, size=a.preview_size,
+            light=a.preview_light or DEFAULT_LIGHT, convention=a.convention,
+            float_encoding="packed", albedo_srgb=albedo is None or albedo.dtype.kind == "u",
+            device=a.device)
+        write_image(self.path, image, srgb=True, overwrite=a.overwrite)
+
+
+def _normal_preview_hook(args, parser):
+    if getattr(args, "preview", None) is None:
+        return None
+    if len(args.inputs) > 1:
+        parser.error("--preview takes one INPUT")
+    return _NormalPreview(args)
+
+
+def _frame_paths(output: Path, frames: int, png_frames: bool) -> list[Path]:
+    """Numbered frame files from a printf pattern (frames_%03d.png) or OUTPUT_000.png."""
+    text = str(output)
+    if "%" in text:
+        try:
+            names = [text % k for k in range(frames)]
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"{output}: not a valid frame pattern (use one %d field, such as "
+                             f"frames_%03d.png)") from None
+        if len(set(names)) != frames:
+            raise ValueError(f"{output}: the pattern gives the same name to several frames")
+        return [Path(n) for n in names]
+    if png_frames:
+        return [output.with_name(f"{output.stem}_{k:03d}{output.suffix}") for k in range(frames)]
+    raise ValueError(f"{output}: --frames writes a .gif animation, or numbered images from a "
+                     f"pattern such as frames_%03d.png or with --png-frames")
+
+
+def _cmd_preview(args) -> int:
+    from .files import check_output_path
+    from .io import read_image, write_animation, write_image
+    from .preview import render_preview_frames
+    source = Path(args.normal_map)
+    if args.output is not None:
+        output = Path(args.output)
+    else:
+        gif = args.frames is not None and not args.png_frames
+        output = default_output_path(source, suffix="_preview",
+                                     extension=".gif" if gif else ".png")
+    animated_gif = args.frames is not None and output.suffix.lower() == ".gif" \
+        and "%" not in str(output) and not args.png_frames
+    if animated_gif:
+        targets = [output]
+    elif args.frames is not None:
+        targets = _frame_paths(output, args.frames, args.png_frames)
+    else:
+        if output.suffix.lower() == ".gif" and "%" in str(output):
+            raise ValueError(f"{output}: a frame pattern needs --frames")
+        targets = [output]
+    if args.fps < 0.1 or args.fps > 100:
+        raise ValueError(f"--fps: must be in [0.1, 100], not {args.fps:g}")
+    for target in targets:
+        for other in (source, args.albedo):
+            if other is not None:
+                check_output_path(other, target, overwrite=args.overwrite)
+    normal_map = read_image(source)
+    if normal_map.shape[2] == 1:
+        raise ValueError(f"{source}: a normal map needs 2 to 4 channels, this image has 1")
+    albedo = read_image(args.albedo) if args.albedo is not None else None
+    try:
+        images = render_preview_frames(
+            normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
+            albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
+            shape=args.shape, light=args.light, yaw=args.yaw, pitch=args.pitch, roll=args.roll,
+            size=tuple(args.size), convention=args.convention, strength=args.strength,
+            ambient=args.ambient, specular=args.specular, shininess=args.shininess,
+            device=args.device)
+    except ValueError as exc:
+        raise ValueError(f"{source}: {exc}") from None
+    if animated_gif:
+        write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
+    else:
+        for target, image in zip(targets, images):
+            write_image(target, image, srgb=True, overwrite=args.overwrite)
+    if not args.quiet:
+        for target in targets:
+            print(target)
+    return 0
 
 
 def _on_sigterm(signum, frame):
@@ -180,6 +410,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "devices":
             return _cmd_devices(args)
+        if args.command == "preview":
+            return _cmd_preview(args)
         return _cmd_normal(args, parser)
     except KeyboardInterrupt:
         _error("interrupted")

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-__all__ = ["READ_EXTENSIONS", "WRITE_BITS", "read_image", "write_image", "image_extension_ok"]
+__all__ = ["READ_EXTENSIONS", "WRITE_BITS", "read_image", "write_animation", "write_image",
+           "image_extension_ok"]
 
 #: Extensions read_image is meant for (OpenImageIO reads more).
 READ_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".tga", ".jpg", ".jpeg", ".bmp")
@@ -226,6 +227,94 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
                 raise OSError(f"{path}: cannot open for writing ({_oiio_message(out.geterror())})")
             if not out.write_image(array):
                 raise OSError(f"{path}: write failed ({_oiio_message(out.geterror())})")
+        finally:
+            out.close()
+        os.chmod(tmp, 0o666 & ~_UMASK)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_animation(path, frames, *, fps: float = 12.0, loop: int = 0,
+                    overwrite: bool = False) -> None:
+    """Write 8-bit RGB frames as an animated GIF, atomically (sRGB colour, like previews).
+
+    Each frame is a subimage of the file, with ``FramesPerSecond`` and the loop count
+    (``oiio:LoopCount``) set; OpenImageIO's GIF writer builds a palette per frame.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output ``.gif`` file.
+    frames : sequence of ndarray
+        One or more uint8 (H, W, 3) frames of the same size.
+    fps : float
+        Frames per second, 0.1 to 100 (GIF stores delays in 1/100 s, so it is rounded).
+    loop : int
+        Times to play, 0 (default) for forever.
+    overwrite : bool
+        Replace an existing file; default False raises FileExistsError.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm, tempfile, os
+    >>> from heightnorm.io import write_animation
+    >>> path = os.path.join(tempfile.mkdtemp(), "a.gif")
+    >>> write_animation(path, [np.full((4, 4, 3), k * 60, np.uint8) for k in range(3)])
+    >>> os.path.exists(path)
+    True
+    """
+    path = os.fspath(path)
+    if Path(path).suffix.lower() != ".gif":
+        raise ValueError(f"{path}: animations are written as .gif files")
+    frames = list(frames)
+    if not frames:
+        raise ValueError(f"{path}: no frames to write")
+    first = frames[0]
+    for k, frame in enumerate(frames):
+        if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8 or frame.ndim != 3 \
+                or frame.shape[2] != 3 or frame.shape != first.shape or 0 in frame.shape:
+            raise ValueError(f"{path}: frame {k} must be a uint8 (H, W, 3) array like frame 0 "
+                             f"{getattr(first, 'shape', None)}, not "
+                             f"{getattr(frame, 'dtype', type(frame).__name__)} "
+                             f"{getattr(frame, 'shape', '')}")
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0.1 <= fps <= 100:
+        raise ValueError(f"fps must be a number in [0.1, 100], not {fps!r}")
+    if isinstance(loop, bool) or not isinstance(loop, int) or not 0 <= loop <= 65535:
+        raise ValueError(f"loop must be an integer in [0, 65535], not {loop!r}")
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"{path}: output folder {folder} does not exist")
+    if os.path.isdir(path):
+        raise IsADirectoryError(f"{path}: is a folder")
+    if os.path.exists(path) and not overwrite:
+        raise FileExistsError(f"{path}: already exists (pass overwrite=True / --overwrite)")
+    height, width = first.shape[:2]
+    spec = oiio.ImageSpec(width, height, 3, "uint8")
+    spec.attribute("oiio:ColorSpace", "sRGB")
+    spec.attribute("FramesPerSecond", oiio.TypeDesc("rational"), (int(round(fps * 1000)), 1000))
+    spec.attribute("oiio:LoopCount", loop)
+    spec.attribute("gif:LoopCount", loop)  # the older name, for older readers
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{Path(path).stem}.", suffix=".tmp.gif", dir=folder)
+    except OSError as exc:
+        raise PermissionError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
+    os.close(fd)
+    try:
+        out = oiio.ImageOutput.create(tmp)
+        if out is None:
+            raise OSError(f"{path}: no GIF writer ({_oiio_message(oiio.geterror())})")
+        try:
+            if not out.open(tmp, [spec] * len(frames)):
+                raise OSError(f"{path}: cannot open for writing ({_oiio_message(out.geterror())})")
+            for k, frame in enumerate(frames):
+                if k and not out.open(tmp, spec, "AppendSubimage"):
+                    raise OSError(f"{path}: cannot add frame {k} "
+                                  f"({_oiio_message(out.geterror())})")
+                if not out.write_image(np.ascontiguousarray(frame)):
+                    raise OSError(f"{path}: write failed ({_oiio_message(out.geterror())})")
         finally:
             out.close()
         os.chmod(tmp, 0o666 & ~_UMASK)

@@ -272,7 +272,8 @@ class _Scene:
         kernel = self.rt.kernel("preview", f"albedo_texture_{tex.type_name}")
         kernel.set_args(self._source(tex), dst, np.int32(tex.channels), np.float32(tex.scale),
                         np.int32(bool(srgb)))
-        self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (h * w,), None))
+        self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (4 * h * w,),
+                                                      None))
         return dst, w, h
 
     def scene_array(self, light) -> np.ndarray:

@@ -199,21 +199,20 @@ PV_MATH(v, vf, vi, as_int8, as_float8, VF_FROM_VI, VI_FROM_VF)
         dst[4 * i + 3] = 0.0f;                                                                  \
     }
 
-/* src: 1 (grey), 2 (grey + alpha), 3 (RGB) or 4 (RGBA) channels; alpha is ignored. */
+/* src: 1 (grey), 2 (grey + alpha), 3 (RGB) or 4 (RGBA) channels; alpha is ignored. One
+ * work-item per output float (4 per texel): decoding r, g and b in one work-item would be
+ * packed into short vectors by PoCL's SLP pass, and the work-item loop would not vectorize. */
 #define ALBEDO_TEXTURE_KERNEL(TN, T)                                                            \
     __kernel void albedo_texture_##TN(__global const T *src, __global float *dst, int channels, \
                                       float scale, int srgb)                                    \
     {                                                                                           \
-        size_t i = get_global_id(0);                                                            \
-        size_t b = i * (size_t)channels;                                                        \
-        size_t k = channels > 2 ? 1 : 0;                                                        \
-        float r = (float)src[b] * scale;                                                        \
-        float g = (float)src[b + k] * scale;                                                    \
-        float bl = (float)src[b + 2 * k] * scale;                                               \
-        dst[4 * i] = srgb ? srgb_decode(r) : r;                                                 \
-        dst[4 * i + 1] = srgb ? srgb_decode(g) : g;                                             \
-        dst[4 * i + 2] = srgb ? srgb_decode(bl) : bl;                                           \
-        dst[4 * i + 3] = 0.0f;                                                                  \
+        size_t o = get_global_id(0);                                                            \
+        size_t i = o >> 2;                                                                      \
+        int c = (int)(o & 3);                                                                   \
+        int k = channels > 2 ? (c < 3 ? c : 0) : 0; /* grey: channel 0 for r, g and b */       \
+        float value = (float)src[i * (size_t)channels + (size_t)k] * scale;                     \
+        value = srgb ? srgb_decode(value) : value;                                              \
+        dst[o] = c < 3 ? value : 0.0f;                                                          \
     }
 
 NORMAL_TEXTURE_KERNEL(u8, uchar)

@@ -1,0 +1,86 @@
+"""Lighting-preview kernel time against a numpy (float64) shading of the same quad.
+
+Renders examples/gravel.png's normal map (albedo: the image itself) at SIZE x SIZE (default
+1024) on the sphere, the quad and the cube, timing the preview kernel alone with OpenCL
+profiling events (median of RUNS after a warm-up), plus the one-off texture preparation and a
+whole render_preview() call. The baseline is tests/preview_reference.quad_shading, a vectorised
+numpy shading of the camera-facing quad (no mesh), timed in the same run; the ratio is
+numpy time / kernel time for the quad.
+
+    python benchmarks/bench_preview.py [--size 1024] [--runs 9] [--device SPEC]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tests"))
+
+import heightnorm as hn  # noqa: E402
+import preview_reference  # noqa: E402
+from heightnorm import preview as pv  # noqa: E402
+from heightnorm.runtime import get_runtime  # noqa: E402
+
+
+def kernel_ms(scene, out, runs: int) -> list[float]:
+    light = scene.settings.light
+    scene.enqueue(out, light=light)[1].wait()  # warm-up (builds the work-group function)
+    times = []
+    for _ in range(runs):
+        event = scene.enqueue(out, light=light)[1]
+        event.wait()
+        times.append((event.profile.end - event.profile.start) * 1e-6)
+    return times
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--runs", type=int, default=9)
+    ap.add_argument("--device", default=None)
+    args = ap.parse_args()
+    runs = max(args.runs, 7)
+    rt = get_runtime(args.device)
+    print(f"device: {rt.device.name.strip()} ({rt.device.platform.name.strip()})")
+    image = hn.read_image(os.path.join(HERE, "..", "examples", "gravel.png"))
+    packed = hn.normal_map(image, device=args.device)
+    size = (args.size, args.size)
+    npix = args.size * args.size
+    print(f"{args.size}x{args.size} preview of a {packed.shape[1]}x{packed.shape[0]} map with "
+          f"albedo; kernel time, median of {runs}")
+    results = {}
+    for shape, options in (("sphere", {}), ("quad", {}), ("cube", dict(yaw=35, pitch=25))):
+        settings, normal, tex, mesh = pv._prepare(packed, image, True, "unit",
+                                                  dict(shape=shape, size=size, **options))
+        t = time.perf_counter()
+        scene = pv._Scene(rt, settings, normal, tex, True, mesh)
+        for event in scene.events:
+            event.wait()
+        prep = [(e.profile.end - e.profile.start) * 1e-6 for e in scene.events]
+        out = np.empty((args.size, args.size, 3), np.uint8)
+        ms = statistics.median(kernel_ms(scene, out, runs))
+        results[shape] = ms
+        t = time.perf_counter()
+        hn.render_preview(packed, albedo=image, shape=shape, size=size, device=args.device,
+                          **options)
+        whole = (time.perf_counter() - t) * 1e3
+        print(f"  {shape:<6} kernel {ms:7.2f} ms  {npix / ms / 1e3:7.1f} Mpix/s   "
+              f"(texture preparation {sum(prep):.2f} ms; render_preview() {whole:.1f} ms)")
+    t = time.perf_counter()
+    for _ in range(3):
+        preview_reference.quad_shading(packed, albedo=image, size=size)
+    numpy_ms = (time.perf_counter() - t) / 3 * 1e3
+    print(f"  numpy float64 quad shading (baseline) {numpy_ms:.0f} ms  "
+          f"{npix / numpy_ms / 1e3:.1f} Mpix/s")
+    print(f"  ratio numpy / kernel for the quad: {numpy_ms / results['quad']:.0f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -291,12 +291,16 @@ class _NormalPreview:
         self.path = Path(args.preview)
 
     def check(self, input_name, output) -> None:
+        """Refuse a preview output that would fail, before the conversion writes anything."""
         from .files import check_output_path
-        for other in (input_name, output, self.args.preview_albedo):
-            if other not in (None, "input"):
-                check_output_path(other, self.path, overwrite=self.args.overwrite)
         if Path(output).resolve() == self.path.resolve():
             raise ValueError(f"{self.path}: --preview is the normal-map output")
+        albedo = self.args.preview_albedo
+        if albedo not in (None, "input") and not Path(albedo).is_file():
+            raise FileNotFoundError(f"{albedo}: no such file (--preview-albedo)")
+        for other in (input_name, albedo):
+            if other not in (None, "input"):
+                check_output_path(other, self.path, overwrite=self.args.overwrite)
 
     def write(self, input_name, packed) -> None:
         from .io import read_image, write_image
@@ -340,9 +344,16 @@ def _frame_paths(output: Path, frames: int, png_frames: bool) -> list[Path]:
 
 
 def _cmd_preview(args) -> int:
+    import numpy as np
+
     from .files import check_output_path
     from .io import read_image, write_animation, write_image
-    from .preview import render_preview_frames
+    from .preview import PreviewSettings, render_preview_frames
+    options = dict(shape=args.shape, light=args.light, yaw=args.yaw, pitch=args.pitch,
+                   roll=args.roll, size=tuple(args.size), convention=args.convention,
+                   strength=args.strength, ambient=args.ambient, specular=args.specular,
+                   shininess=args.shininess)
+    PreviewSettings(**options)  # option errors before any file is read
     source = Path(args.normal_map)
     if args.output is not None:
         output = Path(args.output)
@@ -357,8 +368,8 @@ def _cmd_preview(args) -> int:
     elif args.frames is not None:
         targets = _frame_paths(output, args.frames, args.png_frames)
     else:
-        if output.suffix.lower() == ".gif" and "%" in str(output):
-            raise ValueError(f"{output}: a frame pattern needs --frames")
+        if args.png_frames:
+            raise ValueError("--png-frames: needs --frames N")
         targets = [output]
     if args.fps < 0.1 or args.fps > 100:
         raise ValueError(f"--fps: must be in [0.1, 100], not {args.fps:g}")
@@ -370,16 +381,13 @@ def _cmd_preview(args) -> int:
     if normal_map.shape[2] == 1:
         raise ValueError(f"{source}: a normal map needs 2 to 4 channels, this image has 1")
     albedo = read_image(args.albedo) if args.albedo is not None else None
-    try:
-        images = render_preview_frames(
-            normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
-            albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
-            shape=args.shape, light=args.light, yaw=args.yaw, pitch=args.pitch, roll=args.roll,
-            size=tuple(args.size), convention=args.convention, strength=args.strength,
-            ambient=args.ambient, specular=args.specular, shininess=args.shininess,
-            device=args.device)
-    except ValueError as exc:
-        raise ValueError(f"{source}: {exc}") from None
+    for name, image in ((source, normal_map), (args.albedo, albedo)):
+        if image is not None and image.dtype.kind == "f" and not np.isfinite(image).all():
+            raise ValueError(f"{name}: contains NaN or infinite values")
+    images = render_preview_frames(
+        normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
+        albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
+        device=args.device, **options)
     if animated_gif:
         write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
     else:

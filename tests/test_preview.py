@@ -497,6 +497,13 @@ def test_frames_validation():
         hn.render_preview_frames(flat, frames=2, lights=3)
 
 
+def test_readme_image_is_what_the_code_renders(gravel):
+    image, packed = gravel
+    docs = os.path.join(os.path.dirname(__file__), "..", "docs", "preview_gravel_sphere.png")
+    want = hn.render_preview(packed, albedo=image, shape="sphere", size=(384, 384), compare=True)
+    assert_close(hn.read_image(docs), want)
+
+
 def test_docstring_examples():
     for module in (hm, pv):
         result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
@@ -617,6 +624,20 @@ def test_cli_normal_with_preview(files, gravel, capsys):
               str(files / "y.png")])
 
 
+def test_cli_float_maps_are_read_as_packed(files, gravel, capsys):
+    image, packed = gravel
+    assert main(["normal", str(files / "gravel.png"), "-o", str(files / "f.exr"), "--bits", "32",
+                 "--preview", str(files / "f.png"), "--preview-size", "48", "-q"]) == 0
+    assert main(["preview", str(files / "f.exr"), "-o", str(files / "g.png"), "--size", "48",
+                 "--shape", "sphere", "-q"]) == 0
+    floats = hn.normal_map(image, bits=32)
+    want = hn.render_preview(floats, shape="sphere", size=(48, 48), float_encoding="packed")
+    np.testing.assert_array_equal(hn.read_image(files / "f.png"), want)
+    np.testing.assert_array_equal(hn.read_image(files / "g.png"), want)
+    # The 8-bit map differs from the float one by its rounding only.
+    assert_close(hn.render_preview(packed, shape="sphere", size=(48, 48)), want, tolerance=3)
+
+
 @pytest.mark.parametrize("args, words", [
     (["preview", "{tmp}/missing.png"], "missing.png: no such file"),
     (["preview", "{tmp}/junk.png", "-o", "{tmp}/o.png"], "junk.png"),
@@ -629,10 +650,19 @@ def test_cli_normal_with_preview(files, gravel, capsys):
     (["preview", "{tmp}/n.png", "--frames", "3", "-o", "{tmp}/o_%d_%d.png"], "pattern"),
     (["preview", "{tmp}/n.png", "--fps", "500", "--frames", "2"], "--fps"),
     (["preview", "{tmp}/n.png", "--ambient", "2", "-o", "{tmp}/o.png"], "ambient"),
+    (["preview", "{tmp}/nan.exr", "-o", "{tmp}/o.png"], "nan.exr: contains NaN"),
+    (["preview", "{tmp}/n.png", "--png-frames", "-o", "{tmp}/o.png"], "--png-frames"),
+    (["normal", "{tmp}/gravel.png", "-o", "{tmp}/m.png", "--preview", "{tmp}/m.png"],
+     "--preview"),
+    (["normal", "{tmp}/gravel.png", "-o", "{tmp}/m.png", "--preview", "{tmp}/p.png",
+      "--preview-albedo", "{tmp}/missing.png"], "missing.png"),
+    (["normal", "{tmp}/gravel.png", "-o", "{tmp}/m.png", "--preview", "{tmp}/gravel.png",
+      "--overwrite"], "input"),
 ])
 def test_cli_preview_bad_input(files, capsys, args, words):
     (files / "junk.png").write_bytes(b"not a png at all" * 10)
     hn.write_image(files / "grey.png", np.zeros((4, 4), np.uint8))
+    hn.write_image(files / "nan.exr", np.full((4, 4, 3), np.nan, np.float32))
     before = sorted(os.listdir(files))
     argv = [a.format(tmp=files) for a in args]
     assert main(argv) == 1

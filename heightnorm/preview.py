@@ -171,8 +171,9 @@ def _image_array(name: str, value, channels: tuple) -> np.ndarray:
         raise ValueError(f"{name} must have shape {wanted}, not {value.shape}")
     if value.shape[0] == 0 or value.shape[1] == 0:
         raise ValueError(f"{name} has no pixels (shape {value.shape})")
-    if value.shape[0] * value.shape[1] >= 2**31:
-        raise ValueError(f"{name} has more than 2**31 - 1 pixels")
+    if value.shape[0] * value.shape[1] >= 2**29:
+        raise ValueError(f"{name} has {value.shape[0] * value.shape[1]} pixels; the preview "
+                         f"takes at most 2**29 - 1")
     dtype = value.dtype.newbyteorder("=")
     if dtype not in _INTEGER_TYPES and dtype.kind != "f":
         raise TypeError(f"{name} must be uint8, uint16 or float, not {value.dtype}")

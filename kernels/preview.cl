@@ -30,7 +30,7 @@
  *
  * Why explicit lanes: PoCL optimises a kernel before it builds the work-item loops, and its SLP
  * vectorizer then packs the x/y/z arithmetic of one work-item into 2- and 4-wide vectors, after
- * which the work-item loop no longer vectorizes (scalar code measured ~5x slower here). Vector
+ * which the work-item loop no longer vectorizes (scalar code ran 5-7x slower here). Vector
  * types make the SIMD explicit on CPUs and are plain per-thread arithmetic on GPUs. Lanes that
  * miss (or lie past the image's right edge) compute on clamped, in-range indices and are masked.
  */
@@ -307,7 +307,7 @@ PV_INLINE v3 fetch3(__global const float *p, vi i, int uniform)
     }
     return r;
 }
-/* Integer lanes that are NaN-safe to convert: non-finite or huge values become 0. */
+/* Lanes made safe to convert to integers: NaN, infinite or huge values become 0. */
 PV_INLINE vf v_finite(vf x)
 {
     vi ok = (x == x) & (x < (vf)(1e6f)) & (x > (vf)(-1e6f));

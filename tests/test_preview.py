@@ -51,7 +51,7 @@ def dome(size=64, radius=0.45):
     return np.sqrt(np.clip(1 - r2, 0, None)).astype(np.float32)
 
 
-# -- meshes and tangents -------------------------------------------------------------------------
+# -- meshes and tangents --------------------------------------------------------------------------
 
 def test_quad_mesh_tangents_exact():
     m = hm.quad_mesh()
@@ -211,7 +211,7 @@ def test_coarse_spheres_hit_the_flat_triangles(gravel, rings, segments):
         assert_close(got, want, hit)
 
 
-# -- flat maps: the mesh's own shading -------------------------------------------------------------
+# -- flat maps: the mesh's own shading ------------------------------------------------------------
 
 @pytest.mark.parametrize("shape, options", [("quad", {}), ("sphere", dict(yaw=20, pitch=10)),
                                             ("cube", dict(yaw=30, pitch=20, roll=5))])
@@ -240,7 +240,7 @@ def test_flat_map_renders_exactly_like_the_mesh_normals(shape, options):
     assert_close(got, own, tolerance=2)
 
 
-# -- lighting conventions ---------------------------------------------------------------------------
+# -- lighting conventions -------------------------------------------------------------------------
 
 def brightness(img):
     return img.astype(np.float64).mean(axis=2)
@@ -506,7 +506,7 @@ def test_readme_image_is_what_the_code_renders(gravel):
 
 def test_docstring_examples():
     for module in (hm, pv):
-        result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+        result = doctest.testmod(module)
         assert result.failed == 0 and result.attempted > 0, module.__name__
 
 

@@ -526,7 +526,7 @@ def test_cli_preview_options_reach_the_library(files, gravel, capsys):
     args = ["preview", str(files / "n.png"), "-o", str(out), "--albedo",
             str(files / "gravel.png"), "--shape", "cube", "--light", "0.2,-0.5,1", "--yaw", "30",
             "--pitch", "-15", "--roll", "5", "--size", "72x40", "--directx", "--strength", "1.5",
-            "--ambient", "0.2", "--specular", "0.5", "--shininess", "20"]
+            "--ambient", "0.2", "--specular", "0.5", "--shininess", "20", "--device", "pocl"]
     assert main(args) == 0
     assert capsys.readouterr().out.strip() == str(out)
     want = hn.render_preview(packed, albedo=image, shape="cube", light=(0.2, -0.5, 1), yaw=30,

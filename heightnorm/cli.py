@@ -403,10 +403,30 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+_VECTOR_OPTIONS = ("--light", "--preview-light")
+
+
+def _attach_negative_vectors(argv: list[str]) -> list[str]:
+    """``--light -1,0,1`` as ``--light=-1,0,1``: argparse takes a value starting with '-' for an
+    option unless it is a single number."""
+    out = []
+    k = 0
+    while k < len(argv):
+        token = argv[k]
+        value = argv[k + 1] if k + 1 < len(argv) else ""
+        if token in _VECTOR_OPTIONS and value[:1] == "-" and value[1:2] in "0123456789.":
+            out.append(f"{token}={value}")
+            k += 2
+        else:
+            out.append(token)
+            k += 1
+    return out
+
+
 def main(argv=None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_attach_negative_vectors(sys.argv[1:] if argv is None else argv))
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE

@@ -524,12 +524,12 @@ def test_cli_preview_options_reach_the_library(files, gravel, capsys):
     image, packed = gravel
     out = files / "p.png"
     args = ["preview", str(files / "n.png"), "-o", str(out), "--albedo",
-            str(files / "gravel.png"), "--shape", "cube", "--light", "0.2,-0.5,1", "--yaw", "30",
+            str(files / "gravel.png"), "--shape", "cube", "--light", "-0.2,-0.5,1", "--yaw", "30",
             "--pitch", "-15", "--roll", "5", "--size", "72x40", "--directx", "--strength", "1.5",
             "--ambient", "0.2", "--specular", "0.5", "--shininess", "20", "--device", "pocl"]
     assert main(args) == 0
     assert capsys.readouterr().out.strip() == str(out)
-    want = hn.render_preview(packed, albedo=image, shape="cube", light=(0.2, -0.5, 1), yaw=30,
+    want = hn.render_preview(packed, albedo=image, shape="cube", light=(-0.2, -0.5, 1), yaw=30,
                              pitch=-15, roll=5, size=(72, 40), convention="directx",
                              strength=1.5, ambient=0.2, specular=0.5, shininess=20)
     np.testing.assert_array_equal(hn.read_image(out), want)
@@ -607,12 +607,12 @@ def test_cli_normal_with_preview(files, gravel, capsys):
     out, prev = files / "m.png", files / "m_prev.png"
     assert main(["normal", str(files / "gravel.png"), "-o", str(out), "--directx", "--strength",
                  "4", "--preview", str(prev), "--preview-shape", "cube", "--preview-size",
-                 "40x30", "--preview-light", "1,1,1", "--preview-albedo", "input"]) == 0
+                 "40x30", "--preview-light", "-1,1,1", "--preview-albedo", "input"]) == 0
     assert capsys.readouterr().out.split() == [str(out), str(prev)]
     packed = hn.read_image(out)
     np.testing.assert_array_equal(packed, hn.normal_map(image, convention="directx",
                                                         strength=4))
-    want = hn.render_preview(packed, albedo=image, shape="cube", size=(40, 30), light=(1, 1, 1),
+    want = hn.render_preview(packed, albedo=image, shape="cube", size=(40, 30), light=(-1, 1, 1),
                              convention="directx")
     np.testing.assert_array_equal(hn.read_image(prev), want)
     # The preview's output is checked before the conversion writes anything.

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -21,7 +20,6 @@ import time
 
 import numpy as np
 
-import heightnorm as hn
 from heightnorm.io import ImageReader, ImageWriter
 
 

@@ -114,6 +114,118 @@ def zlib_level(text: str) -> int:
     return value
 
 
+def light_direction(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    try:
+        xyz = tuple(float(part) for part in parts)
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3 or not all(math.isfinite(c) for c in xyz):
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z (toward the light; +x "
+                                         f"right, +y up, +z toward the viewer), not {text!r}")
+    if not any(xyz):
+        raise argparse.ArgumentTypeError(f"the light direction must not be zero, not {text!r}")
+    return xyz
+
+
+def image_size(text: str) -> tuple[int, int]:
+    parts = text.lower().split("x")
+    try:
+        values = tuple(int(part) for part in parts)
+    except ValueError:
+        values = ()
+    if len(values) == 1:
+        values = values * 2
+    if len(values) != 2 or not all(1 <= v <= 16384 for v in values):
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (or one number for a square), "
+                                         f"each 1 to 16384, not {text!r}")
+    return values
+
+
+def frame_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"must be an integer 1-1000, not {text!r}")
+    return value
+
+
+def _add_preview_parser(sub) -> None:
+    from .preview import (DEFAULT_AMBIENT, DEFAULT_LIGHT, DEFAULT_SHININESS, DEFAULT_SIZE,
+                          DEFAULT_SPECULAR, SHAPES)
+    p = sub.add_parser(
+        "preview", help="render a normal map on a lit quad, sphere or cube",
+        description="Render NORMAL_MAP (a tangent-space normal map, OpenGL unless --directx) on "
+                    "a lit, normal-mapped quad, sphere or cube: ambient + Lambert + Blinn-Phong "
+                    "from one directional light, times an optional albedo, as an sRGB image. "
+                    "Written as '<stem>_preview.png' beside the map unless -o is given.")
+    p.add_argument("normal_map", metavar="NORMAL_MAP", help="normal-map image file")
+    p.add_argument("-o", "--output", metavar="OUTPUT",
+                   help="output image; with --frames a .gif animation, or numbered images from "
+                        "a pattern such as frames_%%03d.png (or --png-frames)")
+    p.add_argument("--albedo", metavar="IMAGE",
+                   help="colour texture multiplied into the shading (integer images are "
+                        "sRGB-decoded, float images taken as linear)")
+    p.add_argument("--shape", choices=SHAPES, default="quad",
+                   help="mesh: a camera-facing quad, a UV sphere or a cube "
+                        "(default: %(default)s)")
+    p.add_argument("--light", type=light_direction, default=DEFAULT_LIGHT, metavar="X,Y,Z",
+                   help="direction toward the light in camera space: +x right, +y up, +z toward "
+                        "the viewer (default: %s)" % ",".join(f"{c:g}" for c in DEFAULT_LIGHT))
+    for name, what in (("yaw", "about the vertical axis (positive shows the left side)"),
+                       ("pitch", "about the horizontal axis (positive shows the top)"),
+                       ("roll", "about the view axis (positive is counter-clockwise)")):
+        p.add_argument(f"--{name}", type=finite_float, default=0.0, metavar="DEG",
+                       help=f"turn the object {what}, degrees (default: 0)")
+    p.add_argument("--size", type=image_size, default=DEFAULT_SIZE, metavar="WxH",
+                   help="image size in pixels, width x height (default: %dx%d)" % DEFAULT_SIZE)
+    p.add_argument("--directx", dest="convention", action="store_const", const="directx",
+                   default="opengl",
+                   help="the map is DirectX (Y-, green down); default OpenGL (Y+, green up)")
+    p.add_argument("--strength", type=finite_float, default=1.0, metavar="S",
+                   help="scale the map's tilt: 1 as stored, 0 flat, 2 exaggerated "
+                        "(default: %(default)g)")
+    p.add_argument("--ambient", type=finite_float, default=DEFAULT_AMBIENT, metavar="A",
+                   help="fraction of the albedo lit where the light does not reach, 0-1 "
+                        "(default: %(default)g)")
+    p.add_argument("--specular", type=finite_float, default=DEFAULT_SPECULAR, metavar="K",
+                   help="Blinn-Phong highlight intensity (default: %(default)g)")
+    p.add_argument("--shininess", type=finite_float, default=DEFAULT_SHININESS, metavar="N",
+                   help="Blinn-Phong exponent (default: %(default)g)")
+    p.add_argument("--compare", action="store_true",
+                   help="two panels side by side: the shape lit without the normal map (left) "
+                        "and with it (right)")
+    p.add_argument("--frames", type=frame_count, metavar="N",
+                   help="an animation of N frames with the light circling the object")
+    p.add_argument("--fps", type=finite_float, default=12.0, metavar="F",
+                   help="frames per second of a GIF animation (default: %(default)g)")
+    p.add_argument("--png-frames", action="store_true",
+                   help="write --frames as numbered images OUTPUT_000.png, ... instead of a GIF")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--device", metavar="SPEC",
+                   help="OpenCL device: gpu, cpu, P:D indices or part of a name from "
+                        "'heightnorm devices'")
+
+
+def _add_normal_preview_options(p: argparse.ArgumentParser) -> None:
+    from .preview import SHAPES
+    g = p.add_argument_group("preview (one INPUT)")
+    g.add_argument("--preview", metavar="IMAGE",
+                   help="also render the new map on a lit shape to IMAGE (see 'heightnorm "
+                        "preview'), in the map's convention")
+    g.add_argument("--preview-shape", choices=SHAPES, default="sphere",
+                   help="shape of --preview (default: %(default)s)")
+    g.add_argument("--preview-size", type=image_size, default=(512, 512), metavar="WxH",
+                   help="size of --preview (default: 512x512)")
+    g.add_argument("--preview-light", type=light_direction, metavar="X,Y,Z",
+                   help="light of --preview, toward the light in camera space")
+    g.add_argument("--preview-albedo", metavar="IMAGE",
+                   help="colour texture for --preview ('input' for the INPUT image itself)")
+
+
 def _add_normal_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("height")
     g.add_argument("--source", choices=SOURCES, default="luminance",
@@ -219,6 +331,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true",
                    help="print nothing but errors (no paths, progress bar or summary)")
     _add_normal_options(p)
+    _add_normal_preview_options(p)
+
+    _add_preview_parser(sub)
 
     sub.add_parser("devices", help="list OpenCL devices",
                    description="List the OpenCL devices; '*' marks the one used by default.")
@@ -298,6 +413,15 @@ def _cmd_normal(args, parser) -> int:
                    invert=args.invert_height, strength=args.strength, filter=args.filter,
                    edge=args.edge, convention=args.convention, invert_x=args.invert_x,
                    invert_y=args.invert_y, device=args.device, **detail_options(args))
+    preview = _normal_preview_hook(args, parser)
+    if preview is not None and pairs:
+        try:
+            preview.check(*pairs[0])
+        except USER_ERRORS as exc:
+            if args.debug:
+                raise
+            _error(str(exc))
+            return EXIT_FAILED
     try:
         result = convert_batch(pairs, jobs=args.jobs, skip_existing=args.skip_existing,
                                on_done=report, errors=() if args.debug else USER_ERRORS,
@@ -306,6 +430,18 @@ def _cmd_normal(args, parser) -> int:
         if bar is not None:
             bar.close()
     failed += len(result.failed)
+    if preview is not None and result.converted:
+        from .io import read_image
+        name, output = result.converted[0]
+        try:
+            preview.write(name, read_image(output))
+        except USER_ERRORS as exc:
+            if args.debug:
+                raise
+            _error(str(exc))
+            return EXIT_FAILED
+        if not args.quiet:
+            print(preview.path)
     if len(args.inputs) > 1 or len(inputs) > 1 or problems:
         if not args.quiet:
             print(f"heightnorm: converted {len(result.converted)}, skipped "
@@ -318,6 +454,122 @@ def _note(message: str, bar=None) -> None:
         bar.write(f"heightnorm: {message}", file=sys.stderr)
     else:
         print(f"heightnorm: {message}", file=sys.stderr)
+
+
+class _NormalPreview:
+    """``heightnorm normal --preview``: render the map just made (see _cmd_preview)."""
+
+    def __init__(self, args):
+        self.args = args
+        self.path = Path(args.preview)
+
+    def check(self, input_name, output) -> None:
+        """Refuse a preview output that would fail, before the conversion writes anything."""
+        from .files import check_output_path
+        if Path(output).resolve() == self.path.resolve():
+            raise ValueError(f"{self.path}: --preview is the normal-map output")
+        albedo = self.args.preview_albedo
+        if albedo not in (None, "input") and not Path(albedo).is_file():
+            raise FileNotFoundError(f"{albedo}: no such file (--preview-albedo)")
+        for other in (input_name, albedo):
+            if other not in (None, "input"):
+                check_output_path(other, self.path, overwrite=self.args.overwrite)
+
+    def write(self, input_name, packed) -> None:
+        from .io import read_image, write_image
+        from .preview import DEFAULT_LIGHT, render_preview
+        a = self.args
+        albedo = None
+        if a.preview_albedo is not None:
+            albedo = read_image(input_name if a.preview_albedo == "input" else a.preview_albedo)
+        image = render_preview(
+            packed[..., :3], albedo=albedo, shape=a.preview_shape, size=a.preview_size,
+            light=a.preview_light or DEFAULT_LIGHT, convention=a.convention,
+            float_encoding="packed", albedo_srgb=albedo is None or albedo.dtype.kind == "u",
+            device=a.device)
+        write_image(self.path, image, srgb=True, overwrite=a.overwrite)
+
+
+def _normal_preview_hook(args, parser):
+    if getattr(args, "preview", None) is None:
+        return None
+    if len(args.inputs) > 1:
+        parser.error("--preview takes one INPUT")
+    return _NormalPreview(args)
+
+
+def _frame_paths(output: Path, frames: int, png_frames: bool) -> list[Path]:
+    """Numbered frame files from a printf pattern (frames_%03d.png) or OUTPUT_000.png."""
+    text = str(output)
+    if "%" in text:
+        try:
+            names = [text % k for k in range(frames)]
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"{output}: not a valid frame pattern (use one %d field, such as "
+                             f"frames_%03d.png)") from None
+        if len(set(names)) != frames:
+            raise ValueError(f"{output}: the pattern gives the same name to several frames")
+        return [Path(n) for n in names]
+    if png_frames:
+        return [output.with_name(f"{output.stem}_{k:03d}{output.suffix}") for k in range(frames)]
+    raise ValueError(f"{output}: --frames writes a .gif animation, or numbered images from a "
+                     f"pattern such as frames_%03d.png or with --png-frames")
+
+
+def _cmd_preview(args) -> int:
+    import numpy as np
+
+    from .files import check_output_path, default_output_path
+    from .io import read_image, write_animation, write_image
+    from .preview import PreviewSettings, render_preview_frames
+    options = dict(shape=args.shape, light=args.light, yaw=args.yaw, pitch=args.pitch,
+                   roll=args.roll, size=tuple(args.size), convention=args.convention,
+                   strength=args.strength, ambient=args.ambient, specular=args.specular,
+                   shininess=args.shininess)
+    PreviewSettings(**options)  # option errors before any file is read
+    source = Path(args.normal_map)
+    if args.output is not None:
+        output = Path(args.output)
+    else:
+        gif = args.frames is not None and not args.png_frames
+        output = default_output_path(source, suffix="_preview",
+                                     extension=".gif" if gif else ".png")
+    animated_gif = args.frames is not None and output.suffix.lower() == ".gif" \
+        and "%" not in str(output) and not args.png_frames
+    if animated_gif:
+        targets = [output]
+    elif args.frames is not None:
+        targets = _frame_paths(output, args.frames, args.png_frames)
+    else:
+        if args.png_frames:
+            raise ValueError("--png-frames: needs --frames N")
+        targets = [output]
+    if args.fps < 0.1 or args.fps > 100:
+        raise ValueError(f"--fps: must be in [0.1, 100], not {args.fps:g}")
+    for target in targets:
+        for other in (source, args.albedo):
+            if other is not None:
+                check_output_path(other, target, overwrite=args.overwrite)
+    normal_map = read_image(source)
+    if normal_map.shape[2] == 1:
+        raise ValueError(f"{source}: a normal map needs 2 to 4 channels, this image has 1")
+    albedo = read_image(args.albedo) if args.albedo is not None else None
+    for name, image in ((source, normal_map), (args.albedo, albedo)):
+        if image is not None and image.dtype.kind == "f" and not np.isfinite(image).all():
+            raise ValueError(f"{name}: contains NaN or infinite values")
+    images = render_preview_frames(
+        normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
+        albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
+        device=args.device, **options)
+    if animated_gif:
+        write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
+    else:
+        for target, image in zip(targets, images):
+            write_image(target, image, srgb=True, overwrite=args.overwrite)
+    if not args.quiet:
+        for target in targets:
+            print(target)
+    return 0
 
 
 def _on_sigterm(signum, frame):
@@ -358,10 +610,30 @@ class _NativeStderrSilenced:
             os.close(real)
 
 
+_VECTOR_OPTIONS = ("--light", "--preview-light")
+
+
+def _attach_negative_vectors(argv: list[str]) -> list[str]:
+    """``--light -1,0,1`` as ``--light=-1,0,1``: argparse takes a value starting with '-' for an
+    option unless it is a single number."""
+    out = []
+    k = 0
+    while k < len(argv):
+        token = argv[k]
+        value = argv[k + 1] if k + 1 < len(argv) else ""
+        if token in _VECTOR_OPTIONS and value[:1] == "-" and value[1:2] in "0123456789.":
+            out.append(f"{token}={value}")
+            k += 2
+        else:
+            out.append(token)
+            k += 1
+    return out
+
+
 def main(argv=None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_attach_negative_vectors(sys.argv[1:] if argv is None else argv))
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
@@ -380,6 +652,8 @@ def _run(args, parser) -> int:
     try:
         if args.command == "devices":
             return _cmd_devices(args)
+        if args.command == "preview":
+            return _cmd_preview(args)
         return _cmd_normal(args, parser)
     except KeyboardInterrupt:
         _error("interrupted")

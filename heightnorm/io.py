@@ -222,6 +222,37 @@ def _choose_bits(path: str, dtype: np.dtype, bits) -> int:
     return bits
 
 
+def _temporary_target(path: str, overwrite: bool) -> str:
+    """Check that ``path`` may be written and make a temporary file beside it (same extension,
+    so OpenImageIO picks the same format); :func:`_move_into_place` finishes the write."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"{path}: output folder {folder} does not exist")
+    if os.path.isdir(path):
+        raise IsADirectoryError(f"{path}: is a folder")
+    if os.path.exists(path) and not overwrite:
+        raise FileExistsError(f"{path}: already exists (pass overwrite=True / --overwrite)")
+    ext = Path(path).suffix.lower()
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{Path(path).stem}.", suffix=f".tmp{ext}", dir=folder)
+    except OSError as exc:
+        raise PermissionError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
+    os.close(fd)
+    return tmp
+
+
+def _move_into_place(tmp: str, path: str, overwrite: bool) -> None:
+    os.chmod(tmp, 0o666 & ~_UMASK)
+    if not overwrite and os.path.exists(path):
+        raise FileExistsError(f"{path}: appeared while writing; not replaced")
+    os.replace(tmp, path)
+
+
+def _remove(tmp: str) -> None:
+    if os.path.exists(tmp):
+        os.unlink(tmp)
+
+
 class ImageWriter:
     """An image file being written, atomically: rows go to a temporary file in the same folder,
     renamed over ``path`` by :meth:`commit` (or on leaving the ``with`` block without error).
@@ -253,13 +284,6 @@ class ImageWriter:
         self.bits = _choose_bits(path, dtype, bits)
         if not isinstance(png_compression, int) or not 0 <= png_compression <= 9:
             raise ValueError(f"png_compression must be an integer 0-9, not {png_compression!r}")
-        folder = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(folder):
-            raise FileNotFoundError(f"{path}: output folder {folder} does not exist")
-        if os.path.isdir(path):
-            raise IsADirectoryError(f"{path}: is a folder")
-        if os.path.exists(path) and not overwrite:
-            raise FileExistsError(f"{path}: already exists (pass overwrite=True / --overwrite)")
         self._overwrite = overwrite
         self.height, self.width, self.channels = height, width, channels
         ext = Path(path).suffix.lower()
@@ -274,12 +298,7 @@ class ImageWriter:
         self._half = fmt == "half"
         self._next_row = 0
         self._output = None
-        try:
-            fd, self._tmp = tempfile.mkstemp(prefix=f".{Path(path).stem}.", suffix=f".tmp{ext}",
-                                             dir=folder)
-        except OSError as exc:
-            raise PermissionError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
-        os.close(fd)
+        self._tmp = _temporary_target(path, overwrite)
         try:
             out = oiio.ImageOutput.create(self._tmp)
             if out is None:
@@ -315,10 +334,7 @@ class ImageWriter:
         try:
             if not out.close():
                 raise OSError(f"{self.path}: write failed ({_oiio_message(out.geterror())})")
-            os.chmod(self._tmp, 0o666 & ~_UMASK)
-            if not self._overwrite and os.path.exists(self.path):
-                raise FileExistsError(f"{self.path}: appeared while writing; not replaced")
-            os.replace(self._tmp, self.path)
+            _move_into_place(self._tmp, self.path, self._overwrite)
         except BaseException:
             self.abort()
             raise
@@ -328,8 +344,7 @@ class ImageWriter:
         if self._output is not None:
             self._output.close()
             self._output = None
-        if os.path.exists(self._tmp):
-            os.unlink(self._tmp)
+        _remove(self._tmp)
 
     def __enter__(self):
         return self
@@ -438,24 +453,13 @@ def write_animation(path, frames, *, fps: float = 12.0, loop: int = 0,
         raise ValueError(f"fps must be a number in [0.1, 100], not {fps!r}")
     if isinstance(loop, bool) or not isinstance(loop, int) or not 0 <= loop <= 65535:
         raise ValueError(f"loop must be an integer in [0, 65535], not {loop!r}")
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise FileNotFoundError(f"{path}: output folder {folder} does not exist")
-    if os.path.isdir(path):
-        raise IsADirectoryError(f"{path}: is a folder")
-    if os.path.exists(path) and not overwrite:
-        raise FileExistsError(f"{path}: already exists (pass overwrite=True / --overwrite)")
     height, width = first.shape[:2]
     spec = oiio.ImageSpec(width, height, 3, "uint8")
     spec.attribute("oiio:ColorSpace", "sRGB")
     spec.attribute("FramesPerSecond", oiio.TypeDesc("rational"), (int(round(fps * 1000)), 1000))
     spec.attribute("oiio:LoopCount", loop)
     spec.attribute("gif:LoopCount", loop)  # the older name, for older readers
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{Path(path).stem}.", suffix=".tmp.gif", dir=folder)
-    except OSError as exc:
-        raise PermissionError(f"{path}: cannot write in {folder} ({exc.strerror})") from None
-    os.close(fd)
+    tmp = _temporary_target(path, overwrite)
     try:
         out = oiio.ImageOutput.create(tmp)
         if out is None:
@@ -471,9 +475,7 @@ def write_animation(path, frames, *, fps: float = 12.0, loop: int = 0,
                     raise OSError(f"{path}: write failed ({_oiio_message(out.geterror())})")
         finally:
             out.close()
-        os.chmod(tmp, 0o666 & ~_UMASK)
-        os.replace(tmp, path)
+        _move_into_place(tmp, path, overwrite)
     except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        _remove(tmp)
         raise

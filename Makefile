@@ -13,7 +13,8 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	@mkdir -p out
-	$(BIN)/heightnorm normal examples/gravel.png -o out/gravel_normal.png --overwrite
+	$(BIN)/heightnorm normal examples/gravel.png -o out/gravel_normal.png --overwrite \
+	    --preview out/gravel_preview.png --preview-albedo input
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
@@ -21,6 +22,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[test,bench]"
 	$(BIN)/python benchmarks/bench_normals.py
+	$(BIN)/python benchmarks/bench_preview.py
+	$(BIN)/python benchmarks/bench_detail.py
 
 clean:
 	rm -rf $(VENV) out build *.egg-info .pytest_cache

@@ -317,7 +317,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="appended to each input's stem to name its output; files already ending "
                         "in it are left out of folders and globs (default: %(default)s)")
     g.add_argument("--format", choices=sorted({e.lstrip(".") for e in WRITE_BITS} - {"gif"}),
-                   help="output format for named outputs (default: png, exr for --bits 32)")
+                   help="format (extension) of outputs named after their inputs (default: png, "
+                        "exr for --bits 32)")
     g.add_argument("-j", "--jobs", type=positive_int, default=os.cpu_count() or 1, metavar="N",
                    help="files converted at once, overlapping reading, computing and writing "
                         "(default: the number of cores, %(default)s)")

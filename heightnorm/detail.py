@@ -38,7 +38,7 @@ from functools import lru_cache
 import numpy as np
 import pyopencl as cl
 
-from .height import check_choice
+from .options import EDGES, check_choice
 from .runtime import Runtime, get_runtime
 
 __all__ = ["DEQUANTIZE_RADIUS", "DEQUANTIZE_SCHEDULE", "DETAIL_SIGMAS", "MAX_SIGMA",
@@ -59,7 +59,6 @@ DEQUANTIZE_RADIUS = sum(2 * dil * count for dil, count in DEQUANTIZE_SCHEDULE)
 #: Assumed quantisation step of float heights (8-bit sources are the usual staircases).
 FLOAT_LEVEL = 1.0 / 255.0
 
-_EDGES = {"wrap": 0, "clamp": 1, "mirror": 2}  # kernels/common.h EDGE_*, as normals.EDGES
 
 
 def _real(name: str, value) -> float:
@@ -226,7 +225,7 @@ def _enqueue_split(rt: Runtime, name: str, args, edge: str, shape, rx: int, ry: 
         events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (items, h), (GROUP, 1),
                                                  global_work_offset=(0, y), wait_for=wait_for))
     kernel = rt.kernel("filters", name + "_border")
-    kernel.set_args(*args, np.int32(_EDGES[edge]))
+    kernel.set_args(*args, np.int32(EDGES[edge]))
     for x, y, w, h in borders:
         events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (w, h), None,
                                                  global_work_offset=(x, y), wait_for=wait_for))
@@ -367,7 +366,7 @@ def filter_height(height, *, blur: float = 0.0, detail=None, flatten: float | No
     (1.0, 0.1592)
     """
     settings = DetailSettings(blur, detail, flatten, dequantize)
-    check_choice("edge", edge, tuple(_EDGES))
+    check_choice("edge", edge, tuple(EDGES))
     height = _prepare(height)
     rt = get_runtime(device)
     out = np.empty(height.shape, np.float32)

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .height import check_choice, height_from_image, height_weights, prepare_image
+from .height import height_from_image, height_weights, prepare_image
+from .options import check_choice
 from .io import PNG_COMPRESSION, ImageReader, ImageWriter, image_extension_ok
 from .detail import DetailSettings
 from .normals import DEFAULT_STRENGTH, NormalSettings, check_bits, normal_map

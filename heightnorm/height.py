@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
+from .options import check_choice
 from .runtime import Runtime, get_runtime
 
 __all__ = ["SOURCES", "height_from_image"]
@@ -17,13 +18,6 @@ SOURCES = ("luminance", "average", "max", "min", "red", "green", "blue", "alpha"
 _LUMINANCE = (0.2126, 0.7152, 0.0722)  # Rec. 709 / sRGB primaries
 _TYPE_NAMES = {np.dtype(np.uint8): ("u8", 1.0 / 255.0), np.dtype(np.uint16): ("u16", 1.0 / 65535.0),
                np.dtype(np.float16): ("f16", 1.0), np.dtype(np.float32): ("f32", 1.0)}
-
-
-def check_choice(name: str, value, choices) -> str:
-    """Return ``value`` if it is one of ``choices``, else raise a ValueError naming ``name``."""
-    if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, not {value!r}")
-    return value
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,8 @@ import pyopencl as cl
 
 from .daskarray import is_dask_array, lazy_normals
 from .detail import FLOAT_LEVEL, DetailSettings, enqueue_detail
-from .height import (SOURCES, ImageData, check_choice, enqueue_height, height_weights,
-                     prepare_image)
+from .height import SOURCES, ImageData, enqueue_height, height_weights, prepare_image
+from .options import EDGES, check_choice
 from .runtime import Runtime, get_runtime
 
 __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_normal",
@@ -25,8 +25,6 @@ __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_nor
 
 #: Filter name -> radius in pixels.
 FILTERS = {"central": 1, "sobel3": 1, "scharr3": 1, "prewitt3": 1, "sobel5": 2, "prewitt5": 2}
-#: Edge name -> the kernels' EDGE_* value (kernels/common.h).
-EDGES = {"wrap": 0, "clamp": 1, "mirror": 2}
 CONVENTIONS = ("opengl", "directx")
 #: Default gain on the slope. An 8-bit photo texture's neighbouring pixels differ by a few levels,
 #: slopes of ~0.01-0.03 per pixel; 8 tilts those by ~5-15 degrees, the look of the GIMP plugin's

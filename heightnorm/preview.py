@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from .height import check_choice
+from .options import check_choice
 from .mesh import Mesh, cube_mesh, quad_mesh, sphere_mesh
 from .normals import CONVENTIONS, DEFAULT_STRENGTH, check_bits, launch_normal_map
 from .runtime import Runtime, get_runtime

@@ -22,6 +22,9 @@ __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_nor
 
 #: Filter name -> radius in pixels.
 FILTERS = {"central": 1, "sobel3": 1, "scharr3": 1, "prewitt3": 1, "sobel5": 2, "prewitt5": 2}
+#: Filters whose normaliser is a power of two, which the vector kernels fold into kx, ky for
+#: packed outputs (FOLD_* in kernels/normals_vec.cl).
+_FOLDED_NORMS = {"central": 0.5, "sobel3": 1 / 8, "scharr3": 1 / 32, "sobel5": 1 / 128}
 #: Edge name -> the kernels' EDGE_* value (kernels/common.h).
 EDGES = {"wrap": 0, "clamp": 1, "mirror": 2}
 CONVENTIONS = ("opengl", "directx")
@@ -31,6 +34,13 @@ CONVENTIONS = ("opengl", "directx")
 DEFAULT_STRENGTH = 8.0
 
 _BITS = {8: ("u8", np.uint8), 16: ("u16", np.uint16), 32: ("f32", np.float32)}
+
+#: Which kernels run: "auto" uses the 16-pixels-per-work-item kernels of normals_vec.cl on CPU
+#: devices (several times faster on PoCL) and the per-pixel kernels of normals.cl on others;
+#: "vector" and "pixel" force one layout (the tests run both). Results are identical.
+KERNEL_LAYOUT = "auto"
+#: Work-items per work-group along x for the vector kernels (16 pixels each).
+_VECTOR_GROUP = 64
 
 
 @dataclass(frozen=True)
@@ -76,9 +86,61 @@ def _border_rects(width: int, height: int, r: int) -> list[tuple[int, int, int, 
             (0, r, r, height - 2 * r), (width - r, r, r, height - 2 * r)]
 
 
+def _vector_gains(settings: NormalSettings, output: str) -> tuple[float, float] | None:
+    """kx, ky as the vector kernels take them, or None where they cannot give the same bits."""
+    kx, ky = (np.float32(g) for g in settings.gains)
+    norm = _FOLDED_NORMS.get(settings.filter)
+    if norm is None or output == "normals":
+        return kx, ky
+    tiny = np.finfo(np.float32).tiny
+    folded = []
+    for k in (kx, ky):
+        f = k * np.float32(norm)  # exact unless it underflows
+        if k != 0 and (abs(f) < tiny or f / np.float32(norm) != k):
+            return None
+        folded.append(f)
+    return tuple(folded)
+
+
+def _vector_layout(rt: Runtime, settings: NormalSettings, output: str) -> bool:
+    if KERNEL_LAYOUT == "pixel" or (KERNEL_LAYOUT == "auto" and not rt.cpu):
+        return False
+    # Byte packing assumes little-endian words; absurdly small strengths cannot be folded.
+    return rt.little_endian and _vector_gains(settings, output) is not None
+
+
+def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tuple,
+                    out: "cl.Buffer", shape: tuple[int, int], settings: NormalSettings,
+                    output: str, wait_for=None) -> list["cl.Event"]:
+    """Launch normals_vec.cl's kernels for ``source`` ("f32" heights, or a "u8"/"u16" grey
+    image with ``source_args`` = (scale, invert)) over ``shape`` (H, W)."""
+    height, width = shape
+    r = settings.radius
+    kx, ky = _vector_gains(settings, output)
+    defines = (f"HN_FILTER={settings.filter}", f"HN_OUTPUT={output}")
+    if source != "f32":
+        defines += (f"HN_SOURCE_{source}",)
+    base = f"normals_{settings.filter}_{output}_{source}"
+    args = (src, out, np.int32(width), np.int32(height), kx, ky,
+            np.int32(EDGES[settings.edge])) + tuple(source_args)
+    if width < 16:  # narrower than one vector: one pixel per work-item
+        kernel = rt.kernel("normals_vec", base + "_edge", defines)
+        kernel.set_args(*args)
+        return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (width, height), None,
+                                           wait_for=wait_for)]
+    kernel = rt.kernel("normals_vec", base + "_x16", defines)
+    kernel.set_args(*args)
+    chunks = -(-width // 16)
+    group = min(chunks, _VECTOR_GROUP)
+    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // group) * group, height),
+                                       (group, 1), wait_for=wait_for)]
+
+
 def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: tuple[int, int],
                     settings: NormalSettings, output: str, wait_for=None) -> list["cl.Event"]:
     """Launch the normals kernels over ``shape`` (H, W); ``output`` is normals/u8/u16/f32."""
+    if _vector_layout(rt, settings, output):
+        return _enqueue_vector(rt, "f32", heights, (), out, shape, settings, output, wait_for)
     height, width = shape
     r = settings.radius
     kx, ky = settings.gains
@@ -176,8 +238,21 @@ def check_bits(bits) -> tuple[str, np.dtype]:
 def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.Buffer", *,
                        output: str, source: str, srgb: bool, invert: bool,
                        settings: NormalSettings) -> list["cl.Event"]:
-    """Image in ``src`` -> packed normals in ``out``: height and normals kernels, on the device."""
-    heights = rt.scratch_buffer(data.shape[0] * data.shape[1] * 4)
+    """Image in ``src`` -> packed normals in ``out``: height and normals kernels, on the device.
+
+    With the vector kernels, a grey image without sRGB decoding skips the height pass: uint8
+    and uint16 images go through fused kernels that compute each height where it is read (the
+    same float operations as kernels/height.cl), float32 heights are read as they are.
+    """
+    if _vector_layout(rt, settings, output) and data.channels == 1 and not srgb:
+        if data.type_name in ("u8", "u16"):
+            return _enqueue_vector(rt, data.type_name, src,
+                                   (np.float32(data.scale), np.int32(bool(invert))), out,
+                                   data.shape, settings, output)
+        if data.type_name == "f32" and not invert and output != "normals":
+            # height.cl would turn -0.0 into +0.0, which changes no packed value.
+            return _enqueue_vector(rt, "f32", src, (), out, data.shape, settings, output)
+    heights = rt.reusable_buffer("heights", data.shape[0] * data.shape[1] * 4)
     event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert)
     return enqueue_normals(rt, heights, out, data.shape, settings, output, wait_for=[event])
 

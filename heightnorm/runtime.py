@@ -221,7 +221,10 @@ class Runtime:
         self.context = cl.Context([device])
         #: True where device memory is host memory (PoCL CPU): buffers wrap numpy arrays.
         self.zero_copy = bool(device.host_unified_memory)
-        self._programs: dict[str, cl.Program] = {}
+        #: True for CPU devices (kernel layouts differ between CPUs and GPUs).
+        self.cpu = bool(device.type & cl.device_type.CPU)
+        self.little_endian = bool(device.endian_little)
+        self._programs: dict[tuple, cl.Program] = {}
         self._lock = threading.Lock()
         self._local = threading.local()
 
@@ -237,31 +240,38 @@ class Runtime:
                 self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
         return q
 
-    def program(self, name: str) -> "cl.Program":
-        """The built program ``kernels/<name>.cl``, built once per context."""
+    def program(self, name: str, defines: tuple[str, ...] = ()) -> "cl.Program":
+        """The built program ``kernels/<name>.cl``, built once per context and ``defines``.
+
+        ``defines`` are preprocessor definitions (``"NAME"`` or ``"NAME=VALUE"``) that choose
+        which kernels a program instantiates (a source type, a filter), never runtime values.
+        """
+        key = (name, tuple(defines))
         with self._lock:
-            prog = self._programs.get(name)
+            prog = self._programs.get(key)
             if prog is None:
                 source = _kernel_source(name)
+                options = [f"-D{d}" for d in defines]
                 try:
-                    prog = cl.Program(self.context, source).build()
+                    prog = cl.Program(self.context, source).build(options=options)
                 except cl.Error as exc:
                     log = getattr(exc, "what", None)
+                    what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")
                     raise KernelBuildError(
-                        f"OpenCL build of kernels/{name}.cl failed on "
+                        f"OpenCL build of {what} failed on "
                         f"{self.device.name.strip()}:\n{exc}", build_log=str(log or exc)) from None
-                self._programs[name] = prog
+                self._programs[key] = prog
             return prog
 
-    def kernel(self, program: str, name: str) -> "cl.Kernel":
+    def kernel(self, program: str, name: str, defines: tuple[str, ...] = ()) -> "cl.Kernel":
         """This thread's :class:`pyopencl.Kernel` ``name`` from ``program`` (not shared)."""
         cache = getattr(self._local, "kernels", None)
         if cache is None:
             cache = self._local.kernels = {}
-        key = (program, name)
+        key = (program, tuple(defines), name)
         kern = cache.get(key)
         if kern is None:
-            kern = cache[key] = cl.Kernel(self.program(program), name)
+            kern = cache[key] = cl.Kernel(self.program(program, defines), name)
         return kern
 
     # -- host buffers -----------------------------------------------------------------------
@@ -276,6 +286,22 @@ class Runtime:
     def scratch_buffer(self, nbytes: int) -> "cl.Buffer":
         """A device-only buffer of ``nbytes`` for intermediate results."""
         return cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=max(int(nbytes), 1))
+
+    def reusable_buffer(self, tag: str, nbytes: int) -> "cl.Buffer":
+        """A device-only buffer of at least ``nbytes``, kept for this thread and ``tag``.
+
+        For intermediate results: later calls on this thread get the same buffer back (grown
+        when too small), which saves allocating and first touching fresh memory every call.
+        Safe because each thread's queue runs its commands in order; the contents are not kept.
+        """
+        cache = getattr(self._local, "buffers", None)
+        if cache is None:
+            cache = self._local.buffers = {}
+        nbytes = max(int(nbytes), 1)
+        buf = cache.get(tag)
+        if buf is None or buf.size < nbytes:
+            buf = cache[tag] = cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=nbytes)
+        return buf
 
     def output_buffer(self, array: np.ndarray) -> "cl.Buffer":
         """A write buffer for ``array``; read it back with :meth:`read_into`."""

@@ -1,0 +1,416 @@
+/* Tangent-space normals for CPU devices: the kernels of normals.cl rewritten with explicit
+ * 16-wide vectors, and fused with the height extraction of grey integer images.
+ *
+ * Every kernel here computes, per pixel, exactly the operations of normals.cl (and of
+ * height.cl for the fused sources) in the same order, so the results are the same bits; they
+ * differ only in how work is laid out:
+ *
+ * `*_x16` kernels: one work-item computes 16 consecutive pixels of one row with float16
+ *   arithmetic (global size: ceil((width - 2 * radius) / 16) x height). Columns
+ *   [radius, width - radius) only, so every horizontal tap is inside the image and loads are
+ *   contiguous; rows beyond the border are mapped through edge_index() per work-item. The last
+ *   chunk of a row is shifted left to end at width - radius and stores only its new pixels.
+ *   Needs width >= 16 + 2 * radius.
+ * `*_edge` kernels: one pixel per work-item with every index mapped through edge_index(), for
+ *   the columns the x16 kernels leave out (and for images too narrow for them).
+ *
+ * Why: PoCL's loop vectorizer turns per-pixel kernels into vector code only when nothing in them
+ * is a call it cannot inline, and sqrt(), vloadn() and vstoren() are such calls. Explicit
+ * float16 code makes one call per 16 pixels instead, loads and stores go through packed
+ * structs (plain unaligned vector accesses) and the RGB bytes are packed with two shifts, two
+ * permutes and two stores. On PoCL this runs several times faster than normals.cl; GPUs get the
+ * per-pixel kernels of normals.cl.
+ *
+ * Sources (`SRC` in the names): `f32` float heights; `u8`, `u16` a one-channel image whose
+ * height is value * scale, or 1 - value * scale when `invert` is non-zero (height.cl's result for
+ * grey images without sRGB decoding). Outputs as in normals.cl: `normals`, `u8`, `u16`, `f32`.
+ */
+#include "common.h"
+
+/* ---- unaligned vector access (alignment 1) --------------------------------------------- */
+
+typedef struct __attribute__((packed)) { float16 v; } hn_float16_p;
+typedef struct __attribute__((packed)) { uchar16 v; } hn_uchar16_p;
+typedef struct __attribute__((packed)) { ushort16 v; } hn_ushort16_p;
+typedef struct __attribute__((packed)) { uint8 v; } hn_uint8_p;
+typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
+
+#define LD_PACKED(TYPE, p) (((__global const TYPE *)(p))->v)
+#define ST_PACKED(TYPE, p, value) (((__global TYPE *)(p))->v = (value))
+
+#define LANES(F, v) F((v).s0), F((v).s1), F((v).s2), F((v).s3), F((v).s4), F((v).s5), F((v).s6), \
+    F((v).s7), F((v).s8), F((v).s9), F((v).sa), F((v).sb), F((v).sc), F((v).sd), F((v).se),     \
+    F((v).sf)
+#define TO_FLOAT(x) ((float)(x))
+#define TO_UINT(x) ((uint)(x))
+
+/* ---- height sources -------------------------------------------------------------------- */
+
+/* 16 heights starting at p. For image sources, the same float operations as height.cl for one
+ * channel with weights (1, 0, 0, 0): value * scale, plus zeros that change nothing, then the
+ * inversion. */
+#define HLOAD16_f32(p) LD_PACKED(hn_float16_p, p)
+#define HLOAD16_u8(p) hn_height16((float16)(LANES(TO_FLOAT, LD_PACKED(hn_uchar16_p, p))), scale, invert)
+#define HLOAD16_u16(p) hn_height16((float16)(LANES(TO_FLOAT, LD_PACKED(hn_ushort16_p, p))), scale, invert)
+
+/* One height at p (edge kernels). */
+#define HLOAD1_f32(p) (*(p))
+#define HLOAD1_u8(p) hn_height1((float)*(p), scale, invert)
+#define HLOAD1_u16(p) hn_height1((float)*(p), scale, invert)
+
+inline float16 hn_height16(float16 value, float scale, int invert)
+{
+    float16 h = value * scale;
+    return invert ? 1.0f - h : h;
+}
+
+inline float hn_height1(float value, float scale, int invert)
+{
+    float h = value * scale;
+    return invert ? 1.0f - h : h;
+}
+
+/* Extra kernel arguments of each source. */
+#define SRCARGS_f32
+#define SRCARGS_u8 , float scale, int invert
+#define SRCARGS_u16 , float scale, int invert
+#define SRCTYPE_f32 float
+#define SRCTYPE_u8 uchar
+#define SRCTYPE_u16 ushort
+
+/* ---- gradients of 16 pixels: the formulas of normals.cl, tap by tap ---------------------- */
+
+/* GRADV_<filter>(LD) sets gx, gy (declared by the caller) to the filter's sums before the
+ * normaliser NORM_<filter>; LD(r, dx) is the 16 heights of tap row r shifted by dx columns. */
+#define GRADV_3x3(LD, a, b)                                                                     \
+    {                                                                                           \
+        float16 l0 = LD(0, -1), m0 = LD(0, 0), r0 = LD(0, 1), l1 = LD(1, -1), r1 = LD(1, 1);    \
+        float16 l2 = LD(2, -1), m2 = LD(2, 0), r2 = LD(2, 1);                                   \
+        gx = a * (r0 - l0) + b * (r1 - l1) + a * (r2 - l2);                                     \
+        gy = a * (l2 - l0) + b * (m2 - m0) + a * (r2 - r0);                                     \
+    }
+#define GRADV_central(LD)                                                                       \
+    {                                                                                           \
+        gx = LD(1, 1) - LD(1, -1);                                                              \
+        gy = LD(2, 0) - LD(0, 0);                                                               \
+    }
+#define GRADV_sobel3(LD) GRADV_3x3(LD, 1.0f, 2.0f)
+#define GRADV_scharr3(LD) GRADV_3x3(LD, 3.0f, 10.0f)
+#define GRADV_prewitt3(LD) GRADV_3x3(LD, 1.0f, 1.0f)
+
+/* 5x5: smoothing (s0, s1, s2, s1, s0) across, derivative (-d2, -d1, 0, d1, d2) along. */
+#define D5XV(LD, r) (d1 * (LD(r, 1) - LD(r, -1)) + d2 * (LD(r, 2) - LD(r, -2)))
+#define D5YV(LD, c) (d1 * (LD(3, c) - LD(1, c)) + d2 * (LD(4, c) - LD(0, c)))
+#define GRADV_5x5(LD, S0, S1, S2, D1, D2)                                                       \
+    {                                                                                           \
+        const float s0 = S0, s1 = S1, s2 = S2, d1 = D1, d2 = D2;                                \
+        gx = s0 * (D5XV(LD, 0) + D5XV(LD, 4)) + s1 * (D5XV(LD, 1) + D5XV(LD, 3))                \
+             + s2 * D5XV(LD, 2);                                                                \
+        gy = s0 * (D5YV(LD, -2) + D5YV(LD, 2)) + s1 * (D5YV(LD, -1) + D5YV(LD, 1))              \
+             + s2 * D5YV(LD, 0);                                                                \
+    }
+#define GRADV_sobel5(LD) GRADV_5x5(LD, 1.0f, 4.0f, 6.0f, 2.0f, 1.0f)
+#define GRADV_prewitt5(LD) GRADV_5x5(LD, 1.0f, 1.0f, 1.0f, 1.0f, 2.0f)
+
+#define NORM_central 0.5f
+#define NORM_sobel3 (1.0f / 8.0f)
+#define NORM_scharr3 (1.0f / 32.0f)
+#define NORM_prewitt3 (1.0f / 6.0f)
+#define NORM_sobel5 (1.0f / 128.0f)
+#define NORM_prewitt5 (1.0f / 50.0f)
+
+/* Loaders: straight from the tap rows p0.. when every column x - rad .. x + 15 + rad is in the
+ * image; for the first and last chunks of a row, the 16 columns x .. x + 15 (always inside)
+ * with the columns beyond them (mapped by the edge rule once per work-item: cl1 = x - 1,
+ * cl2 = x - 2, cr1 = x + 16, cr2 = x + 17) shifted in. */
+#define LD_DIRECT(r, dx) HLOAD16(p##r + x + (dx))
+#define LD_EDGE(r, dx)                                                                          \
+    hn_window(HLOAD16(p##r + x), HLOAD1(p##r + cl2), HLOAD1(p##r + cl1), HLOAD1(p##r + cr1),    \
+              HLOAD1(p##r + cr2), dx)
+
+/* Columns dx .. dx + 15 of the window l2 l1 | c.s0 .. c.sf | r1 r2 (dx a constant). */
+inline float16 hn_window(float16 c, float l2, float l1, float r1, float r2, int dx)
+{
+    return dx == 0 ? c
+         : dx == -1 ? (float16)(l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9,
+                                c.sa, c.sb, c.sc, c.sd, c.se)
+         : dx == 1 ? (float16)(c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb,
+                               c.sc, c.sd, c.se, c.sf, r1)
+         : dx == -2 ? (float16)(l2, l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8,
+                                c.s9, c.sa, c.sb, c.sc, c.sd)
+         : (float16)(c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb, c.sc, c.sd,
+                     c.se, c.sf, r1, r2);
+}
+
+inline int hn_column(int i, int width, int edge)
+{
+    return i >= 0 && i < width ? i : edge_index(i, width, edge);
+}
+
+/* FOLD_<filter>_<output>: 1 where the host folds the filter's normaliser into kx, ky (it is a
+ * power of two, so kx * (g * norm) == (kx * norm) * g exactly; the host checks that kx * norm
+ * does not underflow). Not for `normals`, whose output would show the difference when g * norm
+ * underflows; packed values cannot (such slopes pack like zero). */
+#define FOLD_central 1
+#define FOLD_sobel3 1
+#define FOLD_scharr3 1
+#define FOLD_prewitt3 0
+#define FOLD_sobel5 1
+#define FOLD_prewitt5 0
+#define PACKED_normals 0
+#define PACKED_u8 1
+#define PACKED_u16 1
+#define PACKED_f32 1
+#define FOLDED(FILT, OUT) (FOLD_##FILT && PACKED_##OUT)
+
+#define RADIUS_central 1
+#define RADIUS_sobel3 1
+#define RADIUS_scharr3 1
+#define RADIUS_prewitt3 1
+#define RADIUS_sobel5 2
+#define RADIUS_prewitt5 2
+
+/* ---- stores of 16 pixels: out[3 * i + c] for lanes skip..15 ----------------------------- */
+
+/* 8 bits: each pixel's three bytes in one uint (r | g << 8 | b << 16), then 16 such uints
+ * compacted to 48 bytes: every output uint takes the rest of one pixel and the start of the
+ * next. */
+#define STOREV_u8(q, nx, ny, nz, skip)                                                          \
+    {                                                                                           \
+        uint16 w = (uint16)(LANES(TO_UINT, PACK_UNORM(nx, 127.5f)))                             \
+                 | ((uint16)(LANES(TO_UINT, PACK_UNORM(ny, 127.5f))) << 8)                      \
+                 | ((uint16)(LANES(TO_UINT, PACK_UNORM(nz, 127.5f))) << 16);                    \
+        uint16 packed = (w.s01245689acde0000                                                    \
+                         >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))       \
+                      | (w.s1235679abdef0000                                                    \
+                         << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));  \
+        if (skip == 0) {                                                                        \
+            ST_PACKED(hn_uint8_p, q, packed.lo);                                                \
+            ST_PACKED(hn_uint4_p, (q) + 32, packed.s89ab);                                      \
+        } else {                                                                                \
+            union { uint16 v; uchar b[64]; } tail; /* little-endian devices only */             \
+            tail.v = packed;                                                                    \
+            for (int i = 3 * (skip); i < 48; i++)                                               \
+                (q)[i] = tail.b[i];                                                             \
+        }                                                                                       \
+    }
+
+/* 16 bits and floats: three interleaved vectors of 16 values. */
+#define INTERLEAVE3(T, X, Y, Z)                                                                 \
+    T o0 = (T)(X.s0, Y.s0, Z.s0, X.s1, Y.s1, Z.s1, X.s2, Y.s2, Z.s2, X.s3, Y.s3, Z.s3, X.s4,    \
+               Y.s4, Z.s4, X.s5);                                                               \
+    T o1 = (T)(Y.s5, Z.s5, X.s6, Y.s6, Z.s6, X.s7, Y.s7, Z.s7, X.s8, Y.s8, Z.s8, X.s9, Y.s9,    \
+               Z.s9, X.sa, Y.sa);                                                               \
+    T o2 = (T)(Z.sa, X.sb, Y.sb, Z.sb, X.sc, Y.sc, Z.sc, X.sd, Y.sd, Z.sd, X.se, Y.se, Z.se,    \
+               X.sf, Y.sf, Z.sf);
+
+#define STORE3(PT, VT, ET, q, skip)                                                                 \
+    if (skip == 0) {                                                                            \
+        ST_PACKED(PT, q, o0);                                                                   \
+        ST_PACKED(PT, (q) + 16, o1);                                                            \
+        ST_PACKED(PT, (q) + 32, o2);                                                            \
+    } else {                                                                                    \
+        union { VT v[3]; ET e[48]; } tail;                                                      \
+        tail.v[0] = o0;                                                                         \
+        tail.v[1] = o1;                                                                         \
+        tail.v[2] = o2;                                                                         \
+        for (int i = 3 * (skip); i < 48; i++)                                                   \
+            (q)[i] = tail.e[i];                                                                 \
+    }
+
+#define TO_USHORT(x) ((ushort)(x))
+#define STOREV_u16(q, nx, ny, nz, skip)                                                         \
+    {                                                                                           \
+        ushort16 X = (ushort16)(LANES(TO_USHORT, PACK_UNORM(nx, 32767.5f)));                    \
+        ushort16 Y = (ushort16)(LANES(TO_USHORT, PACK_UNORM(ny, 32767.5f)));                    \
+        ushort16 Z = (ushort16)(LANES(TO_USHORT, PACK_UNORM(nz, 32767.5f)));                    \
+        INTERLEAVE3(ushort16, X, Y, Z)                                                          \
+        STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                                  \
+    }
+#define STOREV_f32(q, nx, ny, nz, skip)                                                         \
+    {                                                                                           \
+        float16 X = ((nx) + 1.0f) * 0.5f, Y = ((ny) + 1.0f) * 0.5f, Z = ((nz) + 1.0f) * 0.5f;   \
+        INTERLEAVE3(float16, X, Y, Z)                                                           \
+        STORE3(hn_float16_p, float16, float, q, skip)                                                    \
+    }
+#define STOREV_normals(q, nx, ny, nz, skip)                                                     \
+    {                                                                                           \
+        float16 X = (nx), Y = (ny), Z = (nz);                                                   \
+        INTERLEAVE3(float16, X, Y, Z)                                                           \
+        STORE3(hn_float16_p, float16, float, q, skip)                                                    \
+    }
+
+/* ---- tap rows ---------------------------------------------------------------------------- */
+
+/* Row y + k, mapped by the edge rule only near the top and bottom. */
+#define TAPROW(k) (src + (size_t)(inside ? y + (k) : edge_index(y + (k), height, edge)) * width)
+#define TAPROWS_1                                                                               \
+    __global const SRC_T *p0 = TAPROW(-1), *p1 = TAPROW(0), *p2 = TAPROW(1);
+#define TAPROWS_2                                                                               \
+    __global const SRC_T *p0 = TAPROW(-2), *p1 = TAPROW(-1), *p2 = TAPROW(0),                   \
+                         *p3 = TAPROW(1), *p4 = TAPROW(2);
+
+/* ---- x16 kernels --------------------------------------------------------------------------- */
+
+#define X16_KERNEL(FILT, OUT, T, SRC) X16_KERNEL_(FILT, OUT, T, SRC)
+#define X16_KERNEL_(FILT, OUT, T, SRC)                                                          \
+    __kernel void normals_##FILT##_##OUT##_##SRC##_x16(                                         \
+        __global const SRCTYPE_##SRC *src, __global T *out, int width, int height, float kx,    \
+        float ky, int edge SRCARGS_##SRC)                                                       \
+    {                                                                                           \
+        const int rad = RADIUS_##FILT;                                                          \
+        const float norm = NORM_##FILT;                                                         \
+        int y = get_global_id(1);                                                               \
+        int x = 16 * (int)get_global_id(0);                                                     \
+        if (x < width && y < height) { /* the global size may be rounded up */                  \
+            int skip = x + 16 - width;                                                          \
+            skip = skip > 0 ? skip : 0;                                                         \
+            x -= skip;                                                                          \
+            int inside = y >= rad && y < height - rad;                                          \
+            TAPROWS_##FILT                                                                      \
+            float16 gx, gy;                                                                     \
+            if (x >= rad && x + 16 + rad <= width) {                                            \
+                GRADV_##FILT(LD_DIRECT)                                                         \
+            } else {                                                                            \
+                int cl1 = hn_column(x - 1, width, edge), cr1 = hn_column(x + 16, width, edge);  \
+                int cl2 = rad > 1 ? hn_column(x - 2, width, edge) : cl1;                        \
+                int cr2 = rad > 1 ? hn_column(x + 17, width, edge) : cr1;                       \
+                GRADV_##FILT(LD_EDGE)                                                           \
+            }                                                                                   \
+            if (!FOLDED(FILT, OUT)) {                                                           \
+                gx = gx * norm;                                                                 \
+                gy = gy * norm;                                                                 \
+            }                                                                                   \
+            float16 nx = kx * gx, ny = ky * gy;                                                 \
+            float16 inv = 1.0f / sqrt(nx * nx + ny * ny + 1.0f);                                \
+            __global T *q = out + 3 * ((size_t)y * width + x);                                  \
+            STOREV_##OUT(q, nx * inv, ny * inv, inv, skip)                                      \
+        }                                                                                       \
+    }
+
+/* ---- per-pixel edge kernels ------------------------------------------------------------------ */
+
+/* H(r, c): the height at tap row pointer r and column index c (both already mapped). */
+#define H(r, c) HLOAD1(r + (c))
+
+#define GRAD1_3x3(a, b)                                                                         \
+    float gx = a * (H(p0, c2) - H(p0, c0)) + b * (H(p1, c2) - H(p1, c0))                        \
+               + a * (H(p2, c2) - H(p2, c0));                                                   \
+    float gy = a * (H(p2, c0) - H(p0, c0)) + b * (H(p2, c1) - H(p0, c1))                        \
+               + a * (H(p2, c2) - H(p0, c2));
+#define GRAD1_central                                                                           \
+    float gx = H(p1, c2) - H(p1, c0);                                                           \
+    float gy = H(p2, c1) - H(p0, c1);
+#define GRAD1_sobel3 GRAD1_3x3(1.0f, 2.0f)
+#define GRAD1_scharr3 GRAD1_3x3(3.0f, 10.0f)
+#define GRAD1_prewitt3 GRAD1_3x3(1.0f, 1.0f)
+#define D5X1(r) (d1 * (H(r, c3) - H(r, c1)) + d2 * (H(r, c4) - H(r, c0)))
+#define D5Y1(c) (d1 * (H(p3, c) - H(p1, c)) + d2 * (H(p4, c) - H(p0, c)))
+#define GRAD1_5x5(S0, S1, S2, D1, D2)                                                           \
+    const float s0 = S0, s1 = S1, s2 = S2, d1 = D1, d2 = D2;                                   \
+    float gx = s0 * (D5X1(p0) + D5X1(p4)) + s1 * (D5X1(p1) + D5X1(p3)) + s2 * D5X1(p2);         \
+    float gy = s0 * (D5Y1(c0) + D5Y1(c4)) + s1 * (D5Y1(c1) + D5Y1(c3)) + s2 * D5Y1(c2);
+#define GRAD1_sobel5 GRAD1_5x5(1.0f, 4.0f, 6.0f, 2.0f, 1.0f)
+#define GRAD1_prewitt5 GRAD1_5x5(1.0f, 1.0f, 1.0f, 1.0f, 2.0f)
+
+#define TAPCOLS_1                                                                               \
+    int c0 = edge_index(x - 1, width, edge), c1 = x, c2 = edge_index(x + 1, width, edge);
+#define TAPCOLS_2                                                                               \
+    int c0 = edge_index(x - 2, width, edge), c1 = edge_index(x - 1, width, edge), c2 = x,       \
+        c3 = edge_index(x + 1, width, edge), c4 = edge_index(x + 2, width, edge);
+
+#define STORE1_normals(o, nx, ny, nz) out[o] = (nx); out[o + 1] = (ny); out[o + 2] = (nz);
+#define STORE1_u8(o, nx, ny, nz)                                                                \
+    out[o] = (uchar)PACK_UNORM(nx, 127.5f); out[o + 1] = (uchar)PACK_UNORM(ny, 127.5f);          \
+    out[o + 2] = (uchar)PACK_UNORM(nz, 127.5f);
+#define STORE1_u16(o, nx, ny, nz)                                                               \
+    out[o] = (ushort)PACK_UNORM(nx, 32767.5f); out[o + 1] = (ushort)PACK_UNORM(ny, 32767.5f);    \
+    out[o + 2] = (ushort)PACK_UNORM(nz, 32767.5f);
+#define STORE1_f32(o, nx, ny, nz)                                                               \
+    out[o] = ((nx) + 1.0f) * 0.5f; out[o + 1] = ((ny) + 1.0f) * 0.5f;                           \
+    out[o + 2] = ((nz) + 1.0f) * 0.5f;
+
+#define EDGE_KERNEL(FILT, OUT, T, SRC) EDGE_KERNEL_(FILT, OUT, T, SRC)
+#define EDGE_KERNEL_(FILT, OUT, T, SRC)                                                         \
+    __kernel void normals_##FILT##_##OUT##_##SRC##_edge(                                        \
+        __global const SRCTYPE_##SRC *src, __global T *out, int width, int height, float kx,    \
+        float ky, int edge SRCARGS_##SRC)                                                       \
+    {                                                                                           \
+        const int rad = RADIUS_##FILT;                                                          \
+        const float norm = NORM_##FILT;                                                         \
+        int x = get_global_id(0), y = get_global_id(1);                                         \
+        int inside = y >= rad && y < height - rad;                                              \
+        TAPROWS_##FILT                                                                          \
+        TAPCOLS_##FILT                                                                          \
+        GRAD1_##FILT                                                                            \
+        if (!FOLDED(FILT, OUT)) {                                                               \
+            gx = gx * norm;                                                                     \
+            gy = gy * norm;                                                                     \
+        }                                                                                       \
+        float nx = kx * gx, ny = ky * gy;                                                       \
+        float inv = 1.0f / sqrt(nx * nx + ny * ny + 1.0f);                                      \
+        size_t o = 3 * ((size_t)y * width + x);                                                 \
+        STORE1_##OUT(o, nx * inv, ny * inv, inv)                                                \
+    }
+
+/* ---- instantiation ------------------------------------------------------------------------ */
+
+#define TAPROWS_central TAPROWS_1
+#define TAPROWS_sobel3 TAPROWS_1
+#define TAPROWS_scharr3 TAPROWS_1
+#define TAPROWS_prewitt3 TAPROWS_1
+#define TAPROWS_sobel5 TAPROWS_2
+#define TAPROWS_prewitt5 TAPROWS_2
+#define TAPCOLS_central TAPCOLS_1
+#define TAPCOLS_sobel3 TAPCOLS_1
+#define TAPCOLS_scharr3 TAPCOLS_1
+#define TAPCOLS_prewitt3 TAPCOLS_1
+#define TAPCOLS_sobel5 TAPCOLS_2
+#define TAPCOLS_prewitt5 TAPCOLS_2
+
+#define KERNELS_FOR_OUTPUT(FILT, OUT, T)                                                        \
+    X16_KERNEL(FILT, OUT, T, SOURCE)                                                            \
+    EDGE_KERNEL(FILT, OUT, T, SOURCE)
+
+#define KERNELS_FOR_FILTER(FILT)                                                                \
+    KERNELS_FOR_OUTPUT(FILT, normals, float)                                                    \
+    KERNELS_FOR_OUTPUT(FILT, u8, uchar)                                                         \
+    KERNELS_FOR_OUTPUT(FILT, u16, ushort)                                                       \
+    KERNELS_FOR_OUTPUT(FILT, f32, float)
+
+/* One small program per (filter, output, source), chosen by the host with -D options:
+ * HN_FILTER=<filter>, HN_OUTPUT=<output> (all four when not given) and HN_SOURCE_u8 or
+ * HN_SOURCE_u16 (float heights when neither). A build then compiles the two kernels a call needs
+ * rather than all 144 (seconds on PoCL without its kernel cache). */
+#ifndef HN_FILTER
+#define HN_FILTER sobel3
+#endif
+#define OUTTYPE_normals float
+#define OUTTYPE_u8 uchar
+#define OUTTYPE_u16 ushort
+#define OUTTYPE_f32 float
+#define OUTTYPE(o) OUTTYPE_(o)
+#define OUTTYPE_(o) OUTTYPE_##o
+
+#if defined(HN_SOURCE_u8)
+#define SOURCE u8
+#define SRC_T uchar
+#define HLOAD16 HLOAD16_u8
+#define HLOAD1 HLOAD1_u8
+#elif defined(HN_SOURCE_u16)
+#define SOURCE u16
+#define SRC_T ushort
+#define HLOAD16 HLOAD16_u16
+#define HLOAD1 HLOAD1_u16
+#else
+#define SOURCE f32
+#define SRC_T float
+#define HLOAD16 HLOAD16_f32
+#define HLOAD1 HLOAD1_f32
+#endif
+
+#ifdef HN_OUTPUT
+KERNELS_FOR_OUTPUT(HN_FILTER, HN_OUTPUT, OUTTYPE(HN_OUTPUT))
+#else
+KERNELS_FOR_FILTER(HN_FILTER)
+#endif

@@ -43,12 +43,13 @@ class ImageData:
         return self.array.shape[2]
 
 
-def prepare_image(image, *, name: str = "image") -> ImageData:
+def prepare_image(image, *, name: str = "image", check_finite: bool = True) -> ImageData:
     """Validate an image array and convert it to a layout the kernels read.
 
     Accepts (H, W) or (H, W, C) arrays of uint8, uint16, float16, float32 or float64, any memory
     layout or byte order. Channels beyond the fourth are ignored (RGBA first). Float images must
-    be finite. Raises TypeError for other dtypes and ValueError for other shapes.
+    be finite (checked here unless ``check_finite`` is False, for callers that check later).
+    Raises TypeError for other dtypes and ValueError for other shapes.
     """
     if not isinstance(image, np.ndarray):
         if isinstance(image, (list, tuple)):
@@ -73,7 +74,7 @@ def prepare_image(image, *, name: str = "image") -> ImageData:
                          f"fit one call (process it in bands)")
     image = image[:, :, :4]
     image = np.ascontiguousarray(image, dtype=image.dtype.newbyteorder("="))
-    if image.dtype.kind == "f" and not np.isfinite(image).all():
+    if check_finite and image.dtype.kind == "f" and not np.isfinite(image).all():
         raise ValueError(f"{name} contains NaN or infinite values")
     type_name, scale = _TYPE_NAMES[image.dtype]
     return ImageData(image, type_name, scale)

@@ -39,7 +39,8 @@ _BITS = {8: ("u8", np.uint8), 16: ("u16", np.uint16), 32: ("f32", np.float32)}
 #: devices (several times faster on PoCL) and the per-pixel kernels of normals.cl on others;
 #: "vector" and "pixel" force one layout (the tests run both). Results are identical.
 KERNEL_LAYOUT = "auto"
-#: Work-items per work-group along x for the vector kernels (16 pixels each).
+#: Work-items per work-group along x for the vector kernels (16 pixels each), fixed so that
+#: PoCL compiles one work-group function for every image size.
 _VECTOR_GROUP = 64
 
 
@@ -111,9 +112,15 @@ def _vector_layout(rt: Runtime, settings: NormalSettings, output: str) -> bool:
 
 def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tuple,
                     out: "cl.Buffer", shape: tuple[int, int], settings: NormalSettings,
-                    output: str, wait_for=None) -> list["cl.Event"]:
+                    output: str, wait_for=None, nonfinite=None) -> list["cl.Event"]:
     """Launch normals_vec.cl's kernels for ``source`` ("f32" heights, or a "u8"/"u16" grey
     image with ``source_args`` = (scale, invert)) over ``shape`` (H, W)."""
+    if nonfinite is not None:
+        wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(0), 0, 4,
+                                           wait_for=wait_for)]
+    if source == "f32":
+        source_args = (nonfinite if nonfinite is not None
+                       else rt.reusable_buffer("nonfinite-ignored", 4),)
     height, width = shape
     r = settings.radius
     kx, ky = _vector_gains(settings, output)
@@ -131,16 +138,26 @@ def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tup
     kernel = rt.kernel("normals_vec", base + "_x16", defines)
     kernel.set_args(*args)
     chunks = -(-width // 16)
-    group = min(chunks, _VECTOR_GROUP)
-    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // group) * group, height),
+    group = _VECTOR_GROUP
+    rows = -(-height // 4)  # four rows per work-item
+    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // group) * group, rows),
                                        (group, 1), wait_for=wait_for)]
 
 
 def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: tuple[int, int],
-                    settings: NormalSettings, output: str, wait_for=None) -> list["cl.Event"]:
-    """Launch the normals kernels over ``shape`` (H, W); ``output`` is normals/u8/u16/f32."""
+                    settings: NormalSettings, output: str, wait_for=None,
+                    nonfinite=None) -> list["cl.Event"]:
+    """Launch the normals kernels over ``shape`` (H, W); ``output`` is normals/u8/u16/f32.
+
+    ``nonfinite``, an optional 4-byte buffer, ends up non-zero when the heights may hold NaN or
+    infinity; the caller then checks them on the host (see :func:`_check_finite`).
+    """
     if _vector_layout(rt, settings, output):
-        return _enqueue_vector(rt, "f32", heights, (), out, shape, settings, output, wait_for)
+        return _enqueue_vector(rt, "f32", heights, (), out, shape, settings, output, wait_for,
+                               nonfinite)
+    if nonfinite is not None:  # the per-pixel kernels do not check: leave it to the host
+        wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(1), 0, 4,
+                                           wait_for=wait_for)]
     height, width = shape
     r = settings.radius
     kx, ky = settings.gains
@@ -161,6 +178,19 @@ def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: 
     return events
 
 
+def _nonfinite_flag(rt: Runtime) -> "cl.Buffer":
+    """This thread's 4-byte buffer for the ``nonfinite`` argument of the enqueue functions."""
+    return rt.reusable_buffer("nonfinite", 4)
+
+
+def _check_finite(rt: Runtime, flag: "cl.Buffer", array: np.ndarray, name: str) -> None:
+    """After the kernels: raise if ``flag`` is set and ``array`` holds NaN or infinity."""
+    value = np.zeros(1, np.int32)
+    cl.enqueue_copy(rt.queue, value, flag, is_blocking=True)
+    if value[0] and not np.isfinite(array).all():
+        raise ValueError(f"{name} contains NaN or infinite values")
+
+
 def _prepare_height(height) -> np.ndarray:
     if not isinstance(height, np.ndarray):
         raise TypeError(f"height must be a numpy array, not {type(height).__name__}")
@@ -175,10 +205,8 @@ def _prepare_height(height) -> np.ndarray:
         raise ValueError(f"height has no pixels (shape {height.shape})")
     if height.size >= 2**31:
         raise ValueError("height has more than 2**31 - 1 pixels; process it in bands")
-    height = np.ascontiguousarray(height, dtype=np.float32)
-    if not np.isfinite(height).all():
-        raise ValueError("height contains NaN or infinite values")
-    return height
+    # NaN and infinity are found by the kernels (or on the host after them, see _check_finite).
+    return np.ascontiguousarray(height, dtype=np.float32)
 
 
 def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
@@ -223,8 +251,10 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
     out = np.empty(height.shape + (3,), np.float32)
     src = rt.input_buffer(height)
     dst = rt.output_buffer(out)
-    events = enqueue_normals(rt, src, dst, height.shape, settings, "normals")
+    flag = _nonfinite_flag(rt)
+    events = enqueue_normals(rt, src, dst, height.shape, settings, "normals", nonfinite=flag)
     rt.read_into(out, dst, wait_for=events)
+    _check_finite(rt, flag, height, "height")
     return out
 
 
@@ -237,23 +267,29 @@ def check_bits(bits) -> tuple[str, np.dtype]:
 
 def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.Buffer", *,
                        output: str, source: str, srgb: bool, invert: bool,
-                       settings: NormalSettings) -> list["cl.Event"]:
+                       settings: NormalSettings, nonfinite=None) -> list["cl.Event"]:
     """Image in ``src`` -> packed normals in ``out``: height and normals kernels, on the device.
 
     With the vector kernels, a grey image without sRGB decoding skips the height pass: uint8
     and uint16 images go through fused kernels that compute each height where it is read (the
     same float operations as kernels/height.cl), float32 heights are read as they are.
+    ``nonfinite`` as for :func:`enqueue_normals` (it concerns float images only).
     """
     if _vector_layout(rt, settings, output) and data.channels == 1 and not srgb:
         if data.type_name in ("u8", "u16"):
             return _enqueue_vector(rt, data.type_name, src,
                                    (np.float32(data.scale), np.int32(bool(invert))), out,
-                                   data.shape, settings, output)
+                                   data.shape, settings, output, nonfinite=nonfinite)
         if data.type_name == "f32" and not invert and output != "normals":
             # height.cl would turn -0.0 into +0.0, which changes no packed value.
-            return _enqueue_vector(rt, "f32", src, (), out, data.shape, settings, output)
+            return _enqueue_vector(rt, "f32", src, (), out, data.shape, settings, output,
+                                   nonfinite=nonfinite)
+    wait_for = None
+    if nonfinite is not None:  # the height pass does not check: leave it to the host
+        wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(1), 0, 4)]
     heights = rt.reusable_buffer("heights", data.shape[0] * data.shape[1] * 4)
-    event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert)
+    event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert,
+                           wait_for=wait_for)
     return enqueue_normals(rt, heights, out, data.shape, settings, output, wait_for=[event])
 
 
@@ -291,13 +327,16 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     """
     output, dtype = check_bits(bits)
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
-    data = prepare_image(image)
+    data = prepare_image(image, check_finite=False)  # float images: see _check_finite
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
     out = np.empty(data.shape + (3,), dtype)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
+    flag = _nonfinite_flag(rt) if data.array.dtype.kind == "f" else None
     events = enqueue_normal_map(rt, data, src, dst, output=output, source=source, srgb=srgb,
-                                invert=invert, settings=settings)
+                                invert=invert, settings=settings, nonfinite=flag)
     rt.read_into(out, dst, wait_for=events)
+    if flag is not None:
+        _check_finite(rt, flag, data.array, "image")
     return out

@@ -43,6 +43,8 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
     F((v).sf)
 #define TO_FLOAT(x) ((float)(x))
 #define TO_UINT(x) ((uint)(x))
+#define TO_INT(x) ((int)(x))
+#define TO_UCHAR(x) ((uchar)(x))
 
 /* ---- height sources -------------------------------------------------------------------- */
 
@@ -58,6 +60,27 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define HLOAD1_u8(p) hn_height1((float)*(p), scale, invert)
 #define HLOAD1_u16(p) hn_height1((float)*(p), scale, invert)
 
+/* The vector kernels AND the lanes of s < INFINITY over their rows, then test 16 bytes. */
+#define CHECK16_INIT_f32 int16 finite = (int16)(-1);
+#define CHECK16_ROW_f32(s) finite &= (s) < INFINITY;
+#define CHECK16_DONE_f32                                                                        \
+    {                                                                                           \
+        ulong2 bytes = as_ulong2((uchar16)(LANES(TO_UCHAR, finite)));                            \
+        if ((bytes.s0 & bytes.s1) != ~(ulong)0)                                                 \
+            atomic_or(nonfinite, 1);                                                            \
+    }
+#define CHECK16_INIT_u8
+#define CHECK16_ROW_u8(s)
+#define CHECK16_DONE_u8
+#define CHECK16_INIT_u16
+#define CHECK16_ROW_u16(s)
+#define CHECK16_DONE_u16
+#define CHECK1_f32(s)                                                                           \
+    if (!((s) < INFINITY))                                                                      \
+        atomic_or(nonfinite, 1);
+#define CHECK1_u8(s)
+#define CHECK1_u16(s)
+
 inline float16 hn_height16(float16 value, float scale, int invert)
 {
     float16 h = value * scale;
@@ -70,8 +93,11 @@ inline float hn_height1(float value, float scale, int invert)
     return invert ? 1.0f - h : h;
 }
 
-/* Extra kernel arguments of each source. */
-#define SRCARGS_f32
+/* Extra kernel arguments of each source. Float heights come with `nonfinite`, set to non-zero
+ * when some pixel's nx^2 + ny^2 + 1 is not finite: then the input held NaN or infinity (which
+ * the host confirms, since huge finite heights can overflow too). Checking here saves the host
+ * a pass over the input. */
+#define SRCARGS_f32 , __global int *nonfinite
 #define SRCARGS_u8 , float scale, int invert
 #define SRCARGS_u16 , float scale, int invert
 #define SRCTYPE_f32 float
@@ -80,37 +106,49 @@ inline float hn_height1(float value, float scale, int invert)
 
 /* ---- gradients of 16 pixels: the formulas of normals.cl, tap by tap ---------------------- */
 
-/* GRADV_<filter>(LD) sets gx, gy (declared by the caller) to the filter's sums before the
- * normaliser NORM_<filter>; LD(r, dx) is the 16 heights of tap row r shifted by dx columns. */
-#define GRADV_3x3(LD, a, b)                                                                     \
+/* GRADV_<filter>(LD, rows..., GX, GY) sets GX, GY (declared by the caller) to the filter's sums
+ * before the normaliser NORM_<filter> for one output row whose tap rows are `rows` (indices
+ * into p0, p1, ...); LD(r, dx) is the 16 heights of tap row r shifted by dx columns. */
+#define GRADV_3x3(LD, a, b, A, B, C, GX, GY)                                                    \
     {                                                                                           \
-        float16 l0 = LD(0, -1), m0 = LD(0, 0), r0 = LD(0, 1), l1 = LD(1, -1), r1 = LD(1, 1);    \
-        float16 l2 = LD(2, -1), m2 = LD(2, 0), r2 = LD(2, 1);                                   \
-        gx = a * (r0 - l0) + b * (r1 - l1) + a * (r2 - l2);                                     \
-        gy = a * (l2 - l0) + b * (m2 - m0) + a * (r2 - r0);                                     \
+        float16 l0 = LD(A, -1), m0 = LD(A, 0), r0 = LD(A, 1), l1 = LD(B, -1), r1 = LD(B, 1);    \
+        float16 l2 = LD(C, -1), m2 = LD(C, 0), r2 = LD(C, 1);                                   \
+        GX = a * (r0 - l0) + b * (r1 - l1) + a * (r2 - l2);                                     \
+        GY = a * (l2 - l0) + b * (m2 - m0) + a * (r2 - r0);                                     \
     }
-#define GRADV_central(LD)                                                                       \
+#define GRADV_central(LD, A, B, C, GX, GY)                                                      \
     {                                                                                           \
-        gx = LD(1, 1) - LD(1, -1);                                                              \
-        gy = LD(2, 0) - LD(0, 0);                                                               \
+        GX = LD(B, 1) - LD(B, -1);                                                              \
+        GY = LD(C, 0) - LD(A, 0);                                                               \
     }
-#define GRADV_sobel3(LD) GRADV_3x3(LD, 1.0f, 2.0f)
-#define GRADV_scharr3(LD) GRADV_3x3(LD, 3.0f, 10.0f)
-#define GRADV_prewitt3(LD) GRADV_3x3(LD, 1.0f, 1.0f)
+#define GRADV_sobel3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 1.0f, 2.0f, A, B, C, GX, GY)
+#define GRADV_scharr3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 3.0f, 10.0f, A, B, C, GX, GY)
+#define GRADV_prewitt3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 1.0f, 1.0f, A, B, C, GX, GY)
 
 /* 5x5: smoothing (s0, s1, s2, s1, s0) across, derivative (-d2, -d1, 0, d1, d2) along. */
 #define D5XV(LD, r) (d1 * (LD(r, 1) - LD(r, -1)) + d2 * (LD(r, 2) - LD(r, -2)))
-#define D5YV(LD, c) (d1 * (LD(3, c) - LD(1, c)) + d2 * (LD(4, c) - LD(0, c)))
-#define GRADV_5x5(LD, S0, S1, S2, D1, D2)                                                       \
+#define D5YV(LD, A, B, D, E, c) (d1 * (LD(D, c) - LD(B, c)) + d2 * (LD(E, c) - LD(A, c)))
+#define GRADV_5x5(LD, S0, S1, S2, D1, D2, A, B, C, D, E, GX, GY)                                \
     {                                                                                           \
         const float s0 = S0, s1 = S1, s2 = S2, d1 = D1, d2 = D2;                                \
-        gx = s0 * (D5XV(LD, 0) + D5XV(LD, 4)) + s1 * (D5XV(LD, 1) + D5XV(LD, 3))                \
-             + s2 * D5XV(LD, 2);                                                                \
-        gy = s0 * (D5YV(LD, -2) + D5YV(LD, 2)) + s1 * (D5YV(LD, -1) + D5YV(LD, 1))              \
-             + s2 * D5YV(LD, 0);                                                                \
+        GX = s0 * (D5XV(LD, A) + D5XV(LD, E)) + s1 * (D5XV(LD, B) + D5XV(LD, D))                \
+             + s2 * D5XV(LD, C);                                                                \
+        GY = s0 * (D5YV(LD, A, B, D, E, -2) + D5YV(LD, A, B, D, E, 2))                          \
+             + s1 * (D5YV(LD, A, B, D, E, -1) + D5YV(LD, A, B, D, E, 1))                        \
+             + s2 * D5YV(LD, A, B, D, E, 0);                                                    \
     }
-#define GRADV_sobel5(LD) GRADV_5x5(LD, 1.0f, 4.0f, 6.0f, 2.0f, 1.0f)
-#define GRADV_prewitt5(LD) GRADV_5x5(LD, 1.0f, 1.0f, 1.0f, 1.0f, 2.0f)
+#define GRADV_sobel5(LD, A, B, C, D, E, GX, GY)                                                 \
+    GRADV_5x5(LD, 1.0f, 4.0f, 6.0f, 2.0f, 1.0f, A, B, C, D, E, GX, GY)
+#define GRADV_prewitt5(LD, A, B, C, D, E, GX, GY)                                               \
+    GRADV_5x5(LD, 1.0f, 1.0f, 1.0f, 1.0f, 2.0f, A, B, C, D, E, GX, GY)
+
+/* The four output rows of a work-item: tap rows 0..5 (radius 1) or 0..7 (radius 2). */
+#define GRADROWS_R1(FILT, LD)                                                                   \
+    GRADV_##FILT(LD, 0, 1, 2, gx0, gy0) GRADV_##FILT(LD, 1, 2, 3, gx1, gy1)                     \
+    GRADV_##FILT(LD, 2, 3, 4, gx2, gy2) GRADV_##FILT(LD, 3, 4, 5, gx3, gy3)
+#define GRADROWS_R2(FILT, LD)                                                                   \
+    GRADV_##FILT(LD, 0, 1, 2, 3, 4, gx0, gy0) GRADV_##FILT(LD, 1, 2, 3, 4, 5, gx1, gy1)         \
+    GRADV_##FILT(LD, 2, 3, 4, 5, 6, gx2, gy2) GRADV_##FILT(LD, 3, 4, 5, 6, 7, gx3, gy3)
 
 #define NORM_central 0.5f
 #define NORM_sobel3 (1.0f / 8.0f)
@@ -174,12 +212,14 @@ inline int hn_column(int i, int width, int edge)
 
 /* 8 bits: each pixel's three bytes in one uint (r | g << 8 | b << 16), then 16 such uints
  * compacted to 48 bytes: every output uint takes the rest of one pixel and the start of the
- * next. */
+ * next. Converted through int like the per-pixel kernels' (uchar) casts, so that even NaN
+ * (from heights so large that their differences overflow) packs to the same bytes; the mask
+ * keeps such a lane's high bits out of its neighbour. */
 #define STOREV_u8(q, nx, ny, nz, skip)                                                          \
     {                                                                                           \
-        uint16 w = (uint16)(LANES(TO_UINT, PACK_UNORM(nx, 127.5f)))                             \
-                 | ((uint16)(LANES(TO_UINT, PACK_UNORM(ny, 127.5f))) << 8)                      \
-                 | ((uint16)(LANES(TO_UINT, PACK_UNORM(nz, 127.5f))) << 16);                    \
+        uint16 w = (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(nx, 127.5f)))) & 255u)           \
+                 | (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(ny, 127.5f)))) << 8)             \
+                 | (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(nz, 127.5f)))) << 16);           \
         uint16 packed = (w.s01245689acde0000                                                    \
                          >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))       \
                       | (w.s1235679abdef0000                                                    \
@@ -242,7 +282,19 @@ inline int hn_column(int i, int width, int edge)
 
 /* ---- tap rows ---------------------------------------------------------------------------- */
 
-/* Row y + k, mapped by the edge rule only near the top and bottom. */
+/* Tap rows of the vector kernels: rows y0 - rad .. y0 + 3 + rad as p0, p1, ... */
+#define TAPROWV(k) (src + (size_t)(inside ? y0 + (k) : edge_index(y0 + (k), height, edge)) * width)
+#define TAPROWSV_R1                                                                             \
+    __global const SRC_T *restrict p0 = TAPROWV(-1), *restrict p1 = TAPROWV(0),                 \
+                         *restrict p2 = TAPROWV(1), *restrict p3 = TAPROWV(2),                  \
+                         *restrict p4 = TAPROWV(3), *restrict p5 = TAPROWV(4);
+#define TAPROWSV_R2                                                                             \
+    __global const SRC_T *restrict p0 = TAPROWV(-2), *restrict p1 = TAPROWV(-1),                \
+                         *restrict p2 = TAPROWV(0), *restrict p3 = TAPROWV(1),                  \
+                         *restrict p4 = TAPROWV(2), *restrict p5 = TAPROWV(3),                  \
+                         *restrict p6 = TAPROWV(4), *restrict p7 = TAPROWV(5);
+
+/* Row y + k, mapped by the edge rule only near the top and bottom (edge kernels). */
 #define TAPROW(k) (src + (size_t)(inside ? y + (k) : edge_index(y + (k), height, edge)) * width)
 #define TAPROWS_1                                                                               \
     __global const SRC_T *p0 = TAPROW(-1), *p1 = TAPROW(0), *p2 = TAPROW(1);
@@ -255,37 +307,51 @@ inline int hn_column(int i, int width, int edge)
 #define X16_KERNEL(FILT, OUT, T, SRC) X16_KERNEL_(FILT, OUT, T, SRC)
 #define X16_KERNEL_(FILT, OUT, T, SRC)                                                          \
     __kernel void normals_##FILT##_##OUT##_##SRC##_x16(                                         \
-        __global const SRCTYPE_##SRC *src, __global T *out, int width, int height, float kx,    \
-        float ky, int edge SRCARGS_##SRC)                                                       \
+        __global const SRCTYPE_##SRC *restrict src, __global T *restrict out, int width,        \
+        int height, float kx, float ky, int edge SRCARGS_##SRC)                                 \
     {                                                                                           \
         const int rad = RADIUS_##FILT;                                                          \
         const float norm = NORM_##FILT;                                                         \
-        int y = get_global_id(1);                                                               \
+        int y0 = 4 * (int)get_global_id(1);                                                     \
         int x = 16 * (int)get_global_id(0);                                                     \
-        if (x < width && y < height) { /* the global size may be rounded up */                  \
+        if (x < width && y0 < height) { /* the global size may be rounded up */                 \
             int skip = x + 16 - width;                                                          \
             skip = skip > 0 ? skip : 0;                                                         \
             x -= skip;                                                                          \
-            int inside = y >= rad && y < height - rad;                                          \
-            TAPROWS_##FILT                                                                      \
-            float16 gx, gy;                                                                     \
+            int inside = y0 >= rad && y0 + 3 + rad < height;                                    \
+            TAPROWSV_##FILT                                                                     \
+            float16 gx0, gy0, gx1, gy1, gx2, gy2, gx3, gy3;                                     \
             if (x >= rad && x + 16 + rad <= width) {                                            \
-                GRADV_##FILT(LD_DIRECT)                                                         \
+                GRADROWS_##FILT(LD_DIRECT)                                                      \
             } else {                                                                            \
                 int cl1 = hn_column(x - 1, width, edge), cr1 = hn_column(x + 16, width, edge);  \
                 int cl2 = rad > 1 ? hn_column(x - 2, width, edge) : cl1;                        \
                 int cr2 = rad > 1 ? hn_column(x + 17, width, edge) : cr1;                       \
-                GRADV_##FILT(LD_EDGE)                                                           \
+                GRADROWS_##FILT(LD_EDGE)                                                        \
             }                                                                                   \
-            if (!FOLDED(FILT, OUT)) {                                                           \
-                gx = gx * norm;                                                                 \
-                gy = gy * norm;                                                                 \
-            }                                                                                   \
-            float16 nx = kx * gx, ny = ky * gy;                                                 \
-            float16 inv = 1.0f / sqrt(nx * nx + ny * ny + 1.0f);                                \
-            __global T *q = out + 3 * ((size_t)y * width + x);                                  \
-            STOREV_##OUT(q, nx * inv, ny * inv, inv, skip)                                      \
+            CHECK16_INIT_##SRC                                                                  \
+            ROW_OUT(FILT, OUT, T, SRC, 0)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 1)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 2)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 3)                                                       \
+            CHECK16_DONE_##SRC                                                                  \
         }                                                                                       \
+    }
+
+/* Normal, check and store of output row y0 + j (skipped below the image). */
+#define ROW_OUT(FILT, OUT, T, SRC, j)                                                           \
+    if (y0 + j < height) {                                                                      \
+        float16 gx = gx##j, gy = gy##j;                                                         \
+        if (!FOLDED(FILT, OUT)) {                                                               \
+            gx = gx * norm;                                                                     \
+            gy = gy * norm;                                                                     \
+        }                                                                                       \
+        float16 nx = kx * gx, ny = ky * gy;                                                     \
+        float16 s = nx * nx + ny * ny + 1.0f;                                                   \
+        CHECK16_ROW_##SRC(s)                                                                    \
+        float16 inv = 1.0f / sqrt(s);                                                           \
+        __global T *q = out + 3 * ((size_t)(y0 + j) * width + x);                               \
+        STOREV_##OUT(q, nx * inv, ny * inv, inv, skip)                                          \
     }
 
 /* ---- per-pixel edge kernels ------------------------------------------------------------------ */
@@ -348,7 +414,9 @@ inline int hn_column(int i, int width, int edge)
             gy = gy * norm;                                                                     \
         }                                                                                       \
         float nx = kx * gx, ny = ky * gy;                                                       \
-        float inv = 1.0f / sqrt(nx * nx + ny * ny + 1.0f);                                      \
+        float s = nx * nx + ny * ny + 1.0f;                                                     \
+        CHECK1_##SRC(s)                                                                         \
+        float inv = 1.0f / sqrt(s);                                                             \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
         STORE1_##OUT(o, nx * inv, ny * inv, inv)                                                \
     }
@@ -362,11 +430,23 @@ inline int hn_column(int i, int width, int edge)
 #define TAPROWS_sobel5 TAPROWS_2
 #define TAPROWS_prewitt5 TAPROWS_2
 #define TAPCOLS_central TAPCOLS_1
+#define TAPROWSV_central TAPROWSV_R1
+#define GRADROWS_central(LD) GRADROWS_R1(central, LD)
 #define TAPCOLS_sobel3 TAPCOLS_1
+#define TAPROWSV_sobel3 TAPROWSV_R1
+#define GRADROWS_sobel3(LD) GRADROWS_R1(sobel3, LD)
 #define TAPCOLS_scharr3 TAPCOLS_1
+#define TAPROWSV_scharr3 TAPROWSV_R1
+#define GRADROWS_scharr3(LD) GRADROWS_R1(scharr3, LD)
 #define TAPCOLS_prewitt3 TAPCOLS_1
+#define TAPROWSV_prewitt3 TAPROWSV_R1
+#define GRADROWS_prewitt3(LD) GRADROWS_R1(prewitt3, LD)
 #define TAPCOLS_sobel5 TAPCOLS_2
+#define TAPROWSV_sobel5 TAPROWSV_R2
+#define GRADROWS_sobel5(LD) GRADROWS_R2(sobel5, LD)
 #define TAPCOLS_prewitt5 TAPCOLS_2
+#define TAPROWSV_prewitt5 TAPROWSV_R2
+#define GRADROWS_prewitt5(LD) GRADROWS_R2(prewitt5, LD)
 
 #define KERNELS_FOR_OUTPUT(FILT, OUT, T)                                                        \
     X16_KERNEL(FILT, OUT, T, SOURCE)                                                            \

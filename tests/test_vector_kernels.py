@@ -1,0 +1,125 @@
+"""The CPU vector kernels (kernels/normals_vec.cl) against the per-pixel kernels and references.
+
+Both layouts must give the same bits for every filter, edge mode, output and size, in particular
+widths around the 16-pixel vector width, heights around the 4 rows a work-item computes, and
+images smaller than a filter's footprint.
+"""
+
+import numpy as np
+import pytest
+
+import heightnorm as hn
+import reference as ref
+from heightnorm import normals
+
+FILTERS = list(hn.FILTERS)
+EDGES = list(hn.EDGES)
+# Every width up to one vector and a bit, one or five rows (fewer rows than a work-item's four,
+# fewer than a footprint), and some larger odd shapes.
+SHAPES = [(h, w) for h in (1, 5) for w in range(1, 18)] + [
+    (2, 2), (3, 1), (2, 16), (9, 31), (6, 32), (9, 33), (3, 47), (8, 50)]
+
+
+@pytest.fixture
+def layout(monkeypatch):
+    """Call ``layout(name, fn, *args, **kwargs)`` with KERNEL_LAYOUT set to ``name``."""
+    def run(name, fn, *args, **kwargs):
+        monkeypatch.setattr(normals, "KERNEL_LAYOUT", name)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            monkeypatch.setattr(normals, "KERNEL_LAYOUT", "auto")
+    return run
+
+
+@pytest.mark.parametrize("filt", FILTERS)
+@pytest.mark.parametrize("edge", EDGES)
+def test_every_shape_matches_pixel_kernels_and_reference(rng, layout, filt, edge):
+    for shape in SHAPES:
+        h = rng.random(shape).astype(np.float32)
+        got = layout("vector", hn.height_to_normal, h, strength=3.0, filter=filt, edge=edge)
+        want = layout("pixel", hn.height_to_normal, h, strength=3.0, filter=filt, edge=edge)
+        np.testing.assert_array_equal(got, want, err_msg=str(shape))
+        np.testing.assert_allclose(got, ref.normals(h, strength=3.0, filt=filt, edge=edge),
+                                   atol=2e-6, rtol=0, err_msg=str(shape))
+
+
+@pytest.mark.parametrize("filt", FILTERS)
+@pytest.mark.parametrize("bits", [8, 16, 32])
+def test_packed_outputs_match_pixel_kernels(rng, layout, filt, bits):
+    for shape in [(7, 3), (13, 16), (6, 17), (33, 45), (4, 70)]:
+        h = (rng.random(shape) * 4 - 2).astype(np.float32)
+        for edge in EDGES:
+            kwargs = dict(bits=bits, strength=2.0, filter=filt, edge=edge, convention="directx")
+            got = layout("vector", hn.normal_map, h, **kwargs)
+            want = layout("pixel", hn.normal_map, h, **kwargs)
+            np.testing.assert_array_equal(got, want, err_msg=f"{shape} {edge}")
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+@pytest.mark.parametrize("filt", ["sobel3", "central", "scharr3", "sobel5", "prewitt5"])
+def test_fused_grey_images_match_two_pass(rng, layout, dtype, filt):
+    top = np.iinfo(dtype).max
+    for shape in [(1, 1), (3, 5), (9, 16), (17, 18), (24, 37)]:
+        img = (rng.random(shape) * top).round().astype(dtype)
+        for invert in (False, True):
+            for bits in (8, 16, 32):
+                kwargs = dict(bits=bits, invert=invert, filter=filt, edge="mirror", strength=5.0)
+                got = layout("vector", hn.normal_map, img, **kwargs)
+                want = layout("pixel", hn.normal_map, img, **kwargs)
+                np.testing.assert_array_equal(got, want, err_msg=f"{shape} {invert} {bits}")
+                h = layout("vector", hn.height_from_image, img, invert=invert)
+                n = layout("vector", hn.height_to_normal, h, filter=filt, edge="mirror",
+                           strength=5.0)
+                np.testing.assert_array_equal(got, hn.pack_normals(n, bits=bits))
+
+
+def test_colour_and_float_images_match_pixel_kernels(rng, layout):
+    # Through the height pass (several channels, sRGB, float16) and the reused scratch buffer:
+    # sizes change between calls.
+    cases = [((20, 24, 3), np.uint8, {}), ((33, 17, 4), np.uint16, dict(srgb=True)),
+             ((18, 40), np.float16, {}), ((40, 33, 2), np.uint8, dict(source="alpha")),
+             ((21, 19), np.float32, dict(invert=True)), ((16, 16), np.uint8, dict(srgb=True))]
+    for shape, dtype, options in cases:
+        x = rng.random(shape)
+        img = (x * np.iinfo(dtype).max).astype(dtype) if dtype in (np.uint8, np.uint16) \
+            else x.astype(dtype)
+        got = layout("vector", hn.normal_map, img, filter="prewitt3", **options)
+        want = layout("pixel", hn.normal_map, img, filter="prewitt3", **options)
+        np.testing.assert_array_equal(got, want, err_msg=f"{shape} {dtype} {options}")
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (2, 2), (5, 16), (9, 33), (40, 64)])
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_nonfinite_heights_are_found_anywhere(rng, layout, shape, value):
+    for _ in range(4):
+        h = rng.random(shape).astype(np.float32)
+        h[rng.integers(shape[0]), rng.integers(shape[1])] = value
+        for filt in ("sobel3", "central", "sobel5"):
+            with pytest.raises(ValueError, match="NaN or infinite"):
+                layout("vector", hn.height_to_normal, h, filter=filt)
+            with pytest.raises(ValueError, match="NaN or infinite"):
+                layout("vector", hn.normal_map, h, filter=filt, edge="mirror")
+
+
+def test_overflowing_finite_heights_are_not_an_error(layout):
+    h = np.full((9, 40), 3e38, np.float32)
+    h[::2, ::3] = -3e38
+    for fn in (hn.height_to_normal, hn.normal_map):
+        got = layout("vector", fn, h)
+        np.testing.assert_array_equal(got, layout("pixel", fn, h))
+
+
+def test_tiny_strengths_fall_back_to_exact_kernels(rng, layout):
+    # kx * 1/8 would underflow: the vector kernels, which fold the 1/8 into kx, are not used.
+    h = (rng.random((8, 40)) * 1e30).astype(np.float32)
+    for strength in (1e-38, -3e-39, 1e-45):
+        got = layout("vector", hn.normal_map, h, strength=strength, bits=32)
+        want = layout("pixel", hn.normal_map, h, strength=strength, bits=32)
+        np.testing.assert_array_equal(got, want)
+
+
+def test_auto_layout_is_vector_on_cpu_and_pixel_elsewhere():
+    rt = hn.runtime.get_runtime()
+    settings = normals.NormalSettings()
+    assert normals._vector_layout(rt, settings, "u8") == (rt.cpu and rt.little_endian)

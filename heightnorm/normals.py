@@ -290,7 +290,8 @@ def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.
     heights = rt.reusable_buffer("heights", data.shape[0] * data.shape[1] * 4)
     event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert,
                            wait_for=wait_for)
-    return enqueue_normals(rt, heights, out, data.shape, settings, output, wait_for=[event])
+    return [event] + enqueue_normals(rt, heights, out, data.shape, settings, output,
+                                     wait_for=[event])
 
 
 def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = False,

@@ -3,7 +3,8 @@
  *
  * Arguments shared by every kernel:
  *   scale   multiplies raw values (1/255, 1/65535 or 1) so integers map to [0, 1]
- *   weights per-channel weights for mode 0 (the host builds them from `source`)
+ *   w0..w3  per-channel weights for mode 0 (the host builds them from `source`); scalars, not a
+ *           float4, which would keep PoCL's loop vectorizer away
  *   mode    0: weighted sum, 1: max of the colour channels, 2: min of the colour channels
  *   srgb    non-zero: decode the colour channels from sRGB to linear first (alpha never)
  *   invert  non-zero: height = 1 - height
@@ -16,8 +17,8 @@ inline float srgb_to_linear(float c)
     return c <= 0.04045f ? c * (1.0f / 12.92f) : pow((c + 0.055f) * (1.0f / 1.055f), 2.4f);
 }
 
-inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, float4 weights,
-                        int mode, int srgb, int invert)
+inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, float w0, float w1,
+                        float w2, float w3, int mode, int srgb, int invert)
 {
     if (srgb) {
         c0 = srgb_to_linear(c0);
@@ -28,7 +29,7 @@ inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, floa
     }
     float h;
     if (mode == 0) {
-        h = weights.x * c0 + weights.y * c1 + weights.z * c2 + weights.w * c3;
+        h = w0 * c0 + w1 * c1 + w2 * c2 + w3 * c3;
     } else if (ncolor == 1) {
         h = c0;
     } else if (mode == 1) {
@@ -44,9 +45,14 @@ inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, floa
 #define LOAD_PLAIN(src, k) ((float)(src)[k])
 #define LOAD_HALF(src, k) vload_half((k), (src))
 
-#define HEIGHT_KERNEL(TN, T, LOAD, NC, NCOLOR)                                                  \
-    __kernel void height_##TN##_c##NC(__global const T *src, __global float *dst, float scale, \
-                                      float4 weights, int mode, int srgb, int invert)           \
+/* Two kernels per (type, channels): `height_<type>_c<n>` decodes sRGB when `srgb` is non-zero,
+ * `height_<type>_c<n>_linear` never does (its `srgb` argument is ignored). The second has no
+ * call to pow(), so PoCL's loop vectorizer can turn it into vector code. */
+#define HEIGHT_KERNEL(TN, T, LOAD, NC, NCOLOR, SUFFIX, SRGB)                                    \
+    __kernel void height_##TN##_c##NC##SUFFIX(__global const T *src, __global float *dst,       \
+                                              float scale, float w0, float w1, float w2,        \
+                                              float w3, int mode, int srgb,                     \
+                                              int invert)                                       \
     {                                                                                           \
         size_t i = get_global_id(0);                                                            \
         size_t b = i * NC;                                                                      \
@@ -54,16 +60,29 @@ inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, floa
         float c1 = NC > 1 ? LOAD(src, b + (NC > 1 ? 1 : 0)) * scale : 0.0f;                     \
         float c2 = NC > 2 ? LOAD(src, b + (NC > 2 ? 2 : 0)) * scale : 0.0f;                     \
         float c3 = NC > 3 ? LOAD(src, b + (NC > 3 ? 3 : 0)) * scale : 0.0f;                     \
-        dst[i] = mix_height(c0, c1, c2, c3, NCOLOR, weights, mode, srgb, invert);               \
+        dst[i] = mix_height(c0, c1, c2, c3, NCOLOR, w0, w1, w2, w3, mode, SRGB, invert);        \
     }
 
-#define HEIGHT_KERNELS(TN, T, LOAD)          \
-    HEIGHT_KERNEL(TN, T, LOAD, 1, 1)         \
-    HEIGHT_KERNEL(TN, T, LOAD, 2, 1)         \
-    HEIGHT_KERNEL(TN, T, LOAD, 3, 3)         \
-    HEIGHT_KERNEL(TN, T, LOAD, 4, 3)
+#define HEIGHT_KERNEL_PAIR(TN, T, LOAD, NC, NCOLOR)                                             \
+    HEIGHT_KERNEL(TN, T, LOAD, NC, NCOLOR, , srgb)                                              \
+    HEIGHT_KERNEL(TN, T, LOAD, NC, NCOLOR, _linear, 0)
 
+#define HEIGHT_KERNELS(TN, T, LOAD)          \
+    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 1, 1)    \
+    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 2, 1)    \
+    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 3, 3)    \
+    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 4, 3)
+
+/* The host may build just one source type with -DHN_TYPE_<type> (all four otherwise). */
+#if defined(HN_TYPE_u8) || !(defined(HN_TYPE_u16) || defined(HN_TYPE_f16) || defined(HN_TYPE_f32))
 HEIGHT_KERNELS(u8, uchar, LOAD_PLAIN)
+#endif
+#if defined(HN_TYPE_u16) || !(defined(HN_TYPE_u8) || defined(HN_TYPE_f16) || defined(HN_TYPE_f32))
 HEIGHT_KERNELS(u16, ushort, LOAD_PLAIN)
+#endif
+#if defined(HN_TYPE_f16) || !(defined(HN_TYPE_u8) || defined(HN_TYPE_u16) || defined(HN_TYPE_f32))
 HEIGHT_KERNELS(f16, half, LOAD_HALF)
+#endif
+#if defined(HN_TYPE_f32) || !(defined(HN_TYPE_u8) || defined(HN_TYPE_u16) || defined(HN_TYPE_f16))
 HEIGHT_KERNELS(f32, float, LOAD_PLAIN)
+#endif

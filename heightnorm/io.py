@@ -25,6 +25,11 @@ WRITE_BITS = {".png": (8, 16), ".tif": (8, 16, 32), ".tiff": (8, 16, 32), ".tga"
 MAX_READ_BYTES = 8 << 30
 #: Default PNG zlib level: 1 writes several times faster than zlib's 6 for a few % more bytes.
 PNG_COMPRESSION = 1
+#: PNG row filter for zlib levels up to this one: libpng's single "up" filter (PNG_FILTER_UP)
+#: instead of trying all five per row, which is 3-4x faster (a 2048^2 normal map: ~85 ms
+#: instead of ~290 ms) for ~4% larger files. Higher levels keep libpng's adaptive choice.
+PNG_FAST_FILTER_MAX_LEVEL = 3
+_PNG_FILTER_UP = 0x20
 
 _READ_TYPES = {oiio.UINT8: "uint8", oiio.UINT16: "uint16", oiio.HALF: "half", oiio.FLOAT: "float"}
 _WRITE_TYPES = {8: "uint8", 16: "uint16", 32: "float"}
@@ -172,7 +177,8 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
     overwrite : bool
         Replace an existing file; default False raises FileExistsError.
     png_compression : int
-        zlib level 0-9 for PNG (default 1: fast).
+        zlib level 0-9 for PNG (default 1: fast). Levels up to 3 use libpng's "up" row filter
+        only (several times faster than its adaptive choice of filter, a few % larger).
 
     Examples
     --------
@@ -212,6 +218,8 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
     spec.attribute("oiio:UnassociatedAlpha", 1)
     if ext == ".png":
         spec.attribute("png:compressionLevel", png_compression)
+        if png_compression <= PNG_FAST_FILTER_MAX_LEVEL:
+            spec.attribute("png:filter", _PNG_FILTER_UP)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{Path(path).stem}.", suffix=f".tmp{ext}", dir=folder)
     except OSError as exc:

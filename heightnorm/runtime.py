@@ -210,6 +210,42 @@ def _kernel_source(name: str) -> str:
     return re.sub(r'^\s*#include\s+"([\w.]+)"\s*$', include, text, flags=re.MULTILINE)
 
 
+def binary_cache_dir() -> str | None:
+    """Where built programs are kept between processes, or None for no cache.
+
+    ``$HEIGHTNORM_CACHE_DIR`` (empty or ``off``: none), else ``$XDG_CACHE_HOME/heightnorm`` or
+    ``~/.cache/heightnorm``; none either when ``$PYOPENCL_NO_CACHE`` is set.
+    """
+    if os.environ.get("PYOPENCL_NO_CACHE", "").strip().lower() not in ("", "0", "false", "no"):
+        return None
+    configured = os.environ.get("HEIGHTNORM_CACHE_DIR")
+    if configured is not None:
+        return None if configured.strip().lower() in ("", "off", "0", "none") else configured
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "heightnorm")
+
+
+def _build(context: "cl.Context", source: str, options: list[str]) -> "cl.Program":
+    """Build ``source``, through pyopencl's binary cache in :func:`binary_cache_dir`.
+
+    pyopencl leaves its cache out for PoCL, whose own cache of source builds still costs
+    ~40 ms per program; loading the binary takes ~4 ms, which matters for a command line tool
+    that builds a program or two per process. Any trouble with the cache falls back to a plain
+    build.
+    """
+    cache_dir = binary_cache_dir()
+    if cache_dir is not None:
+        try:
+            from pyopencl.cache import create_built_program_from_source_cached
+            os.makedirs(cache_dir, exist_ok=True)
+            prog, _ = create_built_program_from_source_cached(
+                context, source, " ".join(options).encode(), None, cache_dir=cache_dir)
+            return cl.Program(prog)
+        except (cl.Error, OSError, ImportError, ValueError, TypeError, AttributeError, EOFError):
+            pass  # a build error shows again, with its log, in the plain build
+    return cl.Program(context, source).build(options=options)
+
+
 class Runtime:
     """Context, per-thread queues and kernels, and the program cache for one device.
 
@@ -253,7 +289,7 @@ class Runtime:
                 source = _kernel_source(name)
                 options = [f"-D{d}" for d in defines]
                 try:
-                    prog = cl.Program(self.context, source).build(options=options)
+                    prog = _build(self.context, source, options)
                 except cl.Error as exc:
                     log = getattr(exc, "what", None)
                     what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")

@@ -107,7 +107,8 @@ def enqueue_height(rt: Runtime, data: ImageData, src: "cl.Buffer", dst: "cl.Buff
     """Launch the height kernel for ``data`` (already in ``src``) writing float heights to ``dst``."""
     weights, mode = height_weights(data.channels, source)
     name = f"height_{data.type_name}_c{data.channels}" + ("" if srgb else "_linear")
-    kernel = rt.kernel("height", name, (f"HN_TYPE_{data.type_name}",))
+    kernel = rt.kernel("height", name, (f"HN_TYPE_{data.type_name}",
+                                        f"HN_CHANNELS={data.channels}"))
     npix = data.shape[0] * data.shape[1]
     kernel.set_args(src, dst, np.float32(data.scale), *(np.float32(w) for w in weights),
                     np.int32(mode), np.int32(bool(srgb)), np.int32(bool(invert)))

@@ -67,22 +67,52 @@ inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, floa
     HEIGHT_KERNEL(TN, T, LOAD, NC, NCOLOR, , srgb)                                              \
     HEIGHT_KERNEL(TN, T, LOAD, NC, NCOLOR, _linear, 0)
 
-#define HEIGHT_KERNELS(TN, T, LOAD)          \
-    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 1, 1)    \
-    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 2, 1)    \
-    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 3, 3)    \
-    HEIGHT_KERNEL_PAIR(TN, T, LOAD, 4, 3)
+/* The host builds one (type, channels) pair at a time with -DHN_TYPE_<type> -DHN_CHANNELS=<n>;
+ * without them the program has every kernel. */
+#if defined(HN_CHANNELS)
+#define HN_WITH(NC) (HN_CHANNELS == NC)
+#else
+#define HN_WITH(NC) 1
+#endif
 
-/* The host may build just one source type with -DHN_TYPE_<type> (all four otherwise). */
-#if defined(HN_TYPE_u8) || !(defined(HN_TYPE_u16) || defined(HN_TYPE_f16) || defined(HN_TYPE_f32))
+#if HN_WITH(1)
+#define HEIGHT_C1(TN, T, LOAD) HEIGHT_KERNEL_PAIR(TN, T, LOAD, 1, 1)
+#else
+#define HEIGHT_C1(TN, T, LOAD)
+#endif
+#if HN_WITH(2)
+#define HEIGHT_C2(TN, T, LOAD) HEIGHT_KERNEL_PAIR(TN, T, LOAD, 2, 1)
+#else
+#define HEIGHT_C2(TN, T, LOAD)
+#endif
+#if HN_WITH(3)
+#define HEIGHT_C3(TN, T, LOAD) HEIGHT_KERNEL_PAIR(TN, T, LOAD, 3, 3)
+#else
+#define HEIGHT_C3(TN, T, LOAD)
+#endif
+#if HN_WITH(4)
+#define HEIGHT_C4(TN, T, LOAD) HEIGHT_KERNEL_PAIR(TN, T, LOAD, 4, 3)
+#else
+#define HEIGHT_C4(TN, T, LOAD)
+#endif
+
+#define HEIGHT_KERNELS(TN, T, LOAD) \
+    HEIGHT_C1(TN, T, LOAD) HEIGHT_C2(TN, T, LOAD) HEIGHT_C3(TN, T, LOAD) HEIGHT_C4(TN, T, LOAD)
+
+#if defined(HN_TYPE_u8) || defined(HN_TYPE_u16) || defined(HN_TYPE_f16) || defined(HN_TYPE_f32)
+#define HN_ANY_TYPE 1
+#else
+#define HN_ANY_TYPE 0
+#endif
+#if defined(HN_TYPE_u8) || !HN_ANY_TYPE
 HEIGHT_KERNELS(u8, uchar, LOAD_PLAIN)
 #endif
-#if defined(HN_TYPE_u16) || !(defined(HN_TYPE_u8) || defined(HN_TYPE_f16) || defined(HN_TYPE_f32))
+#if defined(HN_TYPE_u16) || !HN_ANY_TYPE
 HEIGHT_KERNELS(u16, ushort, LOAD_PLAIN)
 #endif
-#if defined(HN_TYPE_f16) || !(defined(HN_TYPE_u8) || defined(HN_TYPE_u16) || defined(HN_TYPE_f32))
+#if defined(HN_TYPE_f16) || !HN_ANY_TYPE
 HEIGHT_KERNELS(f16, half, LOAD_HALF)
 #endif
-#if defined(HN_TYPE_f32) || !(defined(HN_TYPE_u8) || defined(HN_TYPE_u16) || defined(HN_TYPE_f16))
+#if defined(HN_TYPE_f32) || !HN_ANY_TYPE
 HEIGHT_KERNELS(f32, float, LOAD_PLAIN)
 #endif

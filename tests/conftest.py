@@ -8,6 +8,9 @@ sys.path.insert(0, os.path.dirname(__file__))
 
 # Tests run on the PoCL CPU device unless HEIGHTNORM_DEVICE says otherwise.
 os.environ.setdefault("HEIGHTNORM_DEVICE", "pocl")
+# No program-binary cache (test_runtime.py tests it on its own): fetching a binary from PoCL
+# compiles every kernel of the program, which would double a first run's build times.
+os.environ.setdefault("HEIGHTNORM_CACHE_DIR", "off")
 
 
 @pytest.fixture

@@ -1,3 +1,4 @@
+import os
 import threading
 
 import numpy as np
@@ -92,3 +93,41 @@ def test_no_opencl_at_import():
             "assert not r._runtimes; print('ok')")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.stdout.strip() == "ok", run.stderr
+
+
+def test_program_binaries_cached_between_processes(tmp_path):
+    import subprocess
+    import sys
+    code = ("import os, time, heightnorm.runtime as r; rt = r.get_runtime(); "
+            "t = time.perf_counter(); rt.kernel('normals_vec', 'normals_central_u8_u8_x16', "
+            "('HN_FILTER=central', 'HN_OUTPUT=u8', 'HN_SOURCE_u8')); "
+            "print(r.binary_cache_dir())")
+    env = dict(os.environ, HEIGHTNORM_CACHE_DIR=str(tmp_path / "cache"))
+    for _ in range(2):
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env=env)
+        assert run.returncode == 0, run.stderr
+        assert run.stdout.strip() == str(tmp_path / "cache")
+    assert any((tmp_path / "cache").iterdir())
+
+
+def test_binary_cache_dir_settings(monkeypatch):
+    monkeypatch.delenv("PYOPENCL_NO_CACHE", raising=False)
+    monkeypatch.setenv("HEIGHTNORM_CACHE_DIR", "off")
+    assert runtime.binary_cache_dir() is None
+    monkeypatch.setenv("HEIGHTNORM_CACHE_DIR", "/some/where")
+    assert runtime.binary_cache_dir() == "/some/where"
+    monkeypatch.delenv("HEIGHTNORM_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", "/xdg")
+    assert runtime.binary_cache_dir() == os.path.join("/xdg", "heightnorm")
+    monkeypatch.setenv("PYOPENCL_NO_CACHE", "1")
+    assert runtime.binary_cache_dir() is None
+
+
+def test_broken_binary_cache_falls_back(tmp_path, monkeypatch):
+    cache = tmp_path / "cache"
+    cache.write_text("not a folder")
+    monkeypatch.setenv("HEIGHTNORM_CACHE_DIR", str(cache))
+    rt = runtime.Runtime(runtime.resolve_device())
+    assert rt.kernel("normals_vec", "normals_sobel3_u8_f32_x16",
+                     ("HN_FILTER=sobel3", "HN_OUTPUT=u8")) is not None

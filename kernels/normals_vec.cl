@@ -38,6 +38,20 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define LD_PACKED(TYPE, p) (((__global const TYPE *)(p))->v)
 #define ST_PACKED(TYPE, p, value) (((__global TYPE *)(p))->v = (value))
 
+/* sqrt() is a call PoCL does not inline (its library is built for another CPU target), which
+ * costs ~10% here; clang's builtin is the same correctly rounded llvm.sqrt, inline. Other
+ * compilers get the standard sqrt(). */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_sqrtf)
+#define HN_SQRT1(x) __builtin_sqrtf(x)
+#define HN_SQRT16(v) ((float16)(LANES(__builtin_sqrtf, v)))
+#endif
+#endif
+#ifndef HN_SQRT1
+#define HN_SQRT1(x) sqrt(x)
+#define HN_SQRT16(v) sqrt(v)
+#endif
+
 #define LANES(F, v) F((v).s0), F((v).s1), F((v).s2), F((v).s3), F((v).s4), F((v).s5), F((v).s6), \
     F((v).s7), F((v).s8), F((v).s9), F((v).sa), F((v).sb), F((v).sc), F((v).sd), F((v).se),     \
     F((v).sf)
@@ -60,11 +74,13 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define HLOAD1_u8(p) hn_height1((float)*(p), scale, invert)
 #define HLOAD1_u16(p) hn_height1((float)*(p), scale, invert)
 
-/* The vector kernels AND the lanes of s < INFINITY over their rows, then test 16 bytes. */
-#define CHECK16_INIT_f32 int16 finite = (int16)(-1);
-#define CHECK16_ROW_f32(s) finite &= (s) < INFINITY;
+/* The vector kernels sum s over their rows (NaN and infinity survive a sum; finite values can
+ * overflow it, which only sends the host to confirm), then test the 16 lanes at once. */
+#define CHECK16_INIT_f32 float16 sum_s = 0.0f;
+#define CHECK16_ROW_f32(s) sum_s += (s);
 #define CHECK16_DONE_f32                                                                        \
     {                                                                                           \
+        int16 finite = sum_s < INFINITY;                                                        \
         ulong2 bytes = as_ulong2((uchar16)(LANES(TO_UCHAR, finite)));                            \
         if ((bytes.s0 & bytes.s1) != ~(ulong)0)                                                 \
             atomic_or(nonfinite, 1);                                                            \
@@ -349,7 +365,7 @@ inline int hn_column(int i, int width, int edge)
         float16 nx = kx * gx, ny = ky * gy;                                                     \
         float16 s = nx * nx + ny * ny + 1.0f;                                                   \
         CHECK16_ROW_##SRC(s)                                                                    \
-        float16 inv = 1.0f / sqrt(s);                                                           \
+        float16 inv = 1.0f / HN_SQRT16(s);                                                      \
         __global T *q = out + 3 * ((size_t)(y0 + j) * width + x);                               \
         STOREV_##OUT(q, nx * inv, ny * inv, inv, skip)                                          \
     }
@@ -416,7 +432,7 @@ inline int hn_column(int i, int width, int edge)
         float nx = kx * gx, ny = ky * gy;                                                       \
         float s = nx * nx + ny * ny + 1.0f;                                                     \
         CHECK1_##SRC(s)                                                                         \
-        float inv = 1.0f / sqrt(s);                                                             \
+        float inv = 1.0f / HN_SQRT1(s);                                                         \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
         STORE1_##OUT(o, nx * inv, ny * inv, inv)                                                \
     }

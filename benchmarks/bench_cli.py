@@ -145,7 +145,8 @@ def main(argv=None) -> int:
                         str(out), str(normals)], env=env, check=True)
         from heightnorm import io as hn_io  # the PNG settings the CLI writes with
         level = hn_io.PNG_COMPRESSION
-        png_filter = hn_io._PNG_FILTER_UP if level <= hn_io.PNG_FAST_FILTER_MAX_LEVEL else 0
+        fast = getattr(hn_io, "PNG_FAST_FILTER_MAX_LEVEL", -1)
+        png_filter = getattr(hn_io, "_PNG_FILTER_UP", 0) if level <= fast else 0
         floor = [sys.executable, "-c", FLOOR, str(src), str(normals), str(tmp / "floor.png"),
                  str(level), str(png_filter)]
         stages = [sys.executable, "-c", STAGES, str(src), str(tmp / "stages.png")]

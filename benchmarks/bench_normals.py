@@ -16,9 +16,13 @@ Then the image paths at sobel3/wrap: a grey uint8 image (fused height + normals 
 RGB uint8 image (luminance pass + normals), as kernel time, end to end, and a copy of the same
 bytes (1 B or 3 B in, 3 B out per pixel).
 
-Times are medians of --repeat runs (at least 7) after a warm-up run. Ratios compare rows of the
-same run: ``frac`` is copy time / time (1.0 = at the roofline), ``x numpy`` etc. are the
-baseline's time / heightnorm's time. Baselines that are not installed are skipped.
+Times are medians of --repeat runs (at least 7) after a warm-up run; copy, kernel and e2e take
+turns, so that changes in the machine's load hit them alike. Ratios compare rows of the same
+run: ``frac`` is copy time / time (1.0 = at the roofline), ``x numpy`` etc. are the baseline's
+time / heightnorm's time. Baselines that are not installed are skipped.
+
+At 4096^2 (112 MB) a good part of the copy's bytes can come from the CPU's cache, which makes
+the roofline higher than DRAM bandwidth; at 8192^2 (470 MB) it is DRAM bandwidth.
 
     python benchmarks/bench_normals.py                 # 1024, 4096, 8192 (about 3 minutes)
     python benchmarks/bench_normals.py --quick         # 1024 and 4096, sobel3 + wrap only
@@ -106,26 +110,40 @@ def environment(rt) -> dict:
 
 # -- timing -------------------------------------------------------------------------------------
 
+def _events_ms(events) -> float:
+    cl.wait_for_events(events)
+    return (max(e.profile.end for e in events) - min(e.profile.start for e in events)) * 1e-6
+
+
+def _wall_ms(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return (time.perf_counter() - start) * 1e3
+
+
 def median_ms(fn, repeat: int) -> float:
     """Median wall time of fn() in ms after one warm-up call."""
     fn()
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
+    return float(np.median([_wall_ms(fn) for _ in range(repeat)]))
+
+
+def interleaved_ms(device: dict, wall: dict, repeat: int) -> dict:
+    """Medians in ms, the functions taking turns so that changes in load hit all alike.
+
+    ``device``: name -> function enqueuing kernels and returning their events (timed by
+    profiling events, first start to last end); ``wall``: name -> function (wall time).
+    """
+    for fn in device.values():
+        _events_ms(fn())
+    for fn in wall.values():
         fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)) * 1e3
-
-
-def median_events_ms(enqueue, repeat: int) -> float:
-    """Median device time in ms (first start to last end of the events enqueue() returns)."""
-    cl.wait_for_events(enqueue())
-    times = []
+    times = {name: [] for name in [*device, *wall]}
     for _ in range(repeat):
-        events = enqueue()
-        cl.wait_for_events(events)
-        times.append(max(e.profile.end for e in events) - min(e.profile.start for e in events))
-    return float(np.median(times)) * 1e-6
+        for name, fn in device.items():
+            times[name].append(_events_ms(fn()))
+        for name, fn in wall.items():
+            times[name].append(_wall_ms(fn))
+    return {name: float(np.median(t)) for name, t in times.items()}
 
 
 # -- baselines ----------------------------------------------------------------------------------
@@ -218,11 +236,10 @@ class Bench:
         self.rows.append(row)
         return row
 
-    def copy_ms(self, kind: str, src, dst, npix: int) -> float:
+    def copy_enqueue(self, kind: str, src, dst, npix: int):
         kernel = self.copy_kernels[kind]
         kernel.set_args(src, dst, np.int32(npix))
-        return median_events_ms(lambda: [cl.enqueue_nd_range_kernel(
-            self.rt.queue, kernel, (npix,), None)], self.args.repeat)
+        return lambda: [cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (npix,), None)]
 
     def height_rows(self, size: int, filt: str, edge: str, baselines: bool):
         rt, repeat = self.rt, self.args.repeat
@@ -235,19 +252,24 @@ class Bench:
         out = np.empty((size, size, 3), np.uint8)
         src, dst = rt.input_buffer(h), rt.output_buffer(out)
         base = dict(size=size, filter=filt, edge=edge, input="float32", bytes=nbytes)
-        copy = self.add(**base, impl="copy", ms=self.copy_ms("copy_f32", src, dst, npix))
-        flag = hn_normals._nonfinite_flag(rt)
-        kernel = self.add(**base, impl="kernel", ms=median_events_ms(
-            lambda: hn_normals.enqueue_normals(rt, src, dst, (size, size), settings, "u8",
-                                               nonfinite=flag), repeat))
+        # As normal_map() launches them (with its NaN/infinity flag where there is one).
+        flag = getattr(hn_normals, "_nonfinite_flag", lambda rt: None)(rt)
+        extra = {} if flag is None else {"nonfinite": flag}
+        run_kernel = lambda: hn_normals.enqueue_normals(rt, src, dst, (size, size), settings,  # noqa: E731
+                                                        "u8", **extra)
+        cl.wait_for_events(run_kernel())
         rt.read_into(out, dst)
         e2e_out = hn.normal_map(h, strength=STRENGTH, filter=filt, edge=edge,
                                 device=self.args.device)
         if not np.array_equal(out, e2e_out):
             raise AssertionError("kernel-only and normal_map() outputs differ")
-        e2e = self.add(**base, impl="e2e", ms=median_ms(
-            lambda: hn.normal_map(h, strength=STRENGTH, filter=filt, edge=edge,
-                                  device=self.args.device), repeat))
+        ms = interleaved_ms(
+            {"copy": self.copy_enqueue("copy_f32", src, dst, npix), "kernel": run_kernel},
+            {"e2e": lambda: hn.normal_map(h, strength=STRENGTH, filter=filt, edge=edge,
+                                          device=self.args.device)}, repeat)
+        copy = self.add(**base, impl="copy", ms=ms["copy"])
+        kernel = self.add(**base, impl="kernel", ms=ms["kernel"])
+        e2e = self.add(**base, impl="e2e", ms=ms["e2e"])
         ours = [kernel, e2e]
         if baselines and self.run_numpy:
             self.add(**base, impl="numpy", note="central differences",
@@ -277,14 +299,16 @@ class Bench:
             src, dst = rt.input_buffer(data.array), rt.output_buffer(out)
             base = dict(size=size, filter="sobel3", edge="wrap", input=name,
                         bytes=(in_bytes + 3) * npix)
-            copy = self.add(**base, impl="copy", ms=self.copy_ms(copy_kind, src, dst, npix))
-            kernel = self.add(**base, impl="kernel", ms=median_events_ms(
-                lambda: hn_normals.enqueue_normal_map(
-                    rt, data, src, dst, output="u8", source="luminance", srgb=False,
-                    invert=False, settings=settings), repeat))
-            e2e = self.add(**base, impl="e2e", ms=median_ms(
-                lambda: hn.normal_map(image, strength=STRENGTH, device=self.args.device),
-                repeat))
+            ms = interleaved_ms(
+                {"copy": self.copy_enqueue(copy_kind, src, dst, npix),
+                 "kernel": lambda: hn_normals.enqueue_normal_map(
+                     rt, data, src, dst, output="u8", source="luminance", srgb=False,
+                     invert=False, settings=settings)},
+                {"e2e": lambda: hn.normal_map(image, strength=STRENGTH,
+                                              device=self.args.device)}, repeat)
+            copy = self.add(**base, impl="copy", ms=ms["copy"])
+            kernel = self.add(**base, impl="kernel", ms=ms["kernel"])
+            e2e = self.add(**base, impl="e2e", ms=ms["e2e"])
             self.finish(base, copy, [kernel, e2e])
 
     def finish(self, base, copy, ours):

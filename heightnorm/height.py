@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from .runtime import Runtime, get_runtime
+from .runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["SOURCES", "height_from_image"]
 
@@ -150,7 +150,7 @@ def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
     data = prepare_image(image)
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
-    out = np.empty(data.shape, np.float32)
+    out = host_empty(data.shape, np.float32)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
     event = enqueue_height(rt, data, src, dst, source=source, srgb=srgb, invert=invert)

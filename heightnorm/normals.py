@@ -15,7 +15,7 @@ import numpy as np
 import pyopencl as cl
 
 from .height import ImageData, check_choice, enqueue_height, height_weights, prepare_image
-from .runtime import Runtime, get_runtime
+from .runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_normal",
            "normal_map"]
@@ -248,7 +248,7 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
     height = _prepare_height(height)
     rt = get_runtime(device)
-    out = np.empty(height.shape + (3,), np.float32)
+    out = host_empty(height.shape + (3,), np.float32)
     src = rt.input_buffer(height)
     dst = rt.output_buffer(out)
     flag = _nonfinite_flag(rt)
@@ -331,7 +331,7 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     data = prepare_image(image, check_finite=False)  # float images: see _check_finite
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
-    out = np.empty(data.shape + (3,), dtype)
+    out = host_empty(data.shape + (3,), dtype)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
     flag = _nonfinite_flag(rt) if data.array.dtype.kind == "f" else None

@@ -13,9 +13,12 @@ indices, as in ``PYOPENCL_CTX``), or a case-insensitive part of ``"<platform> <d
 
 from __future__ import annotations
 
+import ctypes
+import mmap
 import os
 import re
 import threading
+import weakref
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -25,7 +28,7 @@ import pyopencl as cl
 
 from .errors import KernelBuildError, OpenCLUnavailableError
 
-__all__ = ["DeviceInfo", "Runtime", "get_runtime", "list_devices", "resolve_device"]
+__all__ = ["DeviceInfo", "Runtime", "get_runtime", "host_empty", "list_devices", "resolve_device"]
 
 _INSTALL_HINT = (
     "no OpenCL platform found; install the PoCL CPU driver with "
@@ -355,6 +358,83 @@ class Runtime:
             mapped.base.release(self.queue)
         else:
             cl.enqueue_copy(self.queue, array, buffer, wait_for=wait_for, is_blocking=True)
+
+
+class _HostPool:
+    """Memory for the large arrays the library returns, recycled once the caller drops them.
+
+    A fresh multi-megabyte numpy array is fresh memory: the kernel zeroes each page when it is
+    first written, inside the OpenCL kernels' worker threads. For a 4096^2 normal map that
+    costs as much as computing it. Arrays from :func:`host_empty` live in anonymous mappings
+    that return here when the last array (or view) using them is gone, so that a later call
+    writes to memory that is already mapped. At most ``max_free`` bytes wait here.
+    """
+
+    min_bytes = 1 << 20
+    max_free = 1 << 30
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._free: list[mmap.mmap] = []
+
+    def empty(self, shape, dtype) -> np.ndarray:
+        dtype = np.dtype(dtype)
+        nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+        if nbytes < self.min_bytes:
+            return np.empty(shape, dtype)
+        size = -(-nbytes // (2 << 20)) * (2 << 20)  # whole huge pages
+        raw = self._take(size)
+        if raw is None:
+            raw = mmap.mmap(-1, size)
+            if hasattr(mmap, "MADV_HUGEPAGE"):
+                try:
+                    raw.madvise(mmap.MADV_HUGEPAGE)
+                except OSError:
+                    pass
+        exporter = (ctypes.c_uint8 * nbytes).from_buffer(raw)
+        weakref.finalize(exporter, self._give_back, raw)
+        return np.frombuffer(exporter, dtype).reshape(shape)
+
+    def _take(self, size: int):
+        with self._lock:
+            for i, raw in enumerate(self._free):
+                if len(raw) == size:
+                    return self._free.pop(i)
+        return None
+
+    def _give_back(self, raw: mmap.mmap) -> None:
+        with self._lock:
+            self._free.append(raw)
+            total = sum(len(r) for r in self._free)
+            while total > self.max_free:
+                old = self._free.pop(0)
+                total -= len(old)
+                old.close()
+
+    def clear(self) -> None:
+        with self._lock:
+            free, self._free = self._free, []
+        for raw in free:
+            raw.close()
+
+
+_host_pool = _HostPool()
+
+
+def host_empty(shape, dtype) -> np.ndarray:
+    """An uninitialised C-contiguous array for a result handed to the caller.
+
+    Large arrays come from memory recycled from earlier results that are no longer referenced
+    (see :class:`_HostPool`); small ones are plain ``np.empty``. The array owns its memory as
+    far as the caller can tell: it stays valid for as long as it or any view of it is alive.
+
+    Examples
+    --------
+    >>> from heightnorm.runtime import host_empty
+    >>> host_empty((2048, 2048, 3), "uint8").shape
+    (2048, 2048, 3)
+    """
+    return _host_pool.empty(shape, dtype)
 
 
 _runtimes: dict[int, Runtime] = {}

@@ -131,3 +131,33 @@ def test_broken_binary_cache_falls_back(tmp_path, monkeypatch):
     rt = runtime.Runtime(runtime.resolve_device())
     assert rt.kernel("normals_vec", "normals_sobel3_u8_f32_x16",
                      ("HN_FILTER=sobel3", "HN_OUTPUT=u8")) is not None
+
+
+def test_host_arrays_recycled_only_when_unreferenced():
+    pool = runtime._HostPool()
+    a = pool.empty((1024, 1024, 3), np.uint8)
+    a[:] = 7
+    address = a.ctypes.data
+    view = a[10:20, ::2]
+    del a
+    b = pool.empty((1024, 1024, 3), np.uint8)  # the view still holds the first block
+    assert b.ctypes.data != address
+    b[:] = 1
+    assert (view == 7).all()
+    del view
+    c = pool.empty((1024, 1024, 3), np.uint8)  # now it may come back
+    assert c.ctypes.data == address
+    assert c.flags.c_contiguous and c.flags.writeable and c.dtype == np.uint8
+    small = pool.empty((4, 4), np.float32)
+    assert small.base is None  # small arrays are plain numpy
+    pool.clear()
+
+
+def test_results_survive_later_calls():
+    rng = np.random.default_rng(5)
+    h1, h2 = (rng.random((600, 700), dtype=np.float32) for _ in range(2))
+    first = hn.normal_map(h1)
+    copy = first.copy()
+    for _ in range(3):
+        hn.normal_map(h2)
+    np.testing.assert_array_equal(first, copy)

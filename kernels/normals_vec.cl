@@ -177,7 +177,29 @@ inline float hn_height1(float value, float scale, int invert)
  * image; for the first and last chunks of a row, the 16 columns x .. x + 15 (always inside)
  * with the columns beyond them (mapped by the edge rule once per work-item: cl1 = x - 1,
  * cl2 = x - 2, cr1 = x + 16, cr2 = x + 17) shifted in. */
-#define LD_DIRECT(r, dx) HLOAD16(p##r + x + (dx))
+#define LD_DIRECT(r, dx) HWINDOW(p##r, dx)
+
+/* HWINDOW(p, dx): the 16 heights of row p at columns x + dx ... Float heights are loaded as
+ * they are; image sources convert two vectors per row, at x - rad and x + rad, and take the
+ * shifts in between from them: fewer conversions than one per shift. */
+#define HWINDOW_LOADS(p, dx) HLOAD16((p) + x + (dx))
+#define HWINDOW_SHARED(p, dx) hn_between(HLOAD16((p) + x - rad), HLOAD16((p) + x + rad), rad, dx)
+
+/* Columns x + dx .. x + dx + 15 out of a = columns x - rad .., b = columns x + rad .. */
+inline float16 hn_between(float16 a, float16 b, int rad, int dx)
+{
+    int k = dx + rad;
+    return k == 0 ? a
+         : k == 2 * rad ? b
+         : k == 1 && rad == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9,
+                                           a.sa, a.sb, a.sc, a.sd, a.se, a.sf, b.se)
+         : k == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb,
+                              a.sc, a.sd, a.se, a.sf, b.sc)
+         : k == 2 ? (float16)(a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc,
+                              a.sd, a.se, a.sf, b.sc, b.sd)
+         : (float16)(a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc, a.sd, a.se,
+                     a.sf, b.sc, b.sd, b.se);
+}
 #define LD_EDGE(r, dx)                                                                          \
     hn_window(HLOAD16(p##r + x), HLOAD1(p##r + cl2), HLOAD1(p##r + cl1), HLOAD1(p##r + cr1),    \
               HLOAD1(p##r + cr2), dx)
@@ -493,16 +515,19 @@ inline int hn_column(int i, int width, int edge)
 #define SRC_T uchar
 #define HLOAD16 HLOAD16_u8
 #define HLOAD1 HLOAD1_u8
+#define HWINDOW HWINDOW_SHARED
 #elif defined(HN_SOURCE_u16)
 #define SOURCE u16
 #define SRC_T ushort
 #define HLOAD16 HLOAD16_u16
 #define HLOAD1 HLOAD1_u16
+#define HWINDOW HWINDOW_SHARED
 #else
 #define SOURCE f32
 #define SRC_T float
 #define HLOAD16 HLOAD16_f32
 #define HLOAD1 HLOAD1_f32
+#define HWINDOW HWINDOW_LOADS
 #endif
 
 #ifdef HN_OUTPUT

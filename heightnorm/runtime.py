@@ -14,10 +14,13 @@ indices, as in ``PYOPENCL_CTX``), or a case-insensitive part of ``"<platform> <d
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import mmap
 import os
 import re
+import tempfile
 import threading
+import time
 import weakref
 from dataclasses import dataclass
 from importlib import resources
@@ -228,25 +231,46 @@ def binary_cache_dir() -> str | None:
     return os.path.join(base, "heightnorm")
 
 
-def _build(context: "cl.Context", source: str, options: list[str]) -> "cl.Program":
-    """Build ``source``, through pyopencl's binary cache in :func:`binary_cache_dir`.
+#: A source build faster than this came from the driver's own cache (PoCL's), and fetching its
+#: binary then costs nothing; after a slower (real) build PoCL would compile every kernel again
+#: to produce the binary (~0.4 s), so the binary is saved by a later process instead.
+_CHEAP_BUILD_S = 0.25
 
-    pyopencl leaves its cache out for PoCL, whose own cache of source builds still costs
+
+def _build(context: "cl.Context", source: str, options: list[str]) -> "cl.Program":
+    """Build ``source`` for the context's device, through a cache of program binaries.
+
+    pyopencl leaves its binary cache out for PoCL, whose own cache of source builds still costs
     ~40 ms per program; loading the binary takes ~4 ms, which matters for a command line tool
-    that builds a program or two per process. Any trouble with the cache falls back to a plain
-    build.
+    that builds a program or two per process. Files in :func:`binary_cache_dir` are keyed by
+    the source, options, device, driver and pyopencl versions; any trouble with them falls back
+    to a plain build.
     """
     cache_dir = binary_cache_dir()
+    device = context.devices[0]
+    path = None
     if cache_dir is not None:
+        key = hashlib.sha256("\0".join([
+            source, " ".join(options), device.name, device.version, device.driver_version,
+            device.platform.version, cl.VERSION_TEXT]).encode()).hexdigest()[:40]
+        path = Path(cache_dir) / f"{key}.bin"
         try:
-            from pyopencl.cache import create_built_program_from_source_cached
-            os.makedirs(cache_dir, exist_ok=True)
-            prog, _ = create_built_program_from_source_cached(
-                context, source, " ".join(options).encode(), None, cache_dir=cache_dir)
-            return cl.Program(prog)
-        except (cl.Error, OSError, ImportError, ValueError, TypeError, AttributeError, EOFError):
-            pass  # a build error shows again, with its log, in the plain build
-    return cl.Program(context, source).build(options=options)
+            binary = path.read_bytes()
+            return cl.Program(context, [device], [binary]).build(options=options)
+        except (OSError, cl.Error, ValueError):
+            pass
+    start = time.perf_counter()
+    prog = cl.Program(context, source).build(options=options)
+    if path is not None and time.perf_counter() - start < _CHEAP_BUILD_S:
+        try:
+            binary = prog.binaries[0]
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=path.parent, delete=False) as tmp:
+                tmp.write(binary)
+            os.replace(tmp.name, path)
+        except (OSError, cl.Error, IndexError):
+            pass
+    return prog
 
 
 class Runtime:

@@ -2,28 +2,33 @@
  * 16-wide vectors, and fused with the height extraction of grey integer images.
  *
  * Every kernel here computes, per pixel, exactly the operations of normals.cl (and of
- * height.cl for the fused sources) in the same order, so the results are the same bits; they
- * differ only in how work is laid out:
+ * height.cl for the fused sources) in the same order, so the results are the same bits
+ * (tests/test_vector_kernels.py checks); they differ only in how work is laid out:
  *
- * `*_x16` kernels: one work-item computes 16 consecutive pixels of one row with float16
- *   arithmetic (global size: ceil((width - 2 * radius) / 16) x height). Columns
- *   [radius, width - radius) only, so every horizontal tap is inside the image and loads are
- *   contiguous; rows beyond the border are mapped through edge_index() per work-item. The last
- *   chunk of a row is shifted left to end at width - radius and stores only its new pixels.
- *   Needs width >= 16 + 2 * radius.
+ * `*_x16` kernels: one work-item computes 16 consecutive pixels in each of 4 consecutive rows
+ *   with float16 arithmetic; global size ceil(width / 16) x ceil(height / 4), rounded up to the
+ *   work-group size (extra work-items do nothing). The 4 rows share their tap rows (and, for
+ *   image sources, the height conversions). Rows beyond the image are mapped through
+ *   edge_index() once per work-item; the first and last chunks of a row load the 16 columns
+ *   they cover and shift in the columns beyond them, mapped once per work-item; all other
+ *   chunks load every tap directly. The last chunk of a row is shifted left to end at the
+ *   image's edge and stores only its new pixels. Needs width >= 16.
  * `*_edge` kernels: one pixel per work-item with every index mapped through edge_index(), for
- *   the columns the x16 kernels leave out (and for images too narrow for them).
+ *   images narrower than 16 pixels.
  *
  * Why: PoCL's loop vectorizer turns per-pixel kernels into vector code only when nothing in them
- * is a call it cannot inline, and sqrt(), vloadn() and vstoren() are such calls. Explicit
- * float16 code makes one call per 16 pixels instead, loads and stores go through packed
- * structs (plain unaligned vector accesses) and the RGB bytes are packed with two shifts, two
- * permutes and two stores. On PoCL this runs several times faster than normals.cl; GPUs get the
- * per-pixel kernels of normals.cl.
+ * is a call it cannot inline, and sqrt(), vloadn() and vstoren() are such calls (PoCL's kernel
+ * library is built for another CPU target than the kernels). Explicit float16 code needs no
+ * vectorizer; loads and stores go through packed structs (plain unaligned vector accesses), the
+ * square root is clang's inline builtin where there is one, and the RGB bytes are packed with
+ * two shifts, two permutes and two stores. On PoCL this runs ~10x faster than normals.cl; GPUs
+ * get the per-pixel kernels of normals.cl (heightnorm.normals.KERNEL_LAYOUT).
  *
  * Sources (`SRC` in the names): `f32` float heights; `u8`, `u16` a one-channel image whose
  * height is value * scale, or 1 - value * scale when `invert` is non-zero (height.cl's result for
  * grey images without sRGB decoding). Outputs as in normals.cl: `normals`, `u8`, `u16`, `f32`.
+ * Packed outputs of filters with a power-of-two normaliser take it folded into kx, ky
+ * (FOLD_* below).
  */
 #include "common.h"
 
@@ -56,7 +61,6 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
     F((v).s7), F((v).s8), F((v).s9), F((v).sa), F((v).sb), F((v).sc), F((v).sd), F((v).se),     \
     F((v).sf)
 #define TO_FLOAT(x) ((float)(x))
-#define TO_UINT(x) ((uint)(x))
 #define TO_INT(x) ((int)(x))
 #define TO_UCHAR(x) ((uchar)(x))
 

@@ -325,7 +325,10 @@ def enqueue_detail(rt: Runtime, heights: "cl.Buffer", shape: tuple[int, int],
 
 def _prepare(height) -> np.ndarray:
     from .normals import _prepare_height  # the one validation of float height arrays
-    return _prepare_height(height)
+    height = _prepare_height(height)
+    if not np.isfinite(height).all():  # (the normals kernels find these themselves)
+        raise ValueError("height contains NaN or infinite values")
+    return height
 
 
 def filter_height(height, *, blur: float = 0.0, detail=None, flatten: float | None = None,

@@ -8,7 +8,7 @@ import numpy as np
 import pyopencl as cl
 
 from .options import check_choice
-from .runtime import Runtime, get_runtime
+from .runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["SOURCES", "height_from_image"]
 
@@ -37,12 +37,13 @@ class ImageData:
         return self.array.shape[2]
 
 
-def prepare_image(image, *, name: str = "image") -> ImageData:
+def prepare_image(image, *, name: str = "image", check_finite: bool = True) -> ImageData:
     """Validate an image array and convert it to a layout the kernels read.
 
     Accepts (H, W) or (H, W, C) arrays of uint8, uint16, float16, float32 or float64, any memory
     layout or byte order. Channels beyond the fourth are ignored (RGBA first). Float images must
-    be finite. Raises TypeError for other dtypes and ValueError for other shapes.
+    be finite (checked here unless ``check_finite`` is False, for callers that check later).
+    Raises TypeError for other dtypes and ValueError for other shapes.
     """
     if not isinstance(image, np.ndarray):
         if isinstance(image, (list, tuple)):
@@ -67,7 +68,7 @@ def prepare_image(image, *, name: str = "image") -> ImageData:
                          f"fit one call (process it in bands)")
     image = image[:, :, :4]
     image = np.ascontiguousarray(image, dtype=image.dtype.newbyteorder("="))
-    if image.dtype.kind == "f" and not np.isfinite(image).all():
+    if check_finite and image.dtype.kind == "f" and not np.isfinite(image).all():
         raise ValueError(f"{name} contains NaN or infinite values")
     type_name, scale = _TYPE_NAMES[image.dtype]
     return ImageData(image, type_name, scale)
@@ -99,9 +100,11 @@ def enqueue_height(rt: Runtime, data: ImageData, src: "cl.Buffer", dst: "cl.Buff
                    source: str, srgb: bool, invert: bool, wait_for=None) -> "cl.Event":
     """Launch the height kernel for ``data`` (already in ``src``) writing float heights to ``dst``."""
     weights, mode = height_weights(data.channels, source)
-    kernel = rt.kernel("height", f"height_{data.type_name}_c{data.channels}")
+    name = f"height_{data.type_name}_c{data.channels}" + ("" if srgb else "_linear")
+    kernel = rt.kernel("height", name, (f"HN_TYPE_{data.type_name}",
+                                        f"HN_CHANNELS={data.channels}"))
     npix = data.shape[0] * data.shape[1]
-    kernel.set_args(src, dst, np.float32(data.scale), np.array(weights, dtype=np.float32),
+    kernel.set_args(src, dst, np.float32(data.scale), *(np.float32(w) for w in weights),
                     np.int32(mode), np.int32(bool(srgb)), np.int32(bool(invert)))
     return cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)
 
@@ -141,7 +144,7 @@ def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
     data = prepare_image(image)
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
-    out = np.empty(data.shape, np.float32)
+    out = host_empty(data.shape, np.float32)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
     event = enqueue_height(rt, data, src, dst, source=source, srgb=srgb, invert=invert)

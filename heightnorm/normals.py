@@ -18,13 +18,16 @@ from .daskarray import is_dask_array, lazy_normals
 from .detail import FLOAT_LEVEL, DetailSettings, enqueue_detail
 from .height import SOURCES, ImageData, enqueue_height, height_weights, prepare_image
 from .options import EDGES, check_choice
-from .runtime import Runtime, get_runtime
+from .runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_normal",
            "normal_map"]
 
 #: Filter name -> radius in pixels.
 FILTERS = {"central": 1, "sobel3": 1, "scharr3": 1, "prewitt3": 1, "sobel5": 2, "prewitt5": 2}
+#: Filters whose normaliser is a power of two, which the vector kernels fold into kx, ky for
+#: packed outputs (FOLD_* in kernels/normals_vec.cl).
+_FOLDED_NORMS = {"central": 0.5, "sobel3": 1 / 8, "scharr3": 1 / 32, "sobel5": 1 / 128}
 CONVENTIONS = ("opengl", "directx")
 #: Default gain on the slope. An 8-bit photo texture's neighbouring pixels differ by a few levels,
 #: slopes of ~0.01-0.03 per pixel; 8 tilts those by ~5-15 degrees, the look of the GIMP plugin's
@@ -32,6 +35,14 @@ CONVENTIONS = ("opengl", "directx")
 DEFAULT_STRENGTH = 8.0
 
 _BITS = {8: ("u8", np.uint8), 16: ("u16", np.uint16), 32: ("f32", np.float32)}
+
+#: Which kernels run: "auto" uses the 16-pixels-per-work-item kernels of normals_vec.cl on CPU
+#: devices (several times faster on PoCL) and the per-pixel kernels of normals.cl on others;
+#: "vector" and "pixel" force one layout (the tests run both). Results are identical.
+KERNEL_LAYOUT = "auto"
+#: Work-items per work-group along x for the vector kernels (16 pixels each), fixed so that
+#: PoCL compiles one work-group function for every image size.
+_VECTOR_GROUP = 64
 
 
 @dataclass(frozen=True)
@@ -77,9 +88,76 @@ def _border_rects(width: int, height: int, r: int) -> list[tuple[int, int, int, 
             (0, r, r, height - 2 * r), (width - r, r, r, height - 2 * r)]
 
 
+def _vector_gains(settings: NormalSettings, output: str) -> tuple[float, float] | None:
+    """kx, ky as the vector kernels take them, or None where they cannot give the same bits."""
+    kx, ky = (np.float32(g) for g in settings.gains)
+    norm = _FOLDED_NORMS.get(settings.filter)
+    if norm is None or output == "normals":
+        return kx, ky
+    tiny = np.finfo(np.float32).tiny
+    folded = []
+    for k in (kx, ky):
+        f = k * np.float32(norm)  # exact unless it underflows
+        if k != 0 and (abs(f) < tiny or f / np.float32(norm) != k):
+            return None
+        folded.append(f)
+    return tuple(folded)
+
+
+def _vector_layout(rt: Runtime, settings: NormalSettings, output: str) -> bool:
+    if KERNEL_LAYOUT == "pixel" or (KERNEL_LAYOUT == "auto" and not rt.cpu):
+        return False
+    # Byte packing assumes little-endian words; absurdly small strengths cannot be folded.
+    return rt.little_endian and _vector_gains(settings, output) is not None
+
+
+def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tuple,
+                    out: "cl.Buffer", shape: tuple[int, int], settings: NormalSettings,
+                    output: str, wait_for=None, nonfinite=None) -> list["cl.Event"]:
+    """Launch normals_vec.cl's kernels for ``source`` ("f32" heights, or a "u8"/"u16" grey
+    image with ``source_args`` = (scale, invert)) over ``shape`` (H, W)."""
+    if nonfinite is not None:
+        wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(0), 0, 4,
+                                           wait_for=wait_for)]
+    if source == "f32":
+        source_args = (nonfinite if nonfinite is not None
+                       else rt.reusable_buffer("nonfinite-ignored", 4),)
+    height, width = shape
+    kx, ky = _vector_gains(settings, output)
+    defines = (f"HN_FILTER={settings.filter}", f"HN_OUTPUT={output}")
+    if source != "f32":
+        defines += (f"HN_SOURCE_{source}",)
+    base = f"normals_{settings.filter}_{output}_{source}"
+    args = (src, out, np.int32(width), np.int32(height), kx, ky,
+            np.int32(EDGES[settings.edge])) + tuple(source_args)
+    if width < 16:  # narrower than one vector: one pixel per work-item
+        kernel = rt.kernel("normals_vec", base + "_edge", defines)
+        kernel.set_args(*args)
+        return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (width, height), None,
+                                           wait_for=wait_for)]
+    kernel = rt.kernel("normals_vec", base + "_x16", defines)
+    kernel.set_args(*args)
+    chunks = -(-width // 16)
+    group = _VECTOR_GROUP
+    rows = -(-height // 4)  # four rows per work-item
+    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // group) * group, rows),
+                                       (group, 1), wait_for=wait_for)]
+
+
 def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: tuple[int, int],
-                    settings: NormalSettings, output: str, wait_for=None) -> list["cl.Event"]:
-    """Launch the normals kernels over ``shape`` (H, W); ``output`` is normals/u8/u16/f32."""
+                    settings: NormalSettings, output: str, wait_for=None,
+                    nonfinite=None) -> list["cl.Event"]:
+    """Launch the normals kernels over ``shape`` (H, W); ``output`` is normals/u8/u16/f32.
+
+    ``nonfinite``, an optional 4-byte buffer, ends up non-zero when the heights may hold NaN or
+    infinity; the caller then checks them on the host (see :func:`_check_finite`).
+    """
+    if _vector_layout(rt, settings, output):
+        return _enqueue_vector(rt, "f32", heights, (), out, shape, settings, output, wait_for,
+                               nonfinite)
+    if nonfinite is not None:  # the per-pixel kernels do not check: leave it to the host
+        wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(1), 0, 4,
+                                           wait_for=wait_for)]
     height, width = shape
     r = settings.radius
     kx, ky = settings.gains
@@ -100,6 +178,19 @@ def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: 
     return events
 
 
+def _nonfinite_flag(rt: Runtime) -> "cl.Buffer":
+    """This thread's 4-byte buffer for the ``nonfinite`` argument of the enqueue functions."""
+    return rt.reusable_buffer("nonfinite", 4)
+
+
+def _check_finite(rt: Runtime, flag: "cl.Buffer", array: np.ndarray, name: str) -> None:
+    """After the kernels: raise if ``flag`` is set and ``array`` holds NaN or infinity."""
+    value = np.zeros(1, np.int32)
+    cl.enqueue_copy(rt.queue, value, flag, is_blocking=True)
+    if value[0] and not np.isfinite(array).all():
+        raise ValueError(f"{name} contains NaN or infinite values")
+
+
 def _prepare_height(height) -> np.ndarray:
     if not isinstance(height, np.ndarray):
         raise TypeError(f"height must be a numpy array, not {type(height).__name__}")
@@ -114,10 +205,8 @@ def _prepare_height(height) -> np.ndarray:
         raise ValueError(f"height has no pixels (shape {height.shape})")
     if height.size >= 2**31:
         raise ValueError("height has more than 2**31 - 1 pixels; process it in bands")
-    height = np.ascontiguousarray(height, dtype=np.float32)
-    if not np.isfinite(height).all():
-        raise ValueError("height contains NaN or infinite values")
-    return height
+    # NaN and infinity are found by the kernels (or on the host after them, see _check_finite).
+    return np.ascontiguousarray(height, dtype=np.float32)
 
 
 def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
@@ -187,14 +276,16 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
                                 dequantize=dequantize, device=device))
     height = _prepare_height(height)
     rt = get_runtime(device)
-    out = np.empty(height.shape + (3,), np.float32)
+    out = host_empty(height.shape + (3,), np.float32)
     src = rt.input_buffer(height)
     dst = rt.output_buffer(out)
+    flag = _nonfinite_flag(rt)
     heights, waits = enqueue_detail(rt, src, height.shape, detail_settings, edge=edge,
                                     level=FLOAT_LEVEL)
     events = enqueue_normals(rt, heights, dst, height.shape, settings, "normals",
-                             wait_for=waits)
+                             wait_for=waits, nonfinite=flag)
     rt.read_into(out, dst, wait_for=events)
+    _check_finite(rt, flag, height, "height")
     return out
 
 
@@ -208,18 +299,41 @@ def check_bits(bits) -> tuple[str, np.dtype]:
 def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.Buffer", *,
                        output: str, source: str, srgb: bool, invert: bool,
                        settings: NormalSettings,
-                       detail_settings: DetailSettings | None = None) -> list["cl.Event"]:
+                       detail_settings: DetailSettings | None = None,
+                       nonfinite=None) -> list["cl.Event"]:
     """Image in ``src`` -> packed normals in ``out``: height, detail and normals kernels, on the
-    device."""
-    heights = rt.scratch_buffer(data.shape[0] * data.shape[1] * 4)
-    event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert)
+    device.
+
+    With the vector kernels and no detail stage, a grey image without sRGB decoding skips the
+    height pass: uint8 and uint16 images go through fused kernels that compute each height where
+    it is read (the same float operations as kernels/height.cl), float32 heights are read as they
+    are. ``nonfinite`` as for :func:`enqueue_normals` (it concerns float images only).
+    """
+    detailed = detail_settings is not None and detail_settings.active
+    if not detailed and _vector_layout(rt, settings, output) and data.channels == 1 \
+            and not srgb:
+        if data.type_name in ("u8", "u16"):
+            return _enqueue_vector(rt, data.type_name, src,
+                                   (np.float32(data.scale), np.int32(bool(invert))), out,
+                                   data.shape, settings, output, nonfinite=nonfinite)
+        if data.type_name == "f32" and not invert and output != "normals":
+            # height.cl would turn -0.0 into +0.0, which changes no packed value.
+            return _enqueue_vector(rt, "f32", src, (), out, data.shape, settings, output,
+                                   nonfinite=nonfinite)
+    wait_for = None
+    if nonfinite is not None:  # the height pass does not check: leave it to the host
+        wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(1), 0, 4)]
+    heights = rt.reusable_buffer("heights", data.shape[0] * data.shape[1] * 4)
+    event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert,
+                           wait_for=wait_for)
     waits = [event]
-    if detail_settings is not None:
+    if detailed:
         level = data.scale if data.type_name in ("u8", "u16") else FLOAT_LEVEL
         heights, waits = enqueue_detail(rt, heights, data.shape, detail_settings,
                                         edge=settings.edge, level=level, srgb=srgb,
                                         invert=invert, wait_for=waits)
-    return enqueue_normals(rt, heights, out, data.shape, settings, output, wait_for=waits)
+    return [event] + enqueue_normals(rt, heights, out, data.shape, settings, output,
+                                     wait_for=waits)
 
 
 def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = False,
@@ -272,8 +386,9 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
                 + DetailSettings(blur, detail, flatten, dequantize).radius)
         return lazy_normals(image, kind="image", halo=halo, edge=edge,
                             dtype=check_bits(bits)[1], options=options)
-    rt, out, dst, events = launch_normal_map(image, **options)
+    rt, out, dst, events, check = launch_normal_map(image, **options)
     rt.read_into(out, dst, wait_for=events)
+    check()
     return out
 
 
@@ -283,21 +398,27 @@ def launch_normal_map(image, *, bits: int, source: str, srgb: bool, invert: bool
                       device_reads: bool = False):
     """Validate and enqueue :func:`normal_map`'s work without reading the result back.
 
-    Returns ``(runtime, out, buffer, events)``: ``buffer`` will hold the packed map once
+    Returns ``(runtime, out, buffer, events, check)``: ``buffer`` will hold the packed map once
     ``events`` complete (``runtime.read_into(out, buffer, wait_for=events)`` fetches it), so
-    later kernels on the same queue can use it in place. ``device_reads`` makes the buffer
+    later kernels on the same queue can use it in place; ``check()``, called after that, raises
+    the ValueError for NaN or infinity in a float image. ``device_reads`` makes the buffer
     readable by kernels.
     """
     output, dtype = check_bits(bits)
     settings = NormalSettings(strength, filter, edge, convention, invert_x, invert_y)
     detail_settings = DetailSettings(blur, detail, flatten, dequantize)
-    data = prepare_image(image)
+    data = prepare_image(image, check_finite=False)  # float images: see _check_finite
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
-    out = np.empty(data.shape + (3,), dtype)
+    out = host_empty(data.shape + (3,), dtype)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out, device_reads=device_reads)
+    flag = _nonfinite_flag(rt) if data.array.dtype.kind == "f" else None
     events = enqueue_normal_map(rt, data, src, dst, output=output, source=source, srgb=srgb,
                                 invert=invert, settings=settings,
-                                detail_settings=detail_settings)
-    return rt, out, dst, events
+                                detail_settings=detail_settings, nonfinite=flag)
+
+    def check() -> None:
+        if flag is not None:
+            _check_finite(rt, flag, data.array, "image")
+    return rt, out, dst, events, check

@@ -579,7 +579,7 @@ def normal_map_with_preview(image, *, bits: int = 8, source: str = "luminance",
     if not isinstance(albedo_srgb, (bool, np.bool_)):
         raise TypeError(f"albedo_srgb must be True or False, not {albedo_srgb!r}")
     output, _ = check_bits(bits)
-    rt, packed, buffer, events = launch_normal_map(
+    rt, packed, buffer, events, check = launch_normal_map(
         image, bits=bits, source=source, srgb=srgb, invert=invert, strength=strength,
         filter=filter, edge=edge, convention=convention, invert_x=invert_x, invert_y=invert_y,
         blur=blur, detail=detail, flatten=flatten, dequantize=dequantize, device=device,
@@ -591,4 +591,5 @@ def normal_map_with_preview(image, *, bits: int = 8, source: str = "luminance",
     scene = _Scene(rt, settings, normal, tex, albedo_srgb, mesh, wait_for=events)
     image_out = scene.render([settings.light], compare=bool(compare))[0]
     rt.read_into(packed, buffer, wait_for=events)
+    check()
     return packed, image_out

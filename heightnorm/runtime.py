@@ -13,9 +13,15 @@ indices, as in ``PYOPENCL_CTX``), or a case-insensitive part of ``"<platform> <d
 
 from __future__ import annotations
 
+import ctypes
+import hashlib
+import mmap
 import os
 import re
+import tempfile
 import threading
+import time
+import weakref
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -25,7 +31,7 @@ import pyopencl as cl
 
 from .errors import KernelBuildError, OpenCLUnavailableError
 
-__all__ = ["DeviceInfo", "Runtime", "get_runtime", "list_devices", "resolve_device"]
+__all__ = ["DeviceInfo", "Runtime", "get_runtime", "host_empty", "list_devices", "resolve_device"]
 
 _INSTALL_HINT = (
     "no OpenCL platform found; install the PoCL CPU driver with "
@@ -210,6 +216,63 @@ def _kernel_source(name: str) -> str:
     return re.sub(r'^\s*#include\s+"([\w.]+)"\s*$', include, text, flags=re.MULTILINE)
 
 
+def binary_cache_dir() -> str | None:
+    """Where built programs are kept between processes, or None for no cache.
+
+    ``$HEIGHTNORM_CACHE_DIR`` (empty or ``off``: none), else ``$XDG_CACHE_HOME/heightnorm`` or
+    ``~/.cache/heightnorm``; none either when ``$PYOPENCL_NO_CACHE`` is set.
+    """
+    if os.environ.get("PYOPENCL_NO_CACHE", "").strip().lower() not in ("", "0", "false", "no"):
+        return None
+    configured = os.environ.get("HEIGHTNORM_CACHE_DIR")
+    if configured is not None:
+        return None if configured.strip().lower() in ("", "off", "0", "none") else configured
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "heightnorm")
+
+
+#: A source build faster than this came from the driver's own cache (PoCL's), and fetching its
+#: binary then costs nothing; after a slower (real) build PoCL would compile every kernel again
+#: to produce the binary (~0.4 s), so the binary is saved by a later process instead.
+_CHEAP_BUILD_S = 0.25
+
+
+def _build(context: "cl.Context", source: str, options: list[str]) -> "cl.Program":
+    """Build ``source`` for the context's device, through a cache of program binaries.
+
+    pyopencl leaves its binary cache out for PoCL, whose own cache of source builds still costs
+    ~40 ms per program; loading the binary takes ~4 ms, which matters for a command line tool
+    that builds a program or two per process. Files in :func:`binary_cache_dir` are keyed by
+    the source, options, device, driver and pyopencl versions; any trouble with them falls back
+    to a plain build.
+    """
+    cache_dir = binary_cache_dir()
+    device = context.devices[0]
+    path = None
+    if cache_dir is not None:
+        key = hashlib.sha256("\0".join([
+            source, " ".join(options), device.name, device.version, device.driver_version,
+            device.platform.version, cl.VERSION_TEXT]).encode()).hexdigest()[:40]
+        path = Path(cache_dir) / f"{key}.bin"
+        try:
+            binary = path.read_bytes()
+            return cl.Program(context, [device], [binary]).build(options=options)
+        except (OSError, cl.Error, ValueError):
+            pass
+    start = time.perf_counter()
+    prog = cl.Program(context, source).build(options=options)
+    if path is not None and time.perf_counter() - start < _CHEAP_BUILD_S:
+        try:
+            binary = prog.binaries[0]
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=path.parent, delete=False) as tmp:
+                tmp.write(binary)
+            os.replace(tmp.name, path)
+        except (OSError, cl.Error, IndexError):
+            pass
+    return prog
+
+
 class Runtime:
     """Context, per-thread queues and kernels, and the program cache for one device.
 
@@ -221,7 +284,10 @@ class Runtime:
         self.context = cl.Context([device])
         #: True where device memory is host memory (PoCL CPU): buffers wrap numpy arrays.
         self.zero_copy = bool(device.host_unified_memory)
-        self._programs: dict[str, cl.Program] = {}
+        #: True for CPU devices (kernel layouts differ between CPUs and GPUs).
+        self.cpu = bool(device.type & cl.device_type.CPU)
+        self.little_endian = bool(device.endian_little)
+        self._programs: dict[tuple, cl.Program] = {}
         self._lock = threading.Lock()
         self._local = threading.local()
 
@@ -237,31 +303,38 @@ class Runtime:
                 self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
         return q
 
-    def program(self, name: str) -> "cl.Program":
-        """The built program ``kernels/<name>.cl``, built once per context."""
+    def program(self, name: str, defines: tuple[str, ...] = ()) -> "cl.Program":
+        """The built program ``kernels/<name>.cl``, built once per context and ``defines``.
+
+        ``defines`` are preprocessor definitions (``"NAME"`` or ``"NAME=VALUE"``) that choose
+        which kernels a program instantiates (a source type, a filter), never runtime values.
+        """
+        key = (name, tuple(defines))
         with self._lock:
-            prog = self._programs.get(name)
+            prog = self._programs.get(key)
             if prog is None:
                 source = _kernel_source(name)
+                options = [f"-D{d}" for d in defines]
                 try:
-                    prog = cl.Program(self.context, source).build()
+                    prog = _build(self.context, source, options)
                 except cl.Error as exc:
                     log = getattr(exc, "what", None)
+                    what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")
                     raise KernelBuildError(
-                        f"OpenCL build of kernels/{name}.cl failed on "
+                        f"OpenCL build of {what} failed on "
                         f"{self.device.name.strip()}:\n{exc}", build_log=str(log or exc)) from None
-                self._programs[name] = prog
+                self._programs[key] = prog
             return prog
 
-    def kernel(self, program: str, name: str) -> "cl.Kernel":
+    def kernel(self, program: str, name: str, defines: tuple[str, ...] = ()) -> "cl.Kernel":
         """This thread's :class:`pyopencl.Kernel` ``name`` from ``program`` (not shared)."""
         cache = getattr(self._local, "kernels", None)
         if cache is None:
             cache = self._local.kernels = {}
-        key = (program, name)
+        key = (program, tuple(defines), name)
         kern = cache.get(key)
         if kern is None:
-            kern = cache[key] = cl.Kernel(self.program(program), name)
+            kern = cache[key] = cl.Kernel(self.program(program, defines), name)
         return kern
 
     # -- host buffers -----------------------------------------------------------------------
@@ -276,6 +349,22 @@ class Runtime:
     def scratch_buffer(self, nbytes: int) -> "cl.Buffer":
         """A device-only buffer of ``nbytes`` for intermediate results."""
         return cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=max(int(nbytes), 1))
+
+    def reusable_buffer(self, tag: str, nbytes: int) -> "cl.Buffer":
+        """A device-only buffer of at least ``nbytes``, kept for this thread and ``tag``.
+
+        For intermediate results: later calls on this thread get the same buffer back (grown
+        when too small), which saves allocating and first touching fresh memory every call.
+        Safe because each thread's queue runs its commands in order; the contents are not kept.
+        """
+        cache = getattr(self._local, "buffers", None)
+        if cache is None:
+            cache = self._local.buffers = {}
+        nbytes = max(int(nbytes), 1)
+        buf = cache.get(tag)
+        if buf is None or buf.size < nbytes:
+            buf = cache[tag] = cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=nbytes)
+        return buf
 
     def output_buffer(self, array: np.ndarray, *, device_reads: bool = False) -> "cl.Buffer":
         """A write buffer for ``array``; read it back with :meth:`read_into`.
@@ -296,6 +385,83 @@ class Runtime:
             mapped.base.release(self.queue)
         else:
             cl.enqueue_copy(self.queue, array, buffer, wait_for=wait_for, is_blocking=True)
+
+
+class _HostPool:
+    """Memory for the large arrays the library returns, recycled once the caller drops them.
+
+    A fresh multi-megabyte numpy array is fresh memory: the kernel zeroes each page when it is
+    first written, inside the OpenCL kernels' worker threads. For a 4096^2 normal map that
+    costs as much as computing it. Arrays from :func:`host_empty` live in anonymous mappings
+    that return here when the last array (or view) using them is gone, so that a later call
+    writes to memory that is already mapped. At most ``max_free`` bytes wait here.
+    """
+
+    min_bytes = 1 << 20
+    max_free = 1 << 30
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._free: list[mmap.mmap] = []
+
+    def empty(self, shape, dtype) -> np.ndarray:
+        dtype = np.dtype(dtype)
+        nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+        if nbytes < self.min_bytes:
+            return np.empty(shape, dtype)
+        size = -(-nbytes // (2 << 20)) * (2 << 20)  # whole huge pages
+        raw = self._take(size)
+        if raw is None:
+            raw = mmap.mmap(-1, size)
+            if hasattr(mmap, "MADV_HUGEPAGE"):
+                try:
+                    raw.madvise(mmap.MADV_HUGEPAGE)
+                except OSError:
+                    pass
+        exporter = (ctypes.c_uint8 * nbytes).from_buffer(raw)
+        weakref.finalize(exporter, self._give_back, raw)
+        return np.frombuffer(exporter, dtype).reshape(shape)
+
+    def _take(self, size: int):
+        with self._lock:
+            for i, raw in enumerate(self._free):
+                if len(raw) == size:
+                    return self._free.pop(i)
+        return None
+
+    def _give_back(self, raw: mmap.mmap) -> None:
+        with self._lock:
+            self._free.append(raw)
+            total = sum(len(r) for r in self._free)
+            while total > self.max_free:
+                old = self._free.pop(0)
+                total -= len(old)
+                old.close()
+
+    def clear(self) -> None:
+        with self._lock:
+            free, self._free = self._free, []
+        for raw in free:
+            raw.close()
+
+
+_host_pool = _HostPool()
+
+
+def host_empty(shape, dtype) -> np.ndarray:
+    """An uninitialised C-contiguous array for a result handed to the caller.
+
+    Large arrays come from memory recycled from earlier results that are no longer referenced
+    (see :class:`_HostPool`); small ones are plain ``np.empty``. The array owns its memory as
+    far as the caller can tell: it stays valid for as long as it or any view of it is alive.
+
+    Examples
+    --------
+    >>> from heightnorm.runtime import host_empty
+    >>> host_empty((2048, 2048, 3), "uint8").shape
+    (2048, 2048, 3)
+    """
+    return _host_pool.empty(shape, dtype)
 
 
 _runtimes: dict[int, Runtime] = {}

@@ -1,0 +1,541 @@
+/* Tangent-space normals for CPU devices: the kernels of normals.cl rewritten with explicit
+ * 16-wide vectors, and fused with the height extraction of grey integer images.
+ *
+ * Every kernel here computes, per pixel, exactly the operations of normals.cl (and of
+ * height.cl for the fused sources) in the same order, so the results are the same bits
+ * (tests/test_vector_kernels.py checks); they differ only in how work is laid out:
+ *
+ * `*_x16` kernels: one work-item computes 16 consecutive pixels in each of 4 consecutive rows
+ *   with float16 arithmetic; global size ceil(width / 16) x ceil(height / 4), rounded up to the
+ *   work-group size (extra work-items do nothing). The 4 rows share their tap rows (and, for
+ *   image sources, the height conversions). Rows beyond the image are mapped through
+ *   edge_index() once per work-item; the first and last chunks of a row load the 16 columns
+ *   they cover and shift in the columns beyond them, mapped once per work-item; all other
+ *   chunks load every tap directly. The last chunk of a row is shifted left to end at the
+ *   image's edge and stores only its new pixels. Needs width >= 16.
+ * `*_edge` kernels: one pixel per work-item with every index mapped through edge_index(), for
+ *   images narrower than 16 pixels.
+ *
+ * Why: PoCL's loop vectorizer turns per-pixel kernels into vector code only when nothing in them
+ * is a call it cannot inline, and sqrt(), vloadn() and vstoren() are such calls (PoCL's kernel
+ * library is built for another CPU target than the kernels). Explicit float16 code needs no
+ * vectorizer; loads and stores go through packed structs (plain unaligned vector accesses), the
+ * square root is clang's inline builtin where there is one, and the RGB bytes are packed with
+ * two shifts, two permutes and two stores. On PoCL this runs ~10x faster than normals.cl; GPUs
+ * get the per-pixel kernels of normals.cl (heightnorm.normals.KERNEL_LAYOUT).
+ *
+ * Sources (`SRC` in the names): `f32` float heights; `u8`, `u16` a one-channel image whose
+ * height is value * scale, or 1 - value * scale when `invert` is non-zero (height.cl's result for
+ * grey images without sRGB decoding). Outputs as in normals.cl: `normals`, `u8`, `u16`, `f32`.
+ * Packed outputs of filters with a power-of-two normaliser take it folded into kx, ky
+ * (FOLD_* below).
+ */
+#include "common.h"
+
+/* ---- unaligned vector access (alignment 1) --------------------------------------------- */
+
+typedef struct __attribute__((packed)) { float16 v; } hn_float16_p;
+typedef struct __attribute__((packed)) { uchar16 v; } hn_uchar16_p;
+typedef struct __attribute__((packed)) { ushort16 v; } hn_ushort16_p;
+typedef struct __attribute__((packed)) { uint8 v; } hn_uint8_p;
+typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
+
+#define LD_PACKED(TYPE, p) (((__global const TYPE *)(p))->v)
+#define ST_PACKED(TYPE, p, value) (((__global TYPE *)(p))->v = (value))
+
+/* sqrt() is a call PoCL does not inline (its library is built for another CPU target), which
+ * costs ~10% here; clang's builtin is the same correctly rounded llvm.sqrt, inline. Other
+ * compilers get the standard sqrt(). */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_sqrtf)
+#define HN_SQRT1(x) __builtin_sqrtf(x)
+#define HN_SQRT16(v) ((float16)(LANES(__builtin_sqrtf, v)))
+#endif
+#endif
+#ifndef HN_SQRT1
+#define HN_SQRT1(x) sqrt(x)
+#define HN_SQRT16(v) sqrt(v)
+#endif
+
+#define LANES(F, v) F((v).s0), F((v).s1), F((v).s2), F((v).s3), F((v).s4), F((v).s5), F((v).s6), \
+    F((v).s7), F((v).s8), F((v).s9), F((v).sa), F((v).sb), F((v).sc), F((v).sd), F((v).se),     \
+    F((v).sf)
+#define TO_FLOAT(x) ((float)(x))
+#define TO_INT(x) ((int)(x))
+#define TO_UCHAR(x) ((uchar)(x))
+
+/* ---- height sources -------------------------------------------------------------------- */
+
+/* 16 heights starting at p. For image sources, the same float operations as height.cl for one
+ * channel with weights (1, 0, 0, 0): value * scale, plus zeros that change nothing, then the
+ * inversion. */
+#define HLOAD16_f32(p) LD_PACKED(hn_float16_p, p)
+#define HLOAD16_u8(p) hn_height16((float16)(LANES(TO_FLOAT, LD_PACKED(hn_uchar16_p, p))), scale, invert)
+#define HLOAD16_u16(p) hn_height16((float16)(LANES(TO_FLOAT, LD_PACKED(hn_ushort16_p, p))), scale, invert)
+
+/* One height at p (edge kernels). */
+#define HLOAD1_f32(p) (*(p))
+#define HLOAD1_u8(p) hn_height1((float)*(p), scale, invert)
+#define HLOAD1_u16(p) hn_height1((float)*(p), scale, invert)
+
+/* The vector kernels sum s over their rows (NaN and infinity survive a sum; finite values can
+ * overflow it, which only sends the host to confirm), then test the 16 lanes at once. */
+#define CHECK16_INIT_f32 float16 sum_s = 0.0f;
+#define CHECK16_ROW_f32(s) sum_s += (s);
+#define CHECK16_DONE_f32                                                                        \
+    {                                                                                           \
+        int16 finite = sum_s < INFINITY;                                                        \
+        ulong2 bytes = as_ulong2((uchar16)(LANES(TO_UCHAR, finite)));                            \
+        if ((bytes.s0 & bytes.s1) != ~(ulong)0)                                                 \
+            atomic_or(nonfinite, 1);                                                            \
+    }
+#define CHECK16_INIT_u8
+#define CHECK16_ROW_u8(s)
+#define CHECK16_DONE_u8
+#define CHECK16_INIT_u16
+#define CHECK16_ROW_u16(s)
+#define CHECK16_DONE_u16
+#define CHECK1_f32(s)                                                                           \
+    if (!((s) < INFINITY))                                                                      \
+        atomic_or(nonfinite, 1);
+#define CHECK1_u8(s)
+#define CHECK1_u16(s)
+
+inline float16 hn_height16(float16 value, float scale, int invert)
+{
+    float16 h = value * scale;
+    return invert ? 1.0f - h : h;
+}
+
+inline float hn_height1(float value, float scale, int invert)
+{
+    float h = value * scale;
+    return invert ? 1.0f - h : h;
+}
+
+/* Extra kernel arguments of each source. Float heights come with `nonfinite`, set to non-zero
+ * when some pixel's nx^2 + ny^2 + 1 is not finite: then the input held NaN or infinity (which
+ * the host confirms, since huge finite heights can overflow too). Checking here saves the host
+ * a pass over the input. */
+#define SRCARGS_f32 , __global int *nonfinite
+#define SRCARGS_u8 , float scale, int invert
+#define SRCARGS_u16 , float scale, int invert
+#define SRCTYPE_f32 float
+#define SRCTYPE_u8 uchar
+#define SRCTYPE_u16 ushort
+
+/* ---- gradients of 16 pixels: the formulas of normals.cl, tap by tap ---------------------- */
+
+/* GRADV_<filter>(LD, rows..., GX, GY) sets GX, GY (declared by the caller) to the filter's sums
+ * before the normaliser NORM_<filter> for one output row whose tap rows are `rows` (indices
+ * into p0, p1, ...); LD(r, dx) is the 16 heights of tap row r shifted by dx columns. */
+#define GRADV_3x3(LD, a, b, A, B, C, GX, GY)                                                    \
+    {                                                                                           \
+        float16 l0 = LD(A, -1), m0 = LD(A, 0), r0 = LD(A, 1), l1 = LD(B, -1), r1 = LD(B, 1);    \
+        float16 l2 = LD(C, -1), m2 = LD(C, 0), r2 = LD(C, 1);                                   \
+        GX = a * (r0 - l0) + b * (r1 - l1) + a * (r2 - l2);                                     \
+        GY = a * (l2 - l0) + b * (m2 - m0) + a * (r2 - r0);                                     \
+    }
+#define GRADV_central(LD, A, B, C, GX, GY)                                                      \
+    {                                                                                           \
+        GX = LD(B, 1) - LD(B, -1);                                                              \
+        GY = LD(C, 0) - LD(A, 0);                                                               \
+    }
+#define GRADV_sobel3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 1.0f, 2.0f, A, B, C, GX, GY)
+#define GRADV_scharr3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 3.0f, 10.0f, A, B, C, GX, GY)
+#define GRADV_prewitt3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 1.0f, 1.0f, A, B, C, GX, GY)
+
+/* 5x5: smoothing (s0, s1, s2, s1, s0) across, derivative (-d2, -d1, 0, d1, d2) along. */
+#define D5XV(LD, r) (d1 * (LD(r, 1) - LD(r, -1)) + d2 * (LD(r, 2) - LD(r, -2)))
+#define D5YV(LD, A, B, D, E, c) (d1 * (LD(D, c) - LD(B, c)) + d2 * (LD(E, c) - LD(A, c)))
+#define GRADV_5x5(LD, S0, S1, S2, D1, D2, A, B, C, D, E, GX, GY)                                \
+    {                                                                                           \
+        const float s0 = S0, s1 = S1, s2 = S2, d1 = D1, d2 = D2;                                \
+        GX = s0 * (D5XV(LD, A) + D5XV(LD, E)) + s1 * (D5XV(LD, B) + D5XV(LD, D))                \
+             + s2 * D5XV(LD, C);                                                                \
+        GY = s0 * (D5YV(LD, A, B, D, E, -2) + D5YV(LD, A, B, D, E, 2))                          \
+             + s1 * (D5YV(LD, A, B, D, E, -1) + D5YV(LD, A, B, D, E, 1))                        \
+             + s2 * D5YV(LD, A, B, D, E, 0);                                                    \
+    }
+#define GRADV_sobel5(LD, A, B, C, D, E, GX, GY)                                                 \
+    GRADV_5x5(LD, 1.0f, 4.0f, 6.0f, 2.0f, 1.0f, A, B, C, D, E, GX, GY)
+#define GRADV_prewitt5(LD, A, B, C, D, E, GX, GY)                                               \
+    GRADV_5x5(LD, 1.0f, 1.0f, 1.0f, 1.0f, 2.0f, A, B, C, D, E, GX, GY)
+
+/* The four output rows of a work-item: tap rows 0..5 (radius 1) or 0..7 (radius 2). */
+#define GRADROWS_R1(FILT, LD)                                                                   \
+    GRADV_##FILT(LD, 0, 1, 2, gx0, gy0) GRADV_##FILT(LD, 1, 2, 3, gx1, gy1)                     \
+    GRADV_##FILT(LD, 2, 3, 4, gx2, gy2) GRADV_##FILT(LD, 3, 4, 5, gx3, gy3)
+#define GRADROWS_R2(FILT, LD)                                                                   \
+    GRADV_##FILT(LD, 0, 1, 2, 3, 4, gx0, gy0) GRADV_##FILT(LD, 1, 2, 3, 4, 5, gx1, gy1)         \
+    GRADV_##FILT(LD, 2, 3, 4, 5, 6, gx2, gy2) GRADV_##FILT(LD, 3, 4, 5, 6, 7, gx3, gy3)
+
+#define NORM_central 0.5f
+#define NORM_sobel3 (1.0f / 8.0f)
+#define NORM_scharr3 (1.0f / 32.0f)
+#define NORM_prewitt3 (1.0f / 6.0f)
+#define NORM_sobel5 (1.0f / 128.0f)
+#define NORM_prewitt5 (1.0f / 50.0f)
+
+/* Loaders: straight from the tap rows p0.. when every column x - rad .. x + 15 + rad is in the
+ * image; for the first and last chunks of a row, the 16 columns x .. x + 15 (always inside)
+ * with the columns beyond them (mapped by the edge rule once per work-item: cl1 = x - 1,
+ * cl2 = x - 2, cr1 = x + 16, cr2 = x + 17) shifted in. */
+#define LD_DIRECT(r, dx) HWINDOW(p##r, dx)
+
+/* HWINDOW(p, dx): the 16 heights of row p at columns x + dx ... Float heights are loaded as
+ * they are; image sources convert two vectors per row, at x - rad and x + rad, and take the
+ * shifts in between from them: fewer conversions than one per shift. */
+#define HWINDOW_LOADS(p, dx) HLOAD16((p) + x + (dx))
+#define HWINDOW_SHARED(p, dx) hn_between(HLOAD16((p) + x - rad), HLOAD16((p) + x + rad), rad, dx)
+
+/* Columns x + dx .. x + dx + 15 out of a = columns x - rad .., b = columns x + rad .. */
+inline float16 hn_between(float16 a, float16 b, int rad, int dx)
+{
+    int k = dx + rad;
+    return k == 0 ? a
+         : k == 2 * rad ? b
+         : k == 1 && rad == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9,
+                                           a.sa, a.sb, a.sc, a.sd, a.se, a.sf, b.se)
+         : k == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb,
+                              a.sc, a.sd, a.se, a.sf, b.sc)
+         : k == 2 ? (float16)(a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc,
+                              a.sd, a.se, a.sf, b.sc, b.sd)
+         : (float16)(a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc, a.sd, a.se,
+                     a.sf, b.sc, b.sd, b.se);
+}
+#define LD_EDGE(r, dx)                                                                          \
+    hn_window(HLOAD16(p##r + x), HLOAD1(p##r + cl2), HLOAD1(p##r + cl1), HLOAD1(p##r + cr1),    \
+              HLOAD1(p##r + cr2), dx)
+
+/* Columns dx .. dx + 15 of the window l2 l1 | c.s0 .. c.sf | r1 r2 (dx a constant). */
+inline float16 hn_window(float16 c, float l2, float l1, float r1, float r2, int dx)
+{
+    return dx == 0 ? c
+         : dx == -1 ? (float16)(l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9,
+                                c.sa, c.sb, c.sc, c.sd, c.se)
+         : dx == 1 ? (float16)(c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb,
+                               c.sc, c.sd, c.se, c.sf, r1)
+         : dx == -2 ? (float16)(l2, l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8,
+                                c.s9, c.sa, c.sb, c.sc, c.sd)
+         : (float16)(c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb, c.sc, c.sd,
+                     c.se, c.sf, r1, r2);
+}
+
+inline int hn_column(int i, int width, int edge)
+{
+    return i >= 0 && i < width ? i : edge_index(i, width, edge);
+}
+
+/* FOLD_<filter>_<output>: 1 where the host folds the filter's normaliser into kx, ky (it is a
+ * power of two, so kx * (g * norm) == (kx * norm) * g exactly; the host checks that kx * norm
+ * does not underflow). Not for `normals`, whose output would show the difference when g * norm
+ * underflows; packed values cannot (such slopes pack like zero). */
+#define FOLD_central 1
+#define FOLD_sobel3 1
+#define FOLD_scharr3 1
+#define FOLD_prewitt3 0
+#define FOLD_sobel5 1
+#define FOLD_prewitt5 0
+#define PACKED_normals 0
+#define PACKED_u8 1
+#define PACKED_u16 1
+#define PACKED_f32 1
+#define FOLDED(FILT, OUT) (FOLD_##FILT && PACKED_##OUT)
+
+#define RADIUS_central 1
+#define RADIUS_sobel3 1
+#define RADIUS_scharr3 1
+#define RADIUS_prewitt3 1
+#define RADIUS_sobel5 2
+#define RADIUS_prewitt5 2
+
+/* ---- stores of 16 pixels: out[3 * i + c] for lanes skip..15 ----------------------------- */
+
+/* 8 bits: each pixel's three bytes in one uint (r | g << 8 | b << 16), then 16 such uints
+ * compacted to 48 bytes: every output uint takes the rest of one pixel and the start of the
+ * next. Converted through int like the per-pixel kernels' (uchar) casts, so that even NaN
+ * (from heights so large that their differences overflow) packs to the same bytes; the mask
+ * keeps such a lane's high bits out of its neighbour. */
+#define STOREV_u8(q, nx, ny, nz, skip)                                                          \
+    {                                                                                           \
+        uint16 w = (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(nx, 127.5f)))) & 255u)           \
+                 | (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(ny, 127.5f)))) << 8)             \
+                 | (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(nz, 127.5f)))) << 16);           \
+        uint16 packed = (w.s01245689acde0000                                                    \
+                         >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))       \
+                      | (w.s1235679abdef0000                                                    \
+                         << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));  \
+        if (skip == 0) {                                                                        \
+            ST_PACKED(hn_uint8_p, q, packed.lo);                                                \
+            ST_PACKED(hn_uint4_p, (q) + 32, packed.s89ab);                                      \
+        } else {                                                                                \
+            union { uint16 v; uchar b[64]; } tail; /* little-endian devices only */             \
+            tail.v = packed;                                                                    \
+            for (int i = 3 * (skip); i < 48; i++)                                               \
+                (q)[i] = tail.b[i];                                                             \
+        }                                                                                       \
+    }
+
+/* 16 bits and floats: three interleaved vectors of 16 values. */
+#define INTERLEAVE3(T, X, Y, Z)                                                                 \
+    T o0 = (T)(X.s0, Y.s0, Z.s0, X.s1, Y.s1, Z.s1, X.s2, Y.s2, Z.s2, X.s3, Y.s3, Z.s3, X.s4,    \
+               Y.s4, Z.s4, X.s5);                                                               \
+    T o1 = (T)(Y.s5, Z.s5, X.s6, Y.s6, Z.s6, X.s7, Y.s7, Z.s7, X.s8, Y.s8, Z.s8, X.s9, Y.s9,    \
+               Z.s9, X.sa, Y.sa);                                                               \
+    T o2 = (T)(Z.sa, X.sb, Y.sb, Z.sb, X.sc, Y.sc, Z.sc, X.sd, Y.sd, Z.sd, X.se, Y.se, Z.se,    \
+               X.sf, Y.sf, Z.sf);
+
+#define STORE3(PT, VT, ET, q, skip)                                                                 \
+    if (skip == 0) {                                                                            \
+        ST_PACKED(PT, q, o0);                                                                   \
+        ST_PACKED(PT, (q) + 16, o1);                                                            \
+        ST_PACKED(PT, (q) + 32, o2);                                                            \
+    } else {                                                                                    \
+        union { VT v[3]; ET e[48]; } tail;                                                      \
+        tail.v[0] = o0;                                                                         \
+        tail.v[1] = o1;                                                                         \
+        tail.v[2] = o2;                                                                         \
+        for (int i = 3 * (skip); i < 48; i++)                                                   \
+            (q)[i] = tail.e[i];                                                                 \
+    }
+
+#define TO_USHORT(x) ((ushort)(x))
+#define STOREV_u16(q, nx, ny, nz, skip)                                                         \
+    {                                                                                           \
+        ushort16 X = (ushort16)(LANES(TO_USHORT, PACK_UNORM(nx, 32767.5f)));                    \
+        ushort16 Y = (ushort16)(LANES(TO_USHORT, PACK_UNORM(ny, 32767.5f)));                    \
+        ushort16 Z = (ushort16)(LANES(TO_USHORT, PACK_UNORM(nz, 32767.5f)));                    \
+        INTERLEAVE3(ushort16, X, Y, Z)                                                          \
+        STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                                  \
+    }
+#define STOREV_f32(q, nx, ny, nz, skip)                                                         \
+    {                                                                                           \
+        float16 X = ((nx) + 1.0f) * 0.5f, Y = ((ny) + 1.0f) * 0.5f, Z = ((nz) + 1.0f) * 0.5f;   \
+        INTERLEAVE3(float16, X, Y, Z)                                                           \
+        STORE3(hn_float16_p, float16, float, q, skip)                                                    \
+    }
+#define STOREV_normals(q, nx, ny, nz, skip)                                                     \
+    {                                                                                           \
+        float16 X = (nx), Y = (ny), Z = (nz);                                                   \
+        INTERLEAVE3(float16, X, Y, Z)                                                           \
+        STORE3(hn_float16_p, float16, float, q, skip)                                                    \
+    }
+
+/* ---- tap rows ---------------------------------------------------------------------------- */
+
+/* Tap rows of the vector kernels: rows y0 - rad .. y0 + 3 + rad as p0, p1, ... */
+#define TAPROWV(k) (src + (size_t)(inside ? y0 + (k) : edge_index(y0 + (k), height, edge)) * width)
+#define TAPROWSV_R1                                                                             \
+    __global const SRC_T *restrict p0 = TAPROWV(-1), *restrict p1 = TAPROWV(0),                 \
+                         *restrict p2 = TAPROWV(1), *restrict p3 = TAPROWV(2),                  \
+                         *restrict p4 = TAPROWV(3), *restrict p5 = TAPROWV(4);
+#define TAPROWSV_R2                                                                             \
+    __global const SRC_T *restrict p0 = TAPROWV(-2), *restrict p1 = TAPROWV(-1),                \
+                         *restrict p2 = TAPROWV(0), *restrict p3 = TAPROWV(1),                  \
+                         *restrict p4 = TAPROWV(2), *restrict p5 = TAPROWV(3),                  \
+                         *restrict p6 = TAPROWV(4), *restrict p7 = TAPROWV(5);
+
+/* Row y + k, mapped by the edge rule only near the top and bottom (edge kernels). */
+#define TAPROW(k) (src + (size_t)(inside ? y + (k) : edge_index(y + (k), height, edge)) * width)
+#define TAPROWS_1                                                                               \
+    __global const SRC_T *p0 = TAPROW(-1), *p1 = TAPROW(0), *p2 = TAPROW(1);
+#define TAPROWS_2                                                                               \
+    __global const SRC_T *p0 = TAPROW(-2), *p1 = TAPROW(-1), *p2 = TAPROW(0),                   \
+                         *p3 = TAPROW(1), *p4 = TAPROW(2);
+
+/* ---- x16 kernels --------------------------------------------------------------------------- */
+
+#define X16_KERNEL(FILT, OUT, T, SRC) X16_KERNEL_(FILT, OUT, T, SRC)
+#define X16_KERNEL_(FILT, OUT, T, SRC)                                                          \
+    __kernel void normals_##FILT##_##OUT##_##SRC##_x16(                                         \
+        __global const SRCTYPE_##SRC *restrict src, __global T *restrict out, int width,        \
+        int height, float kx, float ky, int edge SRCARGS_##SRC)                                 \
+    {                                                                                           \
+        const int rad = RADIUS_##FILT;                                                          \
+        const float norm = NORM_##FILT;                                                         \
+        int y0 = 4 * (int)get_global_id(1);                                                     \
+        int x = 16 * (int)get_global_id(0);                                                     \
+        if (x < width && y0 < height) { /* the global size may be rounded up */                 \
+            int skip = x + 16 - width;                                                          \
+            skip = skip > 0 ? skip : 0;                                                         \
+            x -= skip;                                                                          \
+            int inside = y0 >= rad && y0 + 3 + rad < height;                                    \
+            TAPROWSV_##FILT                                                                     \
+            float16 gx0, gy0, gx1, gy1, gx2, gy2, gx3, gy3;                                     \
+            if (x >= rad && x + 16 + rad <= width) {                                            \
+                GRADROWS_##FILT(LD_DIRECT)                                                      \
+            } else {                                                                            \
+                int cl1 = hn_column(x - 1, width, edge), cr1 = hn_column(x + 16, width, edge);  \
+                int cl2 = rad > 1 ? hn_column(x - 2, width, edge) : cl1;                        \
+                int cr2 = rad > 1 ? hn_column(x + 17, width, edge) : cr1;                       \
+                GRADROWS_##FILT(LD_EDGE)                                                        \
+            }                                                                                   \
+            CHECK16_INIT_##SRC                                                                  \
+            ROW_OUT(FILT, OUT, T, SRC, 0)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 1)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 2)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 3)                                                       \
+            CHECK16_DONE_##SRC                                                                  \
+        }                                                                                       \
+    }
+
+/* Normal, check and store of output row y0 + j (skipped below the image). */
+#define ROW_OUT(FILT, OUT, T, SRC, j)                                                           \
+    if (y0 + j < height) {                                                                      \
+        float16 gx = gx##j, gy = gy##j;                                                         \
+        if (!FOLDED(FILT, OUT)) {                                                               \
+            gx = gx * norm;                                                                     \
+            gy = gy * norm;                                                                     \
+        }                                                                                       \
+        float16 nx = kx * gx, ny = ky * gy;                                                     \
+        float16 s = nx * nx + ny * ny + 1.0f;                                                   \
+        CHECK16_ROW_##SRC(s)                                                                    \
+        float16 inv = 1.0f / HN_SQRT16(s);                                                      \
+        __global T *q = out + 3 * ((size_t)(y0 + j) * width + x);                               \
+        STOREV_##OUT(q, nx * inv, ny * inv, inv, skip)                                          \
+    }
+
+/* ---- per-pixel edge kernels ------------------------------------------------------------------ */
+
+/* H(r, c): the height at tap row pointer r and column index c (both already mapped). */
+#define H(r, c) HLOAD1(r + (c))
+
+#define GRAD1_3x3(a, b)                                                                         \
+    float gx = a * (H(p0, c2) - H(p0, c0)) + b * (H(p1, c2) - H(p1, c0))                        \
+               + a * (H(p2, c2) - H(p2, c0));                                                   \
+    float gy = a * (H(p2, c0) - H(p0, c0)) + b * (H(p2, c1) - H(p0, c1))                        \
+               + a * (H(p2, c2) - H(p0, c2));
+#define GRAD1_central                                                                           \
+    float gx = H(p1, c2) - H(p1, c0);                                                           \
+    float gy = H(p2, c1) - H(p0, c1);
+#define GRAD1_sobel3 GRAD1_3x3(1.0f, 2.0f)
+#define GRAD1_scharr3 GRAD1_3x3(3.0f, 10.0f)
+#define GRAD1_prewitt3 GRAD1_3x3(1.0f, 1.0f)
+#define D5X1(r) (d1 * (H(r, c3) - H(r, c1)) + d2 * (H(r, c4) - H(r, c0)))
+#define D5Y1(c) (d1 * (H(p3, c) - H(p1, c)) + d2 * (H(p4, c) - H(p0, c)))
+#define GRAD1_5x5(S0, S1, S2, D1, D2)                                                           \
+    const float s0 = S0, s1 = S1, s2 = S2, d1 = D1, d2 = D2;                                   \
+    float gx = s0 * (D5X1(p0) + D5X1(p4)) + s1 * (D5X1(p1) + D5X1(p3)) + s2 * D5X1(p2);         \
+    float gy = s0 * (D5Y1(c0) + D5Y1(c4)) + s1 * (D5Y1(c1) + D5Y1(c3)) + s2 * D5Y1(c2);
+#define GRAD1_sobel5 GRAD1_5x5(1.0f, 4.0f, 6.0f, 2.0f, 1.0f)
+#define GRAD1_prewitt5 GRAD1_5x5(1.0f, 1.0f, 1.0f, 1.0f, 2.0f)
+
+#define TAPCOLS_1                                                                               \
+    int c0 = edge_index(x - 1, width, edge), c1 = x, c2 = edge_index(x + 1, width, edge);
+#define TAPCOLS_2                                                                               \
+    int c0 = edge_index(x - 2, width, edge), c1 = edge_index(x - 1, width, edge), c2 = x,       \
+        c3 = edge_index(x + 1, width, edge), c4 = edge_index(x + 2, width, edge);
+
+#define STORE1_normals(o, nx, ny, nz) out[o] = (nx); out[o + 1] = (ny); out[o + 2] = (nz);
+#define STORE1_u8(o, nx, ny, nz)                                                                \
+    out[o] = (uchar)PACK_UNORM(nx, 127.5f); out[o + 1] = (uchar)PACK_UNORM(ny, 127.5f);          \
+    out[o + 2] = (uchar)PACK_UNORM(nz, 127.5f);
+#define STORE1_u16(o, nx, ny, nz)                                                               \
+    out[o] = (ushort)PACK_UNORM(nx, 32767.5f); out[o + 1] = (ushort)PACK_UNORM(ny, 32767.5f);    \
+    out[o + 2] = (ushort)PACK_UNORM(nz, 32767.5f);
+#define STORE1_f32(o, nx, ny, nz)                                                               \
+    out[o] = ((nx) + 1.0f) * 0.5f; out[o + 1] = ((ny) + 1.0f) * 0.5f;                           \
+    out[o + 2] = ((nz) + 1.0f) * 0.5f;
+
+#define EDGE_KERNEL(FILT, OUT, T, SRC) EDGE_KERNEL_(FILT, OUT, T, SRC)
+#define EDGE_KERNEL_(FILT, OUT, T, SRC)                                                         \
+    __kernel void normals_##FILT##_##OUT##_##SRC##_edge(                                        \
+        __global const SRCTYPE_##SRC *src, __global T *out, int width, int height, float kx,    \
+        float ky, int edge SRCARGS_##SRC)                                                       \
+    {                                                                                           \
+        const int rad = RADIUS_##FILT;                                                          \
+        const float norm = NORM_##FILT;                                                         \
+        int x = get_global_id(0), y = get_global_id(1);                                         \
+        int inside = y >= rad && y < height - rad;                                              \
+        TAPROWS_##FILT                                                                          \
+        TAPCOLS_##FILT                                                                          \
+        GRAD1_##FILT                                                                            \
+        if (!FOLDED(FILT, OUT)) {                                                               \
+            gx = gx * norm;                                                                     \
+            gy = gy * norm;                                                                     \
+        }                                                                                       \
+        float nx = kx * gx, ny = ky * gy;                                                       \
+        float s = nx * nx + ny * ny + 1.0f;                                                     \
+        CHECK1_##SRC(s)                                                                         \
+        float inv = 1.0f / HN_SQRT1(s);                                                         \
+        size_t o = 3 * ((size_t)y * width + x);                                                 \
+        STORE1_##OUT(o, nx * inv, ny * inv, inv)                                                \
+    }
+
+/* ---- instantiation ------------------------------------------------------------------------ */
+
+#define TAPROWS_central TAPROWS_1
+#define TAPROWS_sobel3 TAPROWS_1
+#define TAPROWS_scharr3 TAPROWS_1
+#define TAPROWS_prewitt3 TAPROWS_1
+#define TAPROWS_sobel5 TAPROWS_2
+#define TAPROWS_prewitt5 TAPROWS_2
+#define TAPCOLS_central TAPCOLS_1
+#define TAPROWSV_central TAPROWSV_R1
+#define GRADROWS_central(LD) GRADROWS_R1(central, LD)
+#define TAPCOLS_sobel3 TAPCOLS_1
+#define TAPROWSV_sobel3 TAPROWSV_R1
+#define GRADROWS_sobel3(LD) GRADROWS_R1(sobel3, LD)
+#define TAPCOLS_scharr3 TAPCOLS_1
+#define TAPROWSV_scharr3 TAPROWSV_R1
+#define GRADROWS_scharr3(LD) GRADROWS_R1(scharr3, LD)
+#define TAPCOLS_prewitt3 TAPCOLS_1
+#define TAPROWSV_prewitt3 TAPROWSV_R1
+#define GRADROWS_prewitt3(LD) GRADROWS_R1(prewitt3, LD)
+#define TAPCOLS_sobel5 TAPCOLS_2
+#define TAPROWSV_sobel5 TAPROWSV_R2
+#define GRADROWS_sobel5(LD) GRADROWS_R2(sobel5, LD)
+#define TAPCOLS_prewitt5 TAPCOLS_2
+#define TAPROWSV_prewitt5 TAPROWSV_R2
+#define GRADROWS_prewitt5(LD) GRADROWS_R2(prewitt5, LD)
+
+#define KERNELS_FOR_OUTPUT(FILT, OUT, T)                                                        \
+    X16_KERNEL(FILT, OUT, T, SOURCE)                                                            \
+    EDGE_KERNEL(FILT, OUT, T, SOURCE)
+
+#define KERNELS_FOR_FILTER(FILT)                                                                \
+    KERNELS_FOR_OUTPUT(FILT, normals, float)                                                    \
+    KERNELS_FOR_OUTPUT(FILT, u8, uchar)                                                         \
+    KERNELS_FOR_OUTPUT(FILT, u16, ushort)                                                       \
+    KERNELS_FOR_OUTPUT(FILT, f32, float)
+
+/* One small program per (filter, output, source), chosen by the host with -D options:
+ * HN_FILTER=<filter>, HN_OUTPUT=<output> (all four when not given) and HN_SOURCE_u8 or
+ * HN_SOURCE_u16 (float heights when neither). A build then compiles the two kernels a call needs
+ * rather than all 144 (seconds on PoCL without its kernel cache). */
+#ifndef HN_FILTER
+#define HN_FILTER sobel3
+#endif
+#define OUTTYPE_normals float
+#define OUTTYPE_u8 uchar
+#define OUTTYPE_u16 ushort
+#define OUTTYPE_f32 float
+#define OUTTYPE(o) OUTTYPE_(o)
+#define OUTTYPE_(o) OUTTYPE_##o
+
+#if defined(HN_SOURCE_u8)
+#define SOURCE u8
+#define SRC_T uchar
+#define HLOAD16 HLOAD16_u8
+#define HLOAD1 HLOAD1_u8
+#define HWINDOW HWINDOW_SHARED
+#elif defined(HN_SOURCE_u16)
+#define SOURCE u16
+#define SRC_T ushort
+#define HLOAD16 HLOAD16_u16
+#define HLOAD1 HLOAD1_u16
+#define HWINDOW HWINDOW_SHARED
+#else
+#define SOURCE f32
+#define SRC_T float
+#define HLOAD16 HLOAD16_f32
+#define HLOAD1 HLOAD1_f32
+#define HWINDOW HWINDOW_LOADS
+#endif
+
+#ifdef HN_OUTPUT
+KERNELS_FOR_OUTPUT(HN_FILTER, HN_OUTPUT, OUTTYPE(HN_OUTPUT))
+#else
+KERNELS_FOR_FILTER(HN_FILTER)
+#endif

@@ -43,14 +43,24 @@ def finite_float(text: str) -> float:
     return value
 
 
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, not {text!r}")
-    return value
+def integer_in(low: int, high: int | None = None):
+    """An argparse type: an integer from ``low`` to ``high`` (no upper bound if None)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < low or (high is not None and value > high):
+            wanted = "a positive integer" if (low, high) == (1, None) else \
+                f"an integer {low}-{high}" if high is not None else f"an integer >= {low}"
+            raise argparse.ArgumentTypeError(f"must be {wanted}, not {text!r}")
+        return value
+    return parse
+
+
+positive_int = integer_in(1)
+zlib_level = integer_in(0, 9)
+frame_count = integer_in(1, 1000)
 
 
 def byte_size(text: str) -> int:
@@ -104,16 +114,6 @@ def detail_options(args) -> dict:
                 dequantize=args.dequantize)
 
 
-def zlib_level(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= 9:
-        raise argparse.ArgumentTypeError(f"must be an integer 0-9, not {text!r}")
-    return value
-
-
 def light_direction(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     try:
@@ -140,16 +140,6 @@ def image_size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (or one number for a square), "
                                          f"each 1 to 16384, not {text!r}")
     return values
-
-
-def frame_count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= 1000:
-        raise argparse.ArgumentTypeError(f"must be an integer 1-1000, not {text!r}")
-    return value
 
 
 def _add_preview_parser(sub) -> None:

@@ -1,11 +1,12 @@
-"""Render the before/after pictures of the README's detail guide into docs/ (normal maps only).
+"""Render the before/after pictures of the README's detail guide into docs/.
 
     python docs/make_detail_pictures.py
 
 Each picture is square crops side by side, separated by a 4-pixel white gap, of the normal maps
 (OpenGL, 8-bit) that the settings named in the README give: 224-pixel crops of the brick photo,
 the whole 256-pixel height map, and 128-pixel crops of the gravel photo shown at 2x (pixels
-repeated), which keeps the noisy maps' PNGs under 150 KB.
+repeated), which keeps the noisy maps' PNGs under 150 KB. The brick photo's two maps are also
+rendered by the lighting preview (a quad lit from the upper left, the photo as albedo).
 """
 
 from __future__ import annotations
@@ -52,6 +53,12 @@ def photo_picture() -> None:
     y, x = 128, 128
     picture = side_by_side(grey_to_rgb(crop(image, y, x)), crop(plain, y, x), crop(tuned, y, x))
     hn.write_image(HERE / "detail_photo.png", picture, overwrite=True, png_compression=9)
+    lit = [hn.render_preview(crop(m, y, x), albedo=crop(image, y, x), size=(224, 224),
+                             light=(-1.0, 1.0, 0.8)) for m in (plain, tuned)]
+    flat = hn.render_preview(None, albedo=crop(image, y, x), size=(224, 224),
+                             light=(-1.0, 1.0, 0.8))
+    hn.write_image(HERE / "detail_photo_preview.png", side_by_side(flat, *lit), overwrite=True,
+                   srgb=True, png_compression=9)
 
 
 def noise_picture() -> None:

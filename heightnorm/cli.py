@@ -267,7 +267,8 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                         "TIFF) (default: %(default)s)")
     g.add_argument("--alpha", choices=ALPHA_MODES, default="none",
                    help="alpha channel of the output: none (RGB), keep (the input's alpha, when "
-                        "it has one) or height (the height used) (default: %(default)s)")
+                        "it has one) or height (the extracted height, before any detail step) "
+                        "(default: %(default)s)")
     g.add_argument("--png-compression", type=zlib_level, default=PNG_COMPRESSION, metavar="N",
                    help="zlib level 0-9 for PNG output, 9 is smallest and slowest; TIFF "
                         "output uses LZW up to 3 and ZIP above (default: %(default)s)")

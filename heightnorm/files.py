@@ -160,7 +160,7 @@ class _Job:
     def convert(self, pixels: np.ndarray, name: str) -> np.ndarray:
         """(H, W, C) image pixels -> the packed map to store, (H, W, 3 or 4)."""
         try:
-            data = prepare_image(pixels, name=name)
+            data = prepare_image(pixels, name=name, check_finite=False)  # normal_map checks
             packed = normal_map(data.array, bits=self.bits, device=self.device,
                                 **self.height_options, **self.normal_options)
         except (TypeError, ValueError) as exc:

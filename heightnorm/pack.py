@@ -49,8 +49,9 @@ def pack_normals(normals, *, bits: int = 8) -> np.ndarray:
     if isinstance(bits, bool) or bits not in _HALF_MAX:
         raise ValueError(f"bits must be 8, 16 or 32, not {bits!r}")
     dtype, half_max = _HALF_MAX[bits]
-    # The same float32 expression as PACK_UNORM in kernels/common.h, so results match bit for bit.
-    return ((n + np.float32(1.0)) * np.float32(half_max) + np.float32(0.5)).astype(dtype)
+    # The same float32 expression as PACK_UNORM in kernels/common.h, so results match bit for bit:
+    # n * max / 2 + (max / 2 + 0.5), a value >= 0.5 that the cast truncates.
+    return (n * np.float32(half_max) + np.float32(half_max + 0.5)).astype(dtype)
 
 
 def unpack_normals(packed) -> np.ndarray:

@@ -37,8 +37,35 @@ inline int edge_index(int i, int n, int edge)
     return r;
 }
 
-/* Packing of a unit-normal component n in [-1, 1] to round-to-nearest of (n + 1) / 2 * max,
- * where half_max = max / 2. The argument is >= 0, so the conversion truncates like floor(). */
-#define PACK_UNORM(n, half_max) (((n) + 1.0f) * (half_max) + 0.5f)
+/* a * b + c, fused (one rounding) where the device has a fused multiply-add instruction, as two
+ * operations otherwise. Every kernel evaluates its formulas through this one macro, so the
+ * kernel layouts agree bit for bit on one device (the tests compare them). Off x86 and for
+ * compilers other than clang (GPU drivers) it is OpenCL's fma(); on x86 CPUs without FMA3
+ * that would be a slow software call, so there it is the separate form. */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_fmaf) && (defined(__FMA__) || !(defined(__x86_64__) || defined(__i386__)))
+#define HN_MUL_ADD(a, b, c) __builtin_fmaf(a, b, c)
+#define HN_FMA_BUILTIN 1
+#endif
+#endif
+#ifndef HN_MUL_ADD
+#if defined(__clang__) && (defined(__x86_64__) || defined(__i386__))
+#define HN_MUL_ADD(a, b, c) ((a) * (b) + (c))
+#else
+#define HN_MUL_ADD(a, b, c) fma(a, b, c)
+#endif
+#endif
+
+/* The normal is (nx * inv, ny * inv, inv) with inv = 1 / sqrt(nx^2 + ny^2 + 1). Packed outputs
+ * store c * inv * half_max + half_max for each component c in (nx, ny, 1), scaled once
+ * (s = inv * half_max) and offset with one multiply-add: round-to-nearest of (n + 1) / 2 * max
+ * for 8 and 16 bits (max = 2 * half_max; the offset half_max + 0.5 = 128 or 32768 is exact,
+ * and the sum is >= 0, so the conversion truncates like floor()), (n + 1) / 2 for float.
+ * Fewer roundings than packing the rounded normal: the result can differ from
+ * heightnorm.pack_normals of the float normals by one level where a value lies within float32
+ * rounding of a tie. */
+#define PACK_SCALE(inv, half_max) ((inv) * (half_max))
+#define PACK_UNORM_SCALED(c, s, half_max) HN_MUL_ADD(c, s, (half_max) + 0.5f)
+#define PACK_FLOAT_SCALED(c, s) HN_MUL_ADD(c, s, 0.5f)
 
 #endif

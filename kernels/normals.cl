@@ -10,7 +10,7 @@
  * edge_index() with the `edge` argument.
  *
  * Outputs: `normals` float xyz; `u8`, `u16` round-to-nearest of (n + 1) / 2 * (2^bits - 1);
- * `f32` float (n + 1) / 2. All interleaved, 3 values per pixel.
+ * `f32` float (n + 1) / 2 (see PACK_SCALE in common.h). All interleaved, 3 values per pixel.
  */
 #include "common.h"
 
@@ -23,6 +23,17 @@ inline float2 grad3(__global const float *h, int r0, int r1, int r2, int c0, int
     float dy = a * (h[r2 + c0] - h[r0 + c0]) + b * (h[r2 + c1] - h[r0 + c1])
              + a * (h[r2 + c2] - h[r0 + c2]);
     return (float2)(dx * norm, dy * norm);
+}
+
+/* Sobel 3x3: grad3's sums with a = 1, b = 2; 2 * d is exact, so 2 * d + e rounds once whether
+ * fused or not. */
+inline float2 grad_sobel3(__global const float *h, int r0, int r1, int r2, int c0, int c1, int c2)
+{
+    float dx = HN_MUL_ADD(2.0f, h[r1 + c2] - h[r1 + c0], h[r0 + c2] - h[r0 + c0])
+             + (h[r2 + c2] - h[r2 + c0]);
+    float dy = HN_MUL_ADD(2.0f, h[r2 + c1] - h[r0 + c1], h[r2 + c0] - h[r0 + c0])
+             + (h[r2 + c2] - h[r0 + c2]);
+    return (float2)(dx * (1.0f / 8.0f), dy * (1.0f / 8.0f));
 }
 
 inline float2 grad_central(__global const float *h, int r0, int r1, int r2, int c0, int c1,
@@ -58,7 +69,7 @@ inline float2 grad5(__global const float *h, int r0, int r1, int r2, int r3, int
         c3 = IDX(x + 1, width), c4 = IDX(x + 2, width);
 
 #define GRAD_central grad_central(h, r0, r1, r2, c0, c1, c2)
-#define GRAD_sobel3 grad3(h, r0, r1, r2, c0, c1, c2, 1.0f, 2.0f, 1.0f / 8.0f)
+#define GRAD_sobel3 grad_sobel3(h, r0, r1, r2, c0, c1, c2)
 #define GRAD_scharr3 grad3(h, r0, r1, r2, c0, c1, c2, 3.0f, 10.0f, 1.0f / 32.0f)
 #define GRAD_prewitt3 grad3(h, r0, r1, r2, c0, c1, c2, 1.0f, 1.0f, 1.0f / 6.0f)
 #define GRAD_sobel5                                                                             \
@@ -66,25 +77,34 @@ inline float2 grad5(__global const float *h, int r0, int r1, int r2, int r3, int
 #define GRAD_prewitt5                                                                           \
     grad5(h, r0, r1, r2, r3, r4, c0, c1, c2, c3, c4, 1.0f, 1.0f, 1.0f, 1.0f, 2.0f, 1.0f / 50.0f)
 
-#define STORE_normals(o, nx, ny, nz) out[o] = (nx); out[o + 1] = (ny); out[o + 2] = (nz);
-#define STORE_u8(o, nx, ny, nz)                                                                 \
-    out[o] = (uchar)PACK_UNORM(nx, 127.5f); out[o + 1] = (uchar)PACK_UNORM(ny, 127.5f);          \
-    out[o + 2] = (uchar)PACK_UNORM(nz, 127.5f);
-#define STORE_u16(o, nx, ny, nz)                                                                \
-    out[o] = (ushort)PACK_UNORM(nx, 32767.5f); out[o + 1] = (ushort)PACK_UNORM(ny, 32767.5f);    \
-    out[o + 2] = (ushort)PACK_UNORM(nz, 32767.5f);
-#define STORE_f32(o, nx, ny, nz)                                                                \
-    out[o] = ((nx) + 1.0f) * 0.5f; out[o + 1] = ((ny) + 1.0f) * 0.5f;                           \
-    out[o + 2] = ((nz) + 1.0f) * 0.5f;
+/* Stores of the normal (nx * inv, ny * inv, inv), packed as in common.h. */
+#define STORE_normals(o, nx, ny, inv)                                                           \
+    out[o] = (nx) * (inv); out[o + 1] = (ny) * (inv); out[o + 2] = (inv);
+#define STORE_UNORM(T, o, nx, ny, inv, half_max)                                                \
+    {                                                                                           \
+        float s = PACK_SCALE(inv, half_max);                                                    \
+        out[o] = (T)PACK_UNORM_SCALED(nx, s, half_max);                                         \
+        out[o + 1] = (T)PACK_UNORM_SCALED(ny, s, half_max);                                     \
+        out[o + 2] = (T)PACK_UNORM_SCALED(1.0f, s, half_max);                                   \
+    }
+#define STORE_u8(o, nx, ny, inv) STORE_UNORM(uchar, o, nx, ny, inv, 127.5f)
+#define STORE_u16(o, nx, ny, inv) STORE_UNORM(ushort, o, nx, ny, inv, 32767.5f)
+#define STORE_f32(o, nx, ny, inv)                                                               \
+    {                                                                                           \
+        float s = PACK_SCALE(inv, 0.5f);                                                        \
+        out[o] = PACK_FLOAT_SCALED(nx, s);                                                      \
+        out[o + 1] = PACK_FLOAT_SCALED(ny, s);                                                  \
+        out[o + 2] = PACK_FLOAT_SCALED(1.0f, s);                                                \
+    }
 
 #define NORMAL_BODY(TAPS, IDX, FILT, OUT)                                                       \
     int x = get_global_id(0), y = get_global_id(1);                                            \
     TAPS(IDX)                                                                                   \
     float2 g = GRAD_##FILT;                                                                     \
     float nx = kx * g.x, ny = ky * g.y;                                                         \
-    float inv = 1.0f / sqrt(nx * nx + ny * ny + 1.0f);                                          \
+    float inv = 1.0f / sqrt(HN_MUL_ADD(nx, nx, HN_MUL_ADD(ny, ny, 1.0f)));                      \
     size_t o = 3 * ((size_t)y * width + x);                                                     \
-    STORE_##OUT(o, nx * inv, ny * inv, inv)
+    STORE_##OUT(o, nx, ny, inv)
 
 #define NORMAL_KERNELS(FILT, TAPS, OUT, T)                                                      \
     __kernel void normals_##FILT##_##OUT##_interior(__global const float *h, __global T *out,  \

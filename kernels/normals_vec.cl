@@ -20,9 +20,9 @@
  * is a call it cannot inline, and sqrt(), vloadn() and vstoren() are such calls (PoCL's kernel
  * library is built for another CPU target than the kernels). Explicit float16 code needs no
  * vectorizer; loads and stores go through packed structs (plain unaligned vector accesses), the
- * square root is clang's inline builtin where there is one, and the RGB bytes are packed with
- * two shifts, two permutes and two stores. On PoCL this runs ~10x faster than normals.cl; GPUs
- * get the per-pixel kernels of normals.cl (heightnorm.normals.KERNEL_LAYOUT).
+ * square root is clang's inline builtin where there is one, and the RGB bytes are interleaved
+ * with two byte shuffles and written with two stores. On PoCL this runs ~10x faster than
+ * normals.cl; GPUs get the per-pixel kernels of normals.cl (heightnorm.normals.KERNEL_LAYOUT).
  *
  * Sources (`SRC` in the names): `f32` float heights; `u8`, `u16` a one-channel image whose
  * height is value * scale, or 1 - value * scale when `invert` is non-zero (height.cl's result for
@@ -63,6 +63,21 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define TO_FLOAT(x) ((float)(x))
 #define TO_INT(x) ((int)(x))
 #define TO_UCHAR(x) ((uchar)(x))
+
+/* HN_MUL_ADD (common.h) on 16 lanes. */
+#ifdef HN_FMA_BUILTIN
+#define HN_FMA_LANE(i) __builtin_fmaf(a.s##i, b.s##i, c.s##i)
+__attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b, float16 c)
+{
+    return (float16)(HN_FMA_LANE(0), HN_FMA_LANE(1), HN_FMA_LANE(2), HN_FMA_LANE(3),
+                     HN_FMA_LANE(4), HN_FMA_LANE(5), HN_FMA_LANE(6), HN_FMA_LANE(7),
+                     HN_FMA_LANE(8), HN_FMA_LANE(9), HN_FMA_LANE(a), HN_FMA_LANE(b),
+                     HN_FMA_LANE(c), HN_FMA_LANE(d), HN_FMA_LANE(e), HN_FMA_LANE(f));
+}
+#define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
+#else
+#define HN_MUL_ADD16(a, b, c) HN_MUL_ADD((float16)(a), (float16)(b), (float16)(c))
+#endif
 
 /* ---- height sources -------------------------------------------------------------------- */
 
@@ -141,7 +156,13 @@ inline float hn_height1(float value, float scale, int invert)
         GX = LD(B, 1) - LD(B, -1);                                                              \
         GY = LD(C, 0) - LD(A, 0);                                                               \
     }
-#define GRADV_sobel3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 1.0f, 2.0f, A, B, C, GX, GY)
+#define GRADV_sobel3(LD, A, B, C, GX, GY)                                                      \
+    {                                                                                           \
+        float16 l0 = LD(A, -1), m0 = LD(A, 0), r0 = LD(A, 1), l1 = LD(B, -1), r1 = LD(B, 1);    \
+        float16 l2 = LD(C, -1), m2 = LD(C, 0), r2 = LD(C, 1);                                   \
+        GX = HN_MUL_ADD16(2.0f, r1 - l1, r0 - l0) + (r2 - l2);                            \
+        GY = HN_MUL_ADD16(2.0f, m2 - m0, l2 - l0) + (r2 - r0);                            \
+    }
 #define GRADV_scharr3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 3.0f, 10.0f, A, B, C, GX, GY)
 #define GRADV_prewitt3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 1.0f, 1.0f, A, B, C, GX, GY)
 
@@ -252,20 +273,48 @@ inline int hn_column(int i, int width, int edge)
 
 /* ---- stores of 16 pixels: out[3 * i + c] for lanes skip..15 ----------------------------- */
 
-/* 8 bits: each pixel's three bytes in one uint (r | g << 8 | b << 16), then 16 such uints
- * compacted to 48 bytes: every output uint takes the rest of one pixel and the start of the
- * next. Converted through int like the per-pixel kernels' (uchar) casts, so that even NaN
- * (from heights so large that their differences overflow) packs to the same bytes; the mask
- * keeps such a lane's high bits out of its neighbour. */
-#define STOREV_u8(q, nx, ny, nz, skip)                                                          \
+/* 8 bits: the three components converted through int like the per-pixel kernels' (uchar)
+ * casts, so that even NaN (from heights so large that their differences overflow) packs to the
+ * same bytes, then the low byte of each lane interleaved to 48 bytes r g b r g b ...
+ * With clang's vector extensions that is two two-source byte shuffles (vpermt2b where the CPU
+ * has AVX-512 VBMI), which leave the float unit alone: on CPUs with one 512-bit FP port every
+ * float operation counts. Otherwise: each pixel's bytes in one uint (r | g << 8 | b << 16), and
+ * 16 such uints compacted to 48 bytes, every output uint taking the rest of one pixel and the
+ * start of the next (the mask keeps a NaN lane's high bits out of its neighbour). */
+#if defined(__clang__)
+/* Bytes r0 g0 . r1 g1 . ... of the x and y words (low bytes of lanes 0-15 and 16-31), then
+ * the z bytes into the gaps; the last 16 bytes are unused. */
+#define HN_XY_BYTES 0, 64, 0, 4, 68, 0, 8, 72, 0, 12, 76, 0, 16, 80, 0, 20, 84, 0, 24, 88, 0, 28, \
+    92, 0, 32, 96, 0, 36, 100, 0, 40, 104, 0, 44, 108, 0, 48, 112, 0, 52, 116, 0, \
+    56, 120, 0, 60, 124, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+#define HN_XYZ_BYTES 0, 1, 64, 3, 4, 68, 6, 7, 72, 9, 10, 76, 12, 13, 80, 15, 16, 84, 18, 19, 88, \
+    21, 22, 92, 24, 25, 96, 27, 28, 100, 30, 31, 104, 33, 34, 108, 36, 37, 112, 39, \
+    40, 116, 42, 43, 120, 45, 46, 124, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+typedef uchar hn_uchar64 __attribute__((ext_vector_type(64)));
+#define HN_INTERLEAVE_BYTES(X, Y, Z)                                                            \
+    __builtin_astype(__builtin_shufflevector(                                                   \
+                         __builtin_shufflevector(__builtin_astype(X, hn_uchar64),               \
+                                                 __builtin_astype(Y, hn_uchar64), HN_XY_BYTES), \
+                         __builtin_astype(Z, hn_uchar64), HN_XYZ_BYTES),                        \
+                     uint16)
+#else
+#define HN_INTERLEAVE_BYTES(X, Y, Z) hn_interleave_bytes(X, Y, Z)
+inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
+{
+    uint16 w = (as_uint16(x) & 255u) | (as_uint16(y) << 8) | (as_uint16(z) << 16);
+    return (w.s01245689acde0000
+            >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))
+         | (w.s1235679abdef0000
+            << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));
+}
+#endif
+#define STOREV_u8(q, nx, ny, inv, skip)                                                          \
     {                                                                                           \
-        uint16 w = (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(nx, 127.5f)))) & 255u)           \
-                 | (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(ny, 127.5f)))) << 8)             \
-                 | (as_uint16((int16)(LANES(TO_INT, PACK_UNORM(nz, 127.5f)))) << 16);           \
-        uint16 packed = (w.s01245689acde0000                                                    \
-                         >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))       \
-                      | (w.s1235679abdef0000                                                    \
-                         << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));  \
+        float16 s_ = PACK_SCALE(inv, 127.5f);                                                   \
+        uint16 packed = HN_INTERLEAVE_BYTES(                                                    \
+            (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f))),                               \
+            (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f))),                               \
+            (int16)(LANES(TO_INT, HN_MUL_ADD16(1.0f, s_, 128.0f))));                            \
         if (skip == 0) {                                                                        \
             ST_PACKED(hn_uint8_p, q, packed.lo);                                                \
             ST_PACKED(hn_uint4_p, (q) + 32, packed.s89ab);                                      \
@@ -301,25 +350,30 @@ inline int hn_column(int i, int width, int edge)
     }
 
 #define TO_USHORT(x) ((ushort)(x))
-#define STOREV_u16(q, nx, ny, nz, skip)                                                         \
+/* PACK_UNORM_SCALED and PACK_FLOAT_SCALED of common.h, 16 lanes; the offsets are
+ * half_max + 0.5 (128, 32768) and 0.5. */
+#define STOREV_u16(q, nx, ny, inv, skip)                                                        \
     {                                                                                           \
-        ushort16 X = (ushort16)(LANES(TO_USHORT, PACK_UNORM(nx, 32767.5f)));                    \
-        ushort16 Y = (ushort16)(LANES(TO_USHORT, PACK_UNORM(ny, 32767.5f)));                    \
-        ushort16 Z = (ushort16)(LANES(TO_USHORT, PACK_UNORM(nz, 32767.5f)));                    \
+        float16 s_ = PACK_SCALE(inv, 32767.5f);                                                 \
+        ushort16 X = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(nx, s_, 32768.0f)));              \
+        ushort16 Y = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(ny, s_, 32768.0f)));              \
+        ushort16 Z = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(1.0f, s_, 32768.0f)));            \
         INTERLEAVE3(ushort16, X, Y, Z)                                                          \
-        STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                                  \
+        STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                        \
     }
-#define STOREV_f32(q, nx, ny, nz, skip)                                                         \
+#define STOREV_f32(q, nx, ny, inv, skip)                                                        \
     {                                                                                           \
-        float16 X = ((nx) + 1.0f) * 0.5f, Y = ((ny) + 1.0f) * 0.5f, Z = ((nz) + 1.0f) * 0.5f;   \
+        float16 s_ = PACK_SCALE(inv, 0.5f);                                                     \
+        float16 X = HN_MUL_ADD16(nx, s_, 0.5f), Y = HN_MUL_ADD16(ny, s_, 0.5f);                 \
+        float16 Z = HN_MUL_ADD16(1.0f, s_, 0.5f);                                               \
         INTERLEAVE3(float16, X, Y, Z)                                                           \
-        STORE3(hn_float16_p, float16, float, q, skip)                                                    \
+        STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
-#define STOREV_normals(q, nx, ny, nz, skip)                                                     \
+#define STOREV_normals(q, nx, ny, inv, skip)                                                    \
     {                                                                                           \
-        float16 X = (nx), Y = (ny), Z = (nz);                                                   \
+        float16 X = (nx) * (inv), Y = (ny) * (inv), Z = (inv);                                  \
         INTERLEAVE3(float16, X, Y, Z)                                                           \
-        STORE3(hn_float16_p, float16, float, q, skip)                                                    \
+        STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
 
 /* ---- tap rows ---------------------------------------------------------------------------- */
@@ -389,11 +443,11 @@ inline int hn_column(int i, int width, int edge)
             gy = gy * norm;                                                                     \
         }                                                                                       \
         float16 nx = kx * gx, ny = ky * gy;                                                     \
-        float16 s = nx * nx + ny * ny + 1.0f;                                                   \
+        float16 s = HN_MUL_ADD16(nx, nx, HN_MUL_ADD16(ny, ny, 1.0f));                            \
         CHECK16_ROW_##SRC(s)                                                                    \
         float16 inv = 1.0f / HN_SQRT16(s);                                                      \
         __global T *q = out + 3 * ((size_t)(y0 + j) * width + x);                               \
-        STOREV_##OUT(q, nx * inv, ny * inv, inv, skip)                                          \
+        STOREV_##OUT(q, nx, ny, inv, skip)                                                      \
     }
 
 /* ---- per-pixel edge kernels ------------------------------------------------------------------ */
@@ -409,7 +463,11 @@ inline int hn_column(int i, int width, int edge)
 #define GRAD1_central                                                                           \
     float gx = H(p1, c2) - H(p1, c0);                                                           \
     float gy = H(p2, c1) - H(p0, c1);
-#define GRAD1_sobel3 GRAD1_3x3(1.0f, 2.0f)
+#define GRAD1_sobel3                                                                            \
+    float gx = HN_MUL_ADD(2.0f, H(p1, c2) - H(p1, c0), H(p0, c2) - H(p0, c0))             \
+               + (H(p2, c2) - H(p2, c0));                                                       \
+    float gy = HN_MUL_ADD(2.0f, H(p2, c1) - H(p0, c1), H(p2, c0) - H(p0, c0))             \
+               + (H(p2, c2) - H(p0, c2));
 #define GRAD1_scharr3 GRAD1_3x3(3.0f, 10.0f)
 #define GRAD1_prewitt3 GRAD1_3x3(1.0f, 1.0f)
 #define D5X1(r) (d1 * (H(r, c3) - H(r, c1)) + d2 * (H(r, c4) - H(r, c0)))
@@ -427,16 +485,25 @@ inline int hn_column(int i, int width, int edge)
     int c0 = edge_index(x - 2, width, edge), c1 = edge_index(x - 1, width, edge), c2 = x,       \
         c3 = edge_index(x + 1, width, edge), c4 = edge_index(x + 2, width, edge);
 
-#define STORE1_normals(o, nx, ny, nz) out[o] = (nx); out[o + 1] = (ny); out[o + 2] = (nz);
-#define STORE1_u8(o, nx, ny, nz)                                                                \
-    out[o] = (uchar)PACK_UNORM(nx, 127.5f); out[o + 1] = (uchar)PACK_UNORM(ny, 127.5f);          \
-    out[o + 2] = (uchar)PACK_UNORM(nz, 127.5f);
-#define STORE1_u16(o, nx, ny, nz)                                                               \
-    out[o] = (ushort)PACK_UNORM(nx, 32767.5f); out[o + 1] = (ushort)PACK_UNORM(ny, 32767.5f);    \
-    out[o + 2] = (ushort)PACK_UNORM(nz, 32767.5f);
-#define STORE1_f32(o, nx, ny, nz)                                                               \
-    out[o] = ((nx) + 1.0f) * 0.5f; out[o + 1] = ((ny) + 1.0f) * 0.5f;                           \
-    out[o + 2] = ((nz) + 1.0f) * 0.5f;
+/* The per-pixel stores of normals.cl (STORE_* there). */
+#define STORE1_normals(o, nx, ny, inv)                                                          \
+    out[o] = (nx) * (inv); out[o + 1] = (ny) * (inv); out[o + 2] = (inv);
+#define STORE1_UNORM(T, o, nx, ny, inv, half_max)                                               \
+    {                                                                                           \
+        float s_ = PACK_SCALE(inv, half_max);                                                   \
+        out[o] = (T)PACK_UNORM_SCALED(nx, s_, half_max);                                        \
+        out[o + 1] = (T)PACK_UNORM_SCALED(ny, s_, half_max);                                    \
+        out[o + 2] = (T)PACK_UNORM_SCALED(1.0f, s_, half_max);                                  \
+    }
+#define STORE1_u8(o, nx, ny, inv) STORE1_UNORM(uchar, o, nx, ny, inv, 127.5f)
+#define STORE1_u16(o, nx, ny, inv) STORE1_UNORM(ushort, o, nx, ny, inv, 32767.5f)
+#define STORE1_f32(o, nx, ny, inv)                                                              \
+    {                                                                                           \
+        float s_ = PACK_SCALE(inv, 0.5f);                                                       \
+        out[o] = PACK_FLOAT_SCALED(nx, s_);                                                     \
+        out[o + 1] = PACK_FLOAT_SCALED(ny, s_);                                                 \
+        out[o + 2] = PACK_FLOAT_SCALED(1.0f, s_);                                               \
+    }
 
 #define EDGE_KERNEL(FILT, OUT, T, SRC) EDGE_KERNEL_(FILT, OUT, T, SRC)
 #define EDGE_KERNEL_(FILT, OUT, T, SRC)                                                         \
@@ -456,11 +523,11 @@ inline int hn_column(int i, int width, int edge)
             gy = gy * norm;                                                                     \
         }                                                                                       \
         float nx = kx * gx, ny = ky * gy;                                                       \
-        float s = nx * nx + ny * ny + 1.0f;                                                     \
+        float s = HN_MUL_ADD(nx, nx, HN_MUL_ADD(ny, ny, 1.0f));                                 \
         CHECK1_##SRC(s)                                                                         \
         float inv = 1.0f / HN_SQRT1(s);                                                         \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
-        STORE1_##OUT(o, nx * inv, ny * inv, inv)                                                \
+        STORE1_##OUT(o, nx, ny, inv)                                                            \
     }
 
 /* ---- instantiation ------------------------------------------------------------------------ */

@@ -87,6 +87,23 @@ def pack(n: np.ndarray, bits: int) -> np.ndarray:
     return np.floor((n + 1) / 2 * top + 0.5).astype(np.uint8 if bits == 8 else np.uint16)
 
 
+def assert_packs_normals(packed, normals, want, bits: int) -> None:
+    """``packed`` (a kernel's packed map) against ``want`` = pack_normals(normals) on the host.
+
+    The kernels pack the unrounded normal (fewer roundings), so a component whose level lies
+    within float32 rounding of a tie may land one level off; everywhere else they are equal.
+    """
+    if bits == 32:
+        np.testing.assert_allclose(packed, want, rtol=0, atol=1.2e-7)
+        return
+    top = 2**bits - 1
+    level = (normals.astype(np.float64) + 1) / 2 * top
+    near_tie = np.abs(level - np.floor(level) - 0.5) < top * 2.0**-21
+    diff = packed.astype(np.int64) - want.astype(np.int64)
+    assert np.abs(diff).max(initial=0) <= 1
+    assert not diff[~near_tie].any(), f"{np.count_nonzero(diff[~near_tie])} values differ"
+
+
 def srgb_to_linear(c):
     c = np.asarray(c, np.float64)
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)

@@ -165,8 +165,8 @@ def test_dequantize_stays_within_half_a_level(rng, srgb, invert):
     np.testing.assert_allclose(out, want, atol=DQ_ATOL, rtol=0)
     # The image pipeline runs the same stage with these bounds.
     got = hn.normal_map(image, bits=32, srgb=srgb, invert=invert, edge="clamp", dequantize=True)
-    np.testing.assert_array_equal(got, hn.pack_normals(hn.height_to_normal(out, edge="clamp"),
-                                                       bits=32))
+    n = hn.height_to_normal(out, edge="clamp")
+    ref.assert_packs_normals(got, n, hn.pack_normals(n, bits=32), 32)
 
 
 @pytest.mark.parametrize("angle", [0.0, 30.0, 90.0])
@@ -229,9 +229,9 @@ def test_detail_equals_normals_of_the_filtered_height(rng):
     image = rng.integers(0, 256, (30, 41), dtype=np.uint8)
     options = dict(blur=1.2, detail=(0.5, 1.5, 1.0, 2.0), flatten=10.0, dequantize=True)
     h = hn.filter_height(hn.height_from_image(image), edge="mirror", **options)
-    want = hn.pack_normals(hn.height_to_normal(h, edge="mirror", strength=5.0), bits=16)
+    n = hn.height_to_normal(h, edge="mirror", strength=5.0)
     got = hn.normal_map(image, bits=16, edge="mirror", strength=5.0, **options)
-    np.testing.assert_array_equal(got, want)
+    ref.assert_packs_normals(got, n, hn.pack_normals(n, bits=16), 16)
 
 
 def test_settings_radius():

@@ -105,7 +105,7 @@ def test_normal_map_equals_pack_of_normals(rng, bits, filt):
     packed = hn.normal_map(img, bits=bits, filter=filt, edge="clamp", strength=2.5)
     h = hn.height_from_image(img)
     n = hn.height_to_normal(h, filter=filt, edge="clamp", strength=2.5)
-    np.testing.assert_array_equal(packed, hn.pack_normals(n, bits=bits))
+    ref.assert_packs_normals(packed, n, hn.pack_normals(n, bits=bits), bits)
     n64 = ref.normals(ref.height(img), strength=2.5, filt=filt, edge="clamp")
     want = ref.pack(n64, bits)
     if bits == 32:

@@ -6,6 +6,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import heightnorm as hn
+import reference as ref
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -73,4 +74,4 @@ def test_image_dtypes_pack_consistently(data, dtype, channels, bits, filt, edge)
         img = data.draw(arrays(dtype, shape, elements=st.floats(0, 1, width=16)))
     packed = hn.normal_map(img, bits=bits, filter=filt, edge=edge)
     n = hn.height_to_normal(hn.height_from_image(img), filter=filt, edge=edge)
-    np.testing.assert_array_equal(packed, hn.pack_normals(n, bits=bits))
+    ref.assert_packs_normals(packed, n, hn.pack_normals(n, bits=bits), bits)

@@ -71,7 +71,7 @@ def test_fused_grey_images_match_two_pass(rng, layout, dtype, filt):
                 h = layout("vector", hn.height_from_image, img, invert=invert)
                 n = layout("vector", hn.height_to_normal, h, filter=filt, edge="mirror",
                            strength=5.0)
-                np.testing.assert_array_equal(got, hn.pack_normals(n, bits=bits))
+                ref.assert_packs_normals(got, n, hn.pack_normals(n, bits=bits), bits)
 
 
 def test_colour_and_float_images_match_pixel_kernels(rng, layout):

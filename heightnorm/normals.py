@@ -43,6 +43,9 @@ KERNEL_LAYOUT = "auto"
 #: Work-items per work-group along x for the vector kernels (16 pixels each), fixed so that
 #: PoCL compiles one work-group function for every image size.
 _VECTOR_GROUP = 64
+#: Work-group size of the fused colour kernels (TILE_CHUNKS, TILE_BLOCKS in
+#: kernels/normals_vec.cl).
+_COLOUR_GROUP = (16, 4)
 
 
 @dataclass(frozen=True)
@@ -142,6 +145,25 @@ def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tup
     rows = -(-height // 4)  # four rows per work-item
     return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // group) * group, rows),
                                        (group, 1), wait_for=wait_for)]
+
+
+def _enqueue_colour(rt: Runtime, data: ImageData, src: "cl.Buffer", weights, invert: bool,
+                    out: "cl.Buffer", settings: NormalSettings, output: str) -> list["cl.Event"]:
+    """Launch normals_vec.cl's fused colour kernel: an 8/16-bit RGB(A) image's weighted-sum
+    height (height.cl's, without sRGB decoding) and the normals in one pass."""
+    height, width = data.shape
+    kx, ky = _vector_gains(settings, output)
+    source = f"{data.type_name}c{data.channels}"
+    kernel = rt.kernel("normals_vec", f"normals_{settings.filter}_{output}_{source}_x16",
+                       (f"HN_FILTER={settings.filter}", f"HN_OUTPUT={output}",
+                        f"HN_SOURCE_{source}"))
+    kernel.set_args(src, out, np.int32(width), np.int32(height), kx, ky,
+                    np.int32(EDGES[settings.edge]), np.float32(data.scale),
+                    *(np.float32(w) for w in weights), np.int32(bool(invert)))
+    chunks, blocks = -(-width // 16), -(-height // 4)
+    gx, gy = _COLOUR_GROUP
+    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // gx) * gx,
+                                                          -(-blocks // gy) * gy), (gx, gy))]
 
 
 def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: tuple[int, int],
@@ -304,12 +326,19 @@ def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.
     """Image in ``src`` -> packed normals in ``out``: height, detail and normals kernels, on the
     device.
 
-    With the vector kernels and no detail stage, a grey image without sRGB decoding skips the
-    height pass: uint8 and uint16 images go through fused kernels that compute each height where
-    it is read (the same float operations as kernels/height.cl), float32 heights are read as they
-    are. ``nonfinite`` as for :func:`enqueue_normals` (it concerns float images only).
+    With the vector kernels and no detail stage, an image without sRGB decoding skips the height
+    pass: uint8 and uint16 grey images go through fused kernels that compute each height where
+    it is read, RGB(A) ones (weighted-sum sources) through fused kernels that convert a tile of
+    heights into local memory first (both the same float operations as kernels/height.cl);
+    float32 grey heights are read as they are. ``nonfinite`` as for :func:`enqueue_normals` (it
+    concerns float images only).
     """
     detailed = detail_settings is not None and detail_settings.active
+    if not detailed and _vector_layout(rt, settings, output) and data.channels in (3, 4) \
+            and not srgb and data.type_name in ("u8", "u16") and data.shape[1] >= 16:
+        weights, mode = height_weights(data.channels, source)
+        if mode == 0:
+            return _enqueue_colour(rt, data, src, weights, invert, out, settings, output)
     if not detailed and _vector_layout(rt, settings, output) and data.channels == 1 \
             and not srgb:
         if data.type_name in ("u8", "u16"):
@@ -345,7 +374,9 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
     """Turn an image or height map into a packed tangent-space normal map, all on the device.
 
     Equivalent to ``pack_normals(height_to_normal(height_from_image(image, ...), ...), bits=bits)``
-    without host round trips between the stages.
+    without host round trips between the stages (and with fewer roundings: the kernels pack the
+    normal before it is rounded to float32, so a component within float32 rounding of a tie,
+    about one in a few million, may be one level apart).
 
     Parameters
     ----------

@@ -4,7 +4,7 @@
  * Arguments shared by every kernel:
  *   scale   multiplies raw values (1/255, 1/65535 or 1) so integers map to [0, 1]
  *   w0..w3  per-channel weights for mode 0 (the host builds them from `source`); scalars, not a
- *           float4, which would keep PoCL's loop vectorizer away
+ *           float4, which would keep PoCL's loop vectorizer away. Weights are >= 0.
  *   mode    0: weighted sum, 1: max of the colour channels, 2: min of the colour channels
  *   srgb    non-zero: decode the colour channels from sRGB to linear first (alpha never)
  *   invert  non-zero: height = 1 - height
@@ -45,6 +45,23 @@ inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, floa
 #define LOAD_PLAIN(src, k) ((float)(src)[k])
 #define LOAD_HALF(src, k) vload_half((k), (src))
 
+/* The weighted sum without sRGB decoding (mode 0) folds the scale into the weights and adds the
+ * channels with multiply-adds: h = W0 v0 (+ W1 v1 (+ W2 v2 (+ W3 v3))) over the image's channels,
+ * Wi = wi * scale, v the raw values. normals_vec.cl's fused colour kernels compute the same
+ * expression (HEIGHT_FOLDED there). */
+inline float folded_height(float v0, float v1, float v2, float v3, int nc, float w0, float w1,
+                           float w2, float w3, float scale)
+{
+    float h = (w0 * scale) * v0;
+    if (nc > 1)
+        h = HN_MUL_ADD(w1 * scale, v1, h);
+    if (nc > 2)
+        h = HN_MUL_ADD(w2 * scale, v2, h);
+    if (nc > 3)
+        h = HN_MUL_ADD(w3 * scale, v3, h);
+    return h;
+}
+
 /* Two kernels per (type, channels): `height_<type>_c<n>` decodes sRGB when `srgb` is non-zero,
  * `height_<type>_c<n>_linear` never does (its `srgb` argument is ignored). The second has no
  * call to pow(), so PoCL's loop vectorizer can turn it into vector code. */
@@ -56,11 +73,19 @@ inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, floa
     {                                                                                           \
         size_t i = get_global_id(0);                                                            \
         size_t b = i * NC;                                                                      \
-        float c0 = LOAD(src, b) * scale;                                                        \
-        float c1 = NC > 1 ? LOAD(src, b + (NC > 1 ? 1 : 0)) * scale : 0.0f;                     \
-        float c2 = NC > 2 ? LOAD(src, b + (NC > 2 ? 2 : 0)) * scale : 0.0f;                     \
-        float c3 = NC > 3 ? LOAD(src, b + (NC > 3 ? 3 : 0)) * scale : 0.0f;                     \
-        dst[i] = mix_height(c0, c1, c2, c3, NCOLOR, w0, w1, w2, w3, mode, SRGB, invert);        \
+        float v0 = LOAD(src, b);                                                                \
+        float v1 = NC > 1 ? LOAD(src, b + (NC > 1 ? 1 : 0)) : 0.0f;                             \
+        float v2 = NC > 2 ? LOAD(src, b + (NC > 2 ? 2 : 0)) : 0.0f;                             \
+        float v3 = NC > 3 ? LOAD(src, b + (NC > 3 ? 3 : 0)) : 0.0f;                             \
+        float h;                                                                                \
+        if (mode == 0 && !(SRGB)) {                                                             \
+            h = folded_height(v0, v1, v2, v3, NC, w0, w1, w2, w3, scale);                       \
+            h = invert ? 1.0f - h : h;                                                          \
+        } else {                                                                                \
+            h = mix_height(v0 * scale, v1 * scale, v2 * scale, v3 * scale, NCOLOR, w0, w1, w2,  \
+                           w3, mode, SRGB, invert);                                             \
+        }                                                                                       \
+        dst[i] = h;                                                                             \
     }
 
 #define HEIGHT_KERNEL_PAIR(TN, T, LOAD, NC, NCOLOR)                                             \

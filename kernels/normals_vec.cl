@@ -1,5 +1,5 @@
 /* Tangent-space normals for CPU devices: the kernels of normals.cl rewritten with explicit
- * 16-wide vectors, and fused with the height extraction of grey integer images.
+ * 16-wide vectors, and fused with the height extraction of 8/16-bit grey and RGB(A) images.
  *
  * Every kernel here computes, per pixel, exactly the operations of normals.cl (and of
  * height.cl for the fused sources) in the same order, so the results are the same bits
@@ -15,6 +15,8 @@
  *   image's edge and stores only its new pixels. Needs width >= 16.
  * `*_edge` kernels: one pixel per work-item with every index mapped through edge_index(), for
  *   images narrower than 16 pixels.
+ * Colour sources (u8c3 ...) have only `*_x16` kernels, which go through a local-memory tile
+ *   (see "x16 kernels for colour images" below).
  *
  * Why: PoCL's loop vectorizer turns per-pixel kernels into vector code only when nothing in them
  * is a call it cannot inline, and sqrt(), vloadn() and vstoren() are such calls (PoCL's kernel
@@ -26,7 +28,9 @@
  *
  * Sources (`SRC` in the names): `f32` float heights; `u8`, `u16` a one-channel image whose
  * height is value * scale, or 1 - value * scale when `invert` is non-zero (height.cl's result for
- * grey images without sRGB decoding). Outputs as in normals.cl: `normals`, `u8`, `u16`, `f32`.
+ * grey images without sRGB decoding); `u8c3`, `u8c4`, `u16c3`, `u16c4` an RGB or RGBA image whose
+ * height is height.cl's weighted sum without sRGB decoding. Outputs as in normals.cl: `normals`,
+ * `u8`, `u16`, `f32`.
  * Packed outputs of filters with a power-of-two normaliser take it folded into kx, ky
  * (FOLD_* below).
  */
@@ -110,6 +114,10 @@ __attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b,
 #define CHECK16_INIT_u16
 #define CHECK16_ROW_u16(s)
 #define CHECK16_DONE_u16
+#define CHECK16_ROW_u8c3(s)
+#define CHECK16_ROW_u8c4(s)
+#define CHECK16_ROW_u16c3(s)
+#define CHECK16_ROW_u16c4(s)
 #define CHECK1_f32(s)                                                                           \
     if (!((s) < INFINITY))                                                                      \
         atomic_or(nonfinite, 1);
@@ -450,6 +458,84 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
         STOREV_##OUT(q, nx, ny, inv, skip)                                                      \
     }
 
+/* ---- x16 kernels for colour images: heights through a local-memory tile ------------------ */
+
+/* RGB(A) images of 8 or 16 bits (sources u8c3, u8c4, u16c3, u16c4): height.cl's weighted sum
+ * without sRGB decoding (folded_height there, the same float operations) fused with the
+ * normals. Converting a colour pixel costs several float operations, so each height is
+ * computed once: a work-group of TILE_CHUNKS x TILE_BLOCKS work-items (16 * TILE_CHUNKS
+ * columns, 4 * TILE_BLOCKS rows) first converts the tap rows of all its rows, with rad columns
+ * on either side (edge-mapped), into local memory; after a barrier each work-item computes its
+ * 16 x 4 normals from the tile as the float kernels do from a float image. Global size:
+ * ceil(width / 16) x ceil(height / 4), each rounded up to the work-group size (extra
+ * work-items help convert and store nothing). Needs width >= 16. */
+#define TILE_CHUNKS 16
+#define TILE_BLOCKS 4
+#define TILE_WIDTH (16 * TILE_CHUNKS + 4) /* room for rad <= 2 on both sides */
+
+typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
+#define LD_TILE(r, dx) (((__local const hn_float16_lp *)(t##r + (dx)))->v)
+
+#define TILE_KERNEL(FILT, OUT, T, SRC) TILE_KERNEL_(FILT, OUT, T, SRC)
+#define TILE_KERNEL_(FILT, OUT, T, SRC)                                                         \
+    __kernel __attribute__((reqd_work_group_size(TILE_CHUNKS, TILE_BLOCKS, 1)))                \
+    void normals_##FILT##_##OUT##_##SRC##_x16(                                                  \
+        __global const TILE_T *restrict src, __global T *restrict out, int width, int height,   \
+        float kx, float ky, int edge, float scale, float w0, float w1, float w2, float w3,      \
+        int invert)                                                                             \
+    {                                                                                           \
+        __local float tile[4 * TILE_BLOCKS + 2 * RADIUS_##FILT][TILE_WIDTH];                    \
+        const int rad = RADIUS_##FILT;                                                          \
+        const int rows = 4 * TILE_BLOCKS + 2 * rad; /* tile rows */                             \
+        const float norm = NORM_##FILT;                                                         \
+        const float W0 = w0 * scale, W1 = w1 * scale, W2 = w2 * scale, W3 = w3 * scale;         \
+        int ly = (int)get_local_id(1);                                                          \
+        int y0 = 4 * (int)get_global_id(1);                                                     \
+        int x = 16 * (int)get_global_id(0);                                                     \
+        int x0 = 16 * TILE_CHUNKS * (int)get_group_id(0);                                       \
+        int yt = 4 * TILE_BLOCKS * (int)get_group_id(1) - rad; /* image row of tile row 0 */   \
+        /* image column of tile column 0; the first chunk may be shifted left (below) */        \
+        int xt = (x0 < width - 16 ? x0 : width - 16) - rad;                                     \
+        int end = x0 + 16 * TILE_CHUNKS < width ? x0 + 16 * TILE_CHUNKS : width;                \
+        int active = x < width;                                                                 \
+        int skip = x + 16 - width;                                                              \
+        skip = skip > 0 ? skip : 0;                                                             \
+        x -= skip; /* the last chunk of a row ends at the image's edge */                       \
+        int inside = yt >= 0 && yt + rows <= height;                                            \
+        if (active) {                                                                           \
+            for (int k = ly; k < rows; k += TILE_BLOCKS) {                                      \
+                int row = inside ? yt + k : edge_index(yt + k, height, edge);                   \
+                __global const TILE_T *p = src + (size_t)row * width * TILE_NC;                 \
+                ((__local hn_float16_lp *)(&tile[k][x - xt]))->v = hn_colour16(                \
+                    p + x * TILE_NC, row == height - 1 && x + 16 == width, W0, W1, W2, W3,      \
+                    invert);                                                                    \
+                if (x == xt + rad) /* the group's first chunk: columns before it */             \
+                    for (int c = 0; c < rad; c++)                                               \
+                        tile[k][c] = hn_folded1(p + hn_column(xt + c, width, edge) * TILE_NC,   \
+                                                TILE_NC, W0, W1, W2, W3, invert);               \
+                if (x + 16 == end) /* the group's last chunk: columns after it */               \
+                    for (int c = 0; c < rad; c++)                                               \
+                        tile[k][end + c - xt] =                                                 \
+                            hn_folded1(p + hn_column(end + c, width, edge) * TILE_NC, TILE_NC,  \
+                                       W0, W1, W2, W3, invert);                                 \
+            }                                                                                   \
+        }                                                                                       \
+        barrier(CLK_LOCAL_MEM_FENCE);                                                           \
+        if (active && y0 < height) {                                                            \
+            __local const float TILEROWS_##FILT;                                                \
+            float16 gx0, gy0, gx1, gy1, gx2, gy2, gx3, gy3;                                     \
+            GRADROWS_##FILT(LD_TILE)                                                            \
+            ROW_OUT(FILT, OUT, T, SRC, 0)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 1)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 2)                                                       \
+            ROW_OUT(FILT, OUT, T, SRC, 3)                                                       \
+        }                                                                                       \
+    }
+/* The tap rows of this work-item's four output rows in the tile. */
+#define TILEROW(k) *t##k = &tile[4 * ly + k][x - xt]
+#define TILEROWS_R1 TILEROW(0), TILEROW(1), TILEROW(2), TILEROW(3), TILEROW(4), TILEROW(5)
+#define TILEROWS_R2 TILEROWS_R1, TILEROW(6), TILEROW(7)
+
 /* ---- per-pixel edge kernels ------------------------------------------------------------------ */
 
 /* H(r, c): the height at tap row pointer r and column index c (both already mapped). */
@@ -540,21 +626,27 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 #define TAPROWS_prewitt5 TAPROWS_2
 #define TAPCOLS_central TAPCOLS_1
 #define TAPROWSV_central TAPROWSV_R1
+#define TILEROWS_central TILEROWS_R1
 #define GRADROWS_central(LD) GRADROWS_R1(central, LD)
 #define TAPCOLS_sobel3 TAPCOLS_1
 #define TAPROWSV_sobel3 TAPROWSV_R1
+#define TILEROWS_sobel3 TILEROWS_R1
 #define GRADROWS_sobel3(LD) GRADROWS_R1(sobel3, LD)
 #define TAPCOLS_scharr3 TAPCOLS_1
 #define TAPROWSV_scharr3 TAPROWSV_R1
+#define TILEROWS_scharr3 TILEROWS_R1
 #define GRADROWS_scharr3(LD) GRADROWS_R1(scharr3, LD)
 #define TAPCOLS_prewitt3 TAPCOLS_1
 #define TAPROWSV_prewitt3 TAPROWSV_R1
+#define TILEROWS_prewitt3 TILEROWS_R1
 #define GRADROWS_prewitt3(LD) GRADROWS_R1(prewitt3, LD)
 #define TAPCOLS_sobel5 TAPCOLS_2
 #define TAPROWSV_sobel5 TAPROWSV_R2
+#define TILEROWS_sobel5 TILEROWS_R2
 #define GRADROWS_sobel5(LD) GRADROWS_R2(sobel5, LD)
 #define TAPCOLS_prewitt5 TAPCOLS_2
 #define TAPROWSV_prewitt5 TAPROWSV_R2
+#define TILEROWS_prewitt5 TILEROWS_R2
 #define GRADROWS_prewitt5(LD) GRADROWS_R2(prewitt5, LD)
 
 #define KERNELS_FOR_OUTPUT(FILT, OUT, T)                                                        \
@@ -568,8 +660,8 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
     KERNELS_FOR_OUTPUT(FILT, f32, float)
 
 /* One small program per (filter, output, source), chosen by the host with -D options:
- * HN_FILTER=<filter>, HN_OUTPUT=<output> (all four when not given) and HN_SOURCE_u8 or
- * HN_SOURCE_u16 (float heights when neither). A build then compiles the two kernels a call needs
+ * HN_FILTER=<filter>, HN_OUTPUT=<output> (all four when not given) and HN_SOURCE_<source> for
+ * image sources (u8, u16, u8c3, u8c4, u16c3, u16c4; float heights when none). A build then compiles the two kernels a call needs
  * rather than all 144 (seconds on PoCL without its kernel cache). */
 #ifndef HN_FILTER
 #define HN_FILTER sobel3
@@ -593,12 +685,157 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 #define HLOAD16 HLOAD16_u16
 #define HLOAD1 HLOAD1_u16
 #define HWINDOW HWINDOW_SHARED
+#elif defined(HN_SOURCE_u8c3) || defined(HN_SOURCE_u8c4) || defined(HN_SOURCE_u16c3) \
+    || defined(HN_SOURCE_u16c4)
+#define TILE_SOURCE 1
+#if defined(HN_SOURCE_u8c3) || defined(HN_SOURCE_u8c4)
+#define TILE_T uchar
+#define TILE_T16 uchar16
+#define TILE_P16 hn_uchar16_p
+#else
+#define TILE_T ushort
+#define TILE_T16 ushort16
+#define TILE_P16 hn_ushort16_p
+#endif
+#if defined(HN_SOURCE_u8c3)
+#define SOURCE u8c3
+#define TILE_NC 3
+#elif defined(HN_SOURCE_u8c4)
+#define SOURCE u8c4
+#define TILE_NC 4
+#elif defined(HN_SOURCE_u16c3)
+#define SOURCE u16c3
+#define TILE_NC 3
+#else
+#define SOURCE u16c4
+#define TILE_NC 4
+#endif
 #else
 #define SOURCE f32
 #define SRC_T float
 #define HLOAD16 HLOAD16_f32
 #define HLOAD1 HLOAD1_f32
 #define HWINDOW HWINDOW_LOADS
+#endif
+
+#ifdef TILE_SOURCE
+/* Helpers of the colour kernels, which depend on the source type. */
+/* Raw channel c of 16 pixels whose NC * 16 values start at p (uchar or ushort). */
+#define CH16_3(A_, B_, C_, k)                                                                      \
+    (k == 0 ? (float16)(TO_FLOAT(A_.s0), TO_FLOAT(A_.s3), TO_FLOAT(A_.s6), TO_FLOAT(A_.s9),         \
+                        TO_FLOAT(A_.sc), TO_FLOAT(A_.sf), TO_FLOAT(B_.s2), TO_FLOAT(B_.s5),         \
+                        TO_FLOAT(B_.s8), TO_FLOAT(B_.sb), TO_FLOAT(B_.se), TO_FLOAT(C_.s1),         \
+                        TO_FLOAT(C_.s4), TO_FLOAT(C_.s7), TO_FLOAT(C_.sa), TO_FLOAT(C_.sd))         \
+   : k == 1 ? (float16)(TO_FLOAT(A_.s1), TO_FLOAT(A_.s4), TO_FLOAT(A_.s7), TO_FLOAT(A_.sa),         \
+                        TO_FLOAT(A_.sd), TO_FLOAT(B_.s0), TO_FLOAT(B_.s3), TO_FLOAT(B_.s6),         \
+                        TO_FLOAT(B_.s9), TO_FLOAT(B_.sc), TO_FLOAT(B_.sf), TO_FLOAT(C_.s2),         \
+                        TO_FLOAT(C_.s5), TO_FLOAT(C_.s8), TO_FLOAT(C_.sb), TO_FLOAT(C_.se))         \
+            : (float16)(TO_FLOAT(A_.s2), TO_FLOAT(A_.s5), TO_FLOAT(A_.s8), TO_FLOAT(A_.sb),         \
+                        TO_FLOAT(A_.se), TO_FLOAT(B_.s1), TO_FLOAT(B_.s4), TO_FLOAT(B_.s7),         \
+                        TO_FLOAT(B_.sa), TO_FLOAT(B_.sd), TO_FLOAT(C_.s0), TO_FLOAT(C_.s3),         \
+                        TO_FLOAT(C_.s6), TO_FLOAT(C_.s9), TO_FLOAT(C_.sc), TO_FLOAT(C_.sf)))
+#define HN_Q4(V, i0, i1, i2, i3) TO_FLOAT(V.s##i0), TO_FLOAT(V.s##i1), TO_FLOAT(V.s##i2), TO_FLOAT(V.s##i3)
+#define CH16_4(A_, B_, C_, D_, i0, i1, i2, i3)                                                  \
+    (float16)(HN_Q4(A_, i0, i1, i2, i3), HN_Q4(B_, i0, i1, i2, i3), HN_Q4(C_, i0, i1, i2, i3),  \
+              HN_Q4(D_, i0, i1, i2, i3))
+
+/* folded_height() of height.cl for 16 pixels (v0..v3 raw channel values, W = w * scale). */
+#define HEIGHT_FOLDED16(v0, v1, v2, v3, NC)                                                     \
+    hn_folded16(v0, v1, v2, v3, NC, W0, W1, W2, W3, invert)
+__attribute__((always_inline)) inline float16 hn_folded16(float16 v0, float16 v1, float16 v2, float16 v3, int nc, float W0,
+                           float W1, float W2, float W3, int invert)
+{
+    float16 h = W0 * v0;
+    h = HN_MUL_ADD16(W1, v1, h);
+    h = HN_MUL_ADD16(W2, v2, h);
+    if (nc > 3)
+        h = HN_MUL_ADD16(W3, v3, h);
+    return invert ? 1.0f - h : h;
+}
+inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, float W2,
+                        float W3, int invert)
+{
+    float h = W0 * (float)p[0];
+    h = HN_MUL_ADD(W1, (float)p[1], h);
+    h = HN_MUL_ADD(W2, (float)p[2], h);
+    if (nc > 3)
+        h = HN_MUL_ADD(W3, (float)p[3], h);
+    return invert ? 1.0f - h : h;
+}
+
+/* 8-bit sources with clang's vector extensions: the 48 or 64 bytes of 16 pixels in one vector,
+ * and each channel as 16 zero-extended words by one byte shuffle with zeros (vpermb with a
+ * zeroing mask on AVX-512 VBMI). A 64-byte load of RGB pixels reads 16 bytes beyond them, so
+ * the last chunk of the image takes the 16-byte loads. */
+#if defined(__clang__) && (defined(HN_SOURCE_u8c3) || defined(HN_SOURCE_u8c4))
+typedef uchar hn_bytes64 __attribute__((ext_vector_type(64)));
+typedef struct __attribute__((packed)) { hn_bytes64 v; } hn_bytes64_p;
+#define HN_BYTES_3_0 0, 64, 64, 64, 3, 64, 64, 64, 6, 64, 64, 64, 9, 64, 64, 64, 12, 64, 64, \
+    64, 15, 64, 64, 64, 18, 64, 64, 64, 21, 64, 64, 64, 24, 64, 64, 64, 27, 64, 64, 64, 30, \
+    64, 64, 64, 33, 64, 64, 64, 36, 64, 64, 64, 39, 64, 64, 64, 42, 64, 64, 64, 45, 64, 64, \
+    64
+#define HN_BYTES_3_1 1, 64, 64, 64, 4, 64, 64, 64, 7, 64, 64, 64, 10, 64, 64, 64, 13, 64, 64, \
+    64, 16, 64, 64, 64, 19, 64, 64, 64, 22, 64, 64, 64, 25, 64, 64, 64, 28, 64, 64, 64, 31, \
+    64, 64, 64, 34, 64, 64, 64, 37, 64, 64, 64, 40, 64, 64, 64, 43, 64, 64, 64, 46, 64, 64, \
+    64
+#define HN_BYTES_3_2 2, 64, 64, 64, 5, 64, 64, 64, 8, 64, 64, 64, 11, 64, 64, 64, 14, 64, 64, \
+    64, 17, 64, 64, 64, 20, 64, 64, 64, 23, 64, 64, 64, 26, 64, 64, 64, 29, 64, 64, 64, 32, \
+    64, 64, 64, 35, 64, 64, 64, 38, 64, 64, 64, 41, 64, 64, 64, 44, 64, 64, 64, 47, 64, 64, \
+    64
+#define HN_BYTES_4_0 0, 64, 64, 64, 4, 64, 64, 64, 8, 64, 64, 64, 12, 64, 64, 64, 16, 64, 64, \
+    64, 20, 64, 64, 64, 24, 64, 64, 64, 28, 64, 64, 64, 32, 64, 64, 64, 36, 64, 64, 64, 40, \
+    64, 64, 64, 44, 64, 64, 64, 48, 64, 64, 64, 52, 64, 64, 64, 56, 64, 64, 64, 60, 64, 64, \
+    64
+#define HN_BYTES_4_1 1, 64, 64, 64, 5, 64, 64, 64, 9, 64, 64, 64, 13, 64, 64, 64, 17, 64, 64, \
+    64, 21, 64, 64, 64, 25, 64, 64, 64, 29, 64, 64, 64, 33, 64, 64, 64, 37, 64, 64, 64, 41, \
+    64, 64, 64, 45, 64, 64, 64, 49, 64, 64, 64, 53, 64, 64, 64, 57, 64, 64, 64, 61, 64, 64, \
+    64
+#define HN_BYTES_4_2 2, 64, 64, 64, 6, 64, 64, 64, 10, 64, 64, 64, 14, 64, 64, 64, 18, 64, 64, \
+    64, 22, 64, 64, 64, 26, 64, 64, 64, 30, 64, 64, 64, 34, 64, 64, 64, 38, 64, 64, 64, 42, \
+    64, 64, 64, 46, 64, 64, 64, 50, 64, 64, 64, 54, 64, 64, 64, 58, 64, 64, 64, 62, 64, 64, \
+    64
+#define HN_BYTES_4_3 3, 64, 64, 64, 7, 64, 64, 64, 11, 64, 64, 64, 15, 64, 64, 64, 19, 64, 64, \
+    64, 23, 64, 64, 64, 27, 64, 64, 64, 31, 64, 64, 64, 35, 64, 64, 64, 39, 64, 64, 64, 43, \
+    64, 64, 64, 47, 64, 64, 64, 51, 64, 64, 64, 55, 64, 64, 64, 59, 64, 64, 64, 63, 64, 64, \
+    64
+#define HN_CHANNEL16(B, nc, k)                                                                  \
+    ((float16)(LANES(TO_FLOAT, __builtin_astype(                                               \
+        __builtin_shufflevector(B, (hn_bytes64)0, HN_BYTES_##nc##_##k), int16))))
+#define HN_BYTES64 1
+#endif
+
+/* The heights of the 16 pixels at p (TILE_NC interleaved channels). */
+__attribute__((always_inline)) inline float16
+hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, float W3, int invert)
+{
+#if defined(HN_BYTES64) && defined(HN_SOURCE_u8c4)
+    hn_bytes64 B = LD_PACKED(hn_bytes64_p, p);
+    return HEIGHT_FOLDED16(HN_CHANNEL16(B, 4, 0), HN_CHANNEL16(B, 4, 1), HN_CHANNEL16(B, 4, 2),
+                           HN_CHANNEL16(B, 4, 3), 4);
+#else
+#if defined(HN_BYTES64) && defined(HN_SOURCE_u8c3)
+    if (!last) {
+        hn_bytes64 B = LD_PACKED(hn_bytes64_p, p);
+        return HEIGHT_FOLDED16(HN_CHANNEL16(B, 3, 0), HN_CHANNEL16(B, 3, 1),
+                               HN_CHANNEL16(B, 3, 2), 0.0f, 3);
+    }
+#endif
+#if TILE_NC == 3
+    TILE_T16 a = LD_PACKED(TILE_P16, p), b = LD_PACKED(TILE_P16, p + 16);
+    TILE_T16 c = LD_PACKED(TILE_P16, p + 32);
+    return HEIGHT_FOLDED16(CH16_3(a, b, c, 0), CH16_3(a, b, c, 1), CH16_3(a, b, c, 2), 0.0f, 3);
+#else
+    TILE_T16 a = LD_PACKED(TILE_P16, p), b = LD_PACKED(TILE_P16, p + 16);
+    TILE_T16 c = LD_PACKED(TILE_P16, p + 32), d = LD_PACKED(TILE_P16, p + 48);
+    float16 v0 = CH16_4(a, b, c, d, 0, 4, 8, c), v1 = CH16_4(a, b, c, d, 1, 5, 9, d);
+    float16 v2 = CH16_4(a, b, c, d, 2, 6, a, e), v3 = CH16_4(a, b, c, d, 3, 7, b, f);
+    return HEIGHT_FOLDED16(v0, v1, v2, v3, 4);
+#endif
+#endif
+}
+
+#undef KERNELS_FOR_OUTPUT
+#define KERNELS_FOR_OUTPUT(FILT, OUT, T) TILE_KERNEL(FILT, OUT, T, SOURCE)
 #endif
 
 #ifdef HN_OUTPUT

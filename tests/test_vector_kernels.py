@@ -89,6 +89,28 @@ def test_colour_and_float_images_match_pixel_kernels(rng, layout):
         np.testing.assert_array_equal(got, want, err_msg=f"{shape} {dtype} {options}")
 
 
+@pytest.mark.parametrize("filt", ["sobel3", "sobel5", "central"])
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_fused_colour_images_match_two_pass(rng, layout, dtype, filt):
+    # RGB(A) go through the tiled colour kernels on the vector layout and through height.cl +
+    # normals.cl on the pixel layout. Widths: one chunk, a shifted last chunk, several
+    # work-groups with a short last one (256 columns per group); heights not a multiple of the
+    # 16 rows of a group.
+    for shape in [(5, 16, 3), (19, 37, 4), (37, 530, 3), (6, 300, 4)]:
+        img = (rng.random(shape) * np.iinfo(dtype).max).astype(dtype)
+        for edge, invert, source in [("wrap", False, "luminance"), ("clamp", True, "average"),
+                                     ("mirror", False, "green")]:
+            for bits in (8, 16, 32):
+                kwargs = dict(bits=bits, invert=invert, source=source, filter=filt, edge=edge,
+                              strength=4.0)
+                got = layout("vector", hn.normal_map, img, **kwargs)
+                want = layout("pixel", hn.normal_map, img, **kwargs)
+                np.testing.assert_array_equal(got, want, err_msg=f"{shape} {kwargs}")
+        n64 = ref.normals(ref.height(img), strength=4.0, filt=filt, edge="wrap")
+        got = layout("vector", hn.normal_map, img, bits=32, filter=filt, strength=4.0)
+        np.testing.assert_allclose(got, ref.pack(n64, 32), atol=2e-6)
+
+
 @pytest.mark.parametrize("shape", [(1, 1), (1, 7), (2, 2), (5, 16), (9, 33), (40, 64)])
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 def test_nonfinite_heights_are_found_anywhere(rng, layout, shape, value):

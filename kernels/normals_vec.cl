@@ -471,7 +471,10 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
  * work-items help convert and store nothing). Needs width >= 16. */
 #define TILE_CHUNKS 16
 #define TILE_BLOCKS 4
-#define TILE_WIDTH (16 * TILE_CHUNKS + 4) /* room for rad <= 2 on both sides */
+/* Tile column of image column c: the group's first chunk starts at tile column 16, so chunk
+ * stores are 64-byte aligned; the rad <= 2 columns on either side fit the 16 of padding. */
+#define TILE_WIDTH (16 * TILE_CHUNKS + 32)
+#define TCOL(c) ((c) - xt - rad + 16)
 
 typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 #define LD_TILE(r, dx) (((__local const hn_float16_lp *)(t##r + (dx)))->v)
@@ -484,7 +487,8 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         float kx, float ky, int edge, float scale, float w0, float w1, float w2, float w3,      \
         int invert)                                                                             \
     {                                                                                           \
-        __local float tile[4 * TILE_BLOCKS + 2 * RADIUS_##FILT][TILE_WIDTH];                    \
+        __local float tile[4 * TILE_BLOCKS + 2 * RADIUS_##FILT][TILE_WIDTH]                     \
+            __attribute__((aligned(64)));                                                       \
         const int rad = RADIUS_##FILT;                                                          \
         const int rows = 4 * TILE_BLOCKS + 2 * rad; /* tile rows */                             \
         const float norm = NORM_##FILT;                                                         \
@@ -506,16 +510,17 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
             for (int k = ly; k < rows; k += TILE_BLOCKS) {                                      \
                 int row = inside ? yt + k : edge_index(yt + k, height, edge);                   \
                 __global const TILE_T *p = src + (size_t)row * width * TILE_NC;                 \
-                ((__local hn_float16_lp *)(&tile[k][x - xt]))->v = hn_colour16(                \
+                ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v = hn_colour16(                \
                     p + x * TILE_NC, row == height - 1 && x + 16 == width, W0, W1, W2, W3,      \
                     invert);                                                                    \
                 if (x == xt + rad) /* the group's first chunk: columns before it */             \
                     for (int c = 0; c < rad; c++)                                               \
-                        tile[k][c] = hn_folded1(p + hn_column(xt + c, width, edge) * TILE_NC,   \
+                        tile[k][TCOL(xt + c)] = hn_folded1(                                     \
+                            p + hn_column(xt + c, width, edge) * TILE_NC,                       \
                                                 TILE_NC, W0, W1, W2, W3, invert);               \
                 if (x + 16 == end) /* the group's last chunk: columns after it */               \
                     for (int c = 0; c < rad; c++)                                               \
-                        tile[k][end + c - xt] =                                                 \
+                        tile[k][TCOL(end + c)] =                                                \
                             hn_folded1(p + hn_column(end + c, width, edge) * TILE_NC, TILE_NC,  \
                                        W0, W1, W2, W3, invert);                                 \
             }                                                                                   \
@@ -532,7 +537,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         }                                                                                       \
     }
 /* The tap rows of this work-item's four output rows in the tile. */
-#define TILEROW(k) *t##k = &tile[4 * ly + k][x - xt]
+#define TILEROW(k) *t##k = &tile[4 * ly + k][TCOL(x)]
 #define TILEROWS_R1 TILEROW(0), TILEROW(1), TILEROW(2), TILEROW(3), TILEROW(4), TILEROW(5)
 #define TILEROWS_R2 TILEROWS_R1, TILEROW(6), TILEROW(7)
 

@@ -12,9 +12,12 @@ Rows, for every size, filter and edge mode (float32 height -> 8-bit RGB):
 * ``opencv``   cv2.Sobel (the same 3x3 or 5x5 Sobel) + cv2 arithmetic + cv2.merge.
 * ``skimage``  skimage.filters.sobel_h / sobel_v + numpy normalise + pack (3x3 only).
 
-Then the image paths at sobel3/wrap: a grey uint8 image (fused height + normals kernels) and an
-RGB uint8 image (luminance pass + normals), as kernel time, end to end, and a copy of the same
-bytes (1 B or 3 B in, 3 B out per pixel).
+Then the image paths at sobel3/wrap: grey uint8 and uint16 images (height fused into the normals
+kernels) and RGB uint8 and uint16 images (luminance fused through a local-memory tile), as kernel
+time, end to end, and a copy of the same bytes (1, 2, 3 or 6 B in, 3 B out per pixel). Their
+``per px`` column compares them with the float32 rows of the same size (float32 time / image
+time, kernel with kernel, e2e with e2e), and their speed-ups are over the float32 baselines of
+the same pixel count.
 
 Times are medians of --repeat runs (at least 7) after a warm-up run; copy, kernel and e2e take
 turns, so that changes in the machine's load hit them alike. Ratios compare rows of the same
@@ -71,6 +74,17 @@ __kernel void copy_rgb8(__global const uchar *src, __global uchar *dst, int n)
 {
     int i = get_global_id(0);
     dst[i] = src[i]; dst[n + i] = src[n + i]; dst[2 * n + i] = src[2 * n + i];
+}
+__kernel void copy_u16(__global const ushort *src, __global uchar *dst, int n)
+{
+    int i = get_global_id(0);
+    uchar b = (uchar)src[i];
+    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
+}
+__kernel void copy_rgb16(__global const ushort *src, __global uchar *dst, int n)
+{
+    int i = get_global_id(0);
+    dst[i] = (uchar)src[i]; dst[n + i] = (uchar)src[n + i]; dst[2 * n + i] = (uchar)src[2 * n + i];
 }
 """
 
@@ -226,7 +240,8 @@ class Bench:
         self.rt = get_runtime(args.device)
         self.copy = cl.Program(self.rt.context, COPY_SOURCE).build()
         self.copy_kernels = {name: cl.Kernel(self.copy, name)
-                             for name in ("copy_f32", "copy_u8", "copy_rgb8")}
+                             for name in ("copy_f32", "copy_u8", "copy_rgb8", "copy_u16",
+                                          "copy_rgb16")}
         skip = set(args.skip.split(",")) if args.skip else set()
         self.baselines = load_baselines(skip)
         self.run_numpy = "numpy" not in skip
@@ -290,10 +305,15 @@ class Bench:
         rng = np.random.default_rng(size + 1)
         npix = size * size
         settings = hn_normals.NormalSettings(strength=STRENGTH)
-        grey = (rng.random((size, size)) * 255).astype(np.uint8)
-        rgb = (rng.random((size, size, 3)) * 255).astype(np.uint8)
-        for name, image, copy_kind, in_bytes in (("uint8 grey", grey, "copy_u8", 1),
-                                                 ("uint8 RGB", rgb, "copy_rgb8", 3)):
+        # Smooth-ish images (a slow wave plus noise), every pixel different.
+        wave = np.sin(np.arange(size, dtype=np.float32) / 37.0)[None, :] * 0.4 + 0.5
+        noise = rng.random((size, size, 3), dtype=np.float32) * 0.1
+        colour = np.clip(wave[..., None] + noise, 0, 1)
+        images = (("uint8 grey", (colour[..., 1] * 255).astype(np.uint8), "copy_u8", 1),
+                  ("uint16 grey", (colour[..., 1] * 65535).astype(np.uint16), "copy_u16", 2),
+                  ("uint8 RGB", (colour * 255).astype(np.uint8), "copy_rgb8", 3),
+                  ("uint16 RGB", (colour * 65535).astype(np.uint16), "copy_rgb16", 6))
+        for name, image, copy_kind, in_bytes in images:
             data = prepare_image(image)
             out = np.empty((size, size, 3), np.uint8)
             src, dst = rt.input_buffer(data.array), rt.output_buffer(out)
@@ -309,7 +329,19 @@ class Bench:
             copy = self.add(**base, impl="copy", ms=ms["copy"])
             kernel = self.add(**base, impl="kernel", ms=ms["kernel"])
             e2e = self.add(**base, impl="e2e", ms=ms["e2e"])
+            self.compare_with_float(size, [kernel, e2e])
             self.finish(base, copy, [kernel, e2e])
+
+    def compare_with_float(self, size: int, ours: list[dict]) -> None:
+        """Per-pixel ratios of image rows against the float32 sobel3/wrap rows of ``size``."""
+        floats = {r["impl"]: r for r in self.rows if r["size"] == size and r["input"] == "float32"
+                  and r["filter"] == "sobel3" and r["edge"] == "wrap"}
+        for row in ours:
+            if row["impl"] in floats:
+                row["per_px_vs_float32"] = floats[row["impl"]]["ms"] / row["ms"]
+            for impl in ("numpy", "opencv", "skimage"):
+                if impl in floats:
+                    row[f"x_{impl}"] = floats[impl]["ms"] / row["ms"]
 
     def finish(self, base, copy, ours):
         """Derived columns for the rows of one (size, filter, edge, input) group."""
@@ -323,6 +355,8 @@ class Bench:
             for other in group:
                 if other["impl"] in ("numpy", "opencv", "skimage"):
                     row[f"x_{other['impl']}"] = other["ms"] / row["ms"]
+            if "per_px_vs_float32" in row:
+                row["note"] = f"per px vs float32 {row['per_px_vs_float32']:.2f}"
         for row in group:
             self.print_row(row)
 

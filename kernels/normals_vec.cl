@@ -66,6 +66,7 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
     F((v).sf)
 #define TO_FLOAT(x) ((float)(x))
 #define TO_INT(x) ((int)(x))
+#define TO_UINT(x) ((uint)(x))
 #define TO_UCHAR(x) ((uchar)(x))
 
 /* HN_MUL_ADD (common.h) on 16 lanes. */
@@ -89,8 +90,18 @@ __attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b,
  * channel with weights (1, 0, 0, 0): value * scale, plus zeros that change nothing, then the
  * inversion. */
 #define HLOAD16_f32(p) LD_PACKED(hn_float16_p, p)
-#define HLOAD16_u8(p) hn_height16((float16)(LANES(TO_FLOAT, LD_PACKED(hn_uchar16_p, p))), scale, invert)
-#define HLOAD16_u16(p) hn_height16((float16)(LANES(TO_FLOAT, LD_PACKED(hn_ushort16_p, p))), scale, invert)
+#define HLOAD16_u8(p) hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_uchar16_p, p))), scale, invert)
+#define HLOAD16_u16(p) hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_ushort16_p, p))), scale, invert)
+
+/* v * s, rounded once, for 16 integers 0 <= v < 2^23: with a fused multiply-add, as
+ * (2^23 + v) * s - 2^23 * s, whose first factor is v's bits under the exponent of 2^23 (an
+ * integer OR) and whose exact value is v * s: the same bits as converting v to float and
+ * multiplying, with one float operation instead of two (the float unit is the bottleneck). */
+#ifdef HN_FMA_BUILTIN
+#define HN_SCALED16(u, s) hn_mul_add16(as_float16((u) | 0x4B000000u), s, -8388608.0f * (s))
+#else
+#define HN_SCALED16(u, s) ((float16)(LANES(TO_FLOAT, u)) * (s))
+#endif
 
 /* One height at p (edge kernels). */
 #define HLOAD1_f32(p) (*(p))
@@ -124,9 +135,9 @@ __attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b,
 #define CHECK1_u8(s)
 #define CHECK1_u16(s)
 
-inline float16 hn_height16(float16 value, float scale, int invert)
+inline float16 hn_height16(uint16 value, float scale, int invert)
 {
-    float16 h = value * scale;
+    float16 h = HN_SCALED16(value, scale);
     return invert ? 1.0f - h : h;
 }
 
@@ -746,11 +757,14 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 
 /* folded_height() of height.cl for 16 pixels (v0..v3 raw channel values, W = w * scale). */
 #define HEIGHT_FOLDED16(v0, v1, v2, v3, NC)                                                     \
-    hn_folded16(v0, v1, v2, v3, NC, W0, W1, W2, W3, invert)
-__attribute__((always_inline)) inline float16 hn_folded16(float16 v0, float16 v1, float16 v2, float16 v3, int nc, float W0,
-                           float W1, float W2, float W3, int invert)
+    hn_folded16(W0 * (v0), v1, v2, v3, NC, W1, W2, W3, invert)
+/* The same, channel 0 given as 16 integers (a fused multiply-add saves converting it). */
+#define HEIGHT_FOLDED16_U(u0, v1, v2, v3, NC)                                                   \
+    hn_folded16(HN_SCALED16(u0, W0), v1, v2, v3, NC, W1, W2, W3, invert)
+__attribute__((always_inline)) inline float16 hn_folded16(float16 h0, float16 v1, float16 v2, float16 v3, int nc, float W1,
+                           float W2, float W3, int invert)
 {
-    float16 h = W0 * v0;
+    float16 h = h0; /* W0 * v0 */
     h = HN_MUL_ADD16(W1, v1, h);
     h = HN_MUL_ADD16(W2, v2, h);
     if (nc > 3)
@@ -803,9 +817,9 @@ typedef struct __attribute__((packed)) { hn_bytes64 v; } hn_bytes64_p;
     64, 23, 64, 64, 64, 27, 64, 64, 64, 31, 64, 64, 64, 35, 64, 64, 64, 39, 64, 64, 64, 43, \
     64, 64, 64, 47, 64, 64, 64, 51, 64, 64, 64, 55, 64, 64, 64, 59, 64, 64, 64, 63, 64, 64, \
     64
-#define HN_CHANNEL16(B, nc, k)                                                                  \
-    ((float16)(LANES(TO_FLOAT, __builtin_astype(                                               \
-        __builtin_shufflevector(B, (hn_bytes64)0, HN_BYTES_##nc##_##k), int16))))
+#define HN_CHANNEL16_U(B, nc, k)                                                                \
+    __builtin_astype(__builtin_shufflevector(B, (hn_bytes64)0, HN_BYTES_##nc##_##k), uint16)
+#define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
 #define HN_BYTES64 1
 #endif
 
@@ -815,14 +829,14 @@ hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, fl
 {
 #if defined(HN_BYTES64) && defined(HN_SOURCE_u8c4)
     hn_bytes64 B = LD_PACKED(hn_bytes64_p, p);
-    return HEIGHT_FOLDED16(HN_CHANNEL16(B, 4, 0), HN_CHANNEL16(B, 4, 1), HN_CHANNEL16(B, 4, 2),
-                           HN_CHANNEL16(B, 4, 3), 4);
+    return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 4, 0), HN_CHANNEL16(B, 4, 1),
+                             HN_CHANNEL16(B, 4, 2), HN_CHANNEL16(B, 4, 3), 4);
 #else
 #if defined(HN_BYTES64) && defined(HN_SOURCE_u8c3)
     if (!last) {
         hn_bytes64 B = LD_PACKED(hn_bytes64_p, p);
-        return HEIGHT_FOLDED16(HN_CHANNEL16(B, 3, 0), HN_CHANNEL16(B, 3, 1),
-                               HN_CHANNEL16(B, 3, 2), 0.0f, 3);
+        return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 3, 0), HN_CHANNEL16(B, 3, 1),
+                                 HN_CHANNEL16(B, 3, 2), 0.0f, 3);
     }
 #endif
 #if TILE_NC == 3

@@ -15,9 +15,9 @@ Rows, for every size, filter and edge mode (float32 height -> 8-bit RGB):
 Then the image paths at sobel3/wrap: grey uint8 and uint16 images (height fused into the normals
 kernels) and RGB uint8 and uint16 images (luminance fused through a local-memory tile), as kernel
 time, end to end, and a copy of the same bytes (1, 2, 3 or 6 B in, 3 B out per pixel). Their
-``per px`` column compares them with the float32 rows of the same size (float32 time / image
-time, kernel with kernel, e2e with e2e), and their speed-ups are over the float32 baselines of
-the same pixel count.
+``per px vs float32`` compares them with a float32 height of the same size timed in the same
+interleaved loop (float32 time / image time, kernel with kernel, e2e with e2e; above 1 is
+faster), and their speed-ups are over the float32 baselines of the same pixel count.
 
 Times are medians of --repeat runs (at least 7) after a warm-up run; copy, kernel and e2e take
 turns, so that changes in the machine's load hit them alike. Ratios compare rows of the same
@@ -313,6 +313,17 @@ class Bench:
                   ("uint16 grey", (colour[..., 1] * 65535).astype(np.uint16), "copy_u16", 2),
                   ("uint8 RGB", (colour * 255).astype(np.uint8), "copy_rgb8", 3),
                   ("uint16 RGB", (colour * 65535).astype(np.uint16), "copy_rgb16", 6))
+        # The float32 path of the same size runs in the same interleaved loop: per-pixel
+        # ratios from one loop are steadier than from rows measured at different times.
+        height = colour[..., 1].copy()
+        fsrc = rt.input_buffer(height)
+        fout = np.empty((size, size, 3), np.uint8)
+        fdst = rt.output_buffer(fout)
+        flag = hn_normals._nonfinite_flag(rt)
+        float_kernel = lambda: hn_normals.enqueue_normals(rt, fsrc, fdst, (size, size),  # noqa: E731
+                                                          settings, "u8", nonfinite=flag)
+        float_e2e = lambda: hn.normal_map(height, strength=STRENGTH,  # noqa: E731
+                                          device=self.args.device)
         for name, image, copy_kind, in_bytes in images:
             data = prepare_image(image)
             out = np.empty((size, size, 3), np.uint8)
@@ -323,22 +334,24 @@ class Bench:
                 {"copy": self.copy_enqueue(copy_kind, src, dst, npix),
                  "kernel": lambda: hn_normals.enqueue_normal_map(
                      rt, data, src, dst, output="u8", source="luminance", srgb=False,
-                     invert=False, settings=settings)},
+                     invert=False, settings=settings),
+                 "float kernel": float_kernel},
                 {"e2e": lambda: hn.normal_map(image, strength=STRENGTH,
-                                              device=self.args.device)}, repeat)
+                                              device=self.args.device),
+                 "float e2e": float_e2e}, repeat)
             copy = self.add(**base, impl="copy", ms=ms["copy"])
-            kernel = self.add(**base, impl="kernel", ms=ms["kernel"])
-            e2e = self.add(**base, impl="e2e", ms=ms["e2e"])
+            kernel = self.add(**base, impl="kernel", ms=ms["kernel"],
+                              per_px_vs_float32=ms["float kernel"] / ms["kernel"])
+            e2e = self.add(**base, impl="e2e", ms=ms["e2e"],
+                           per_px_vs_float32=ms["float e2e"] / ms["e2e"])
             self.compare_with_float(size, [kernel, e2e])
             self.finish(base, copy, [kernel, e2e])
 
     def compare_with_float(self, size: int, ours: list[dict]) -> None:
-        """Per-pixel ratios of image rows against the float32 sobel3/wrap rows of ``size``."""
+        """Speed-ups of image rows over the float32 sobel3/wrap baselines of ``size``."""
         floats = {r["impl"]: r for r in self.rows if r["size"] == size and r["input"] == "float32"
                   and r["filter"] == "sobel3" and r["edge"] == "wrap"}
         for row in ours:
-            if row["impl"] in floats:
-                row["per_px_vs_float32"] = floats[row["impl"]]["ms"] / row["ms"]
             for impl in ("numpy", "opencv", "skimage"):
                 if impl in floats:
                     row[f"x_{impl}"] = floats[impl]["ms"] / row["ms"]
@@ -376,7 +389,8 @@ def main(argv=None) -> int:
                              "--quick: 1024,4096)")
     parser.add_argument("--filters", default=None, help="default sobel3,sobel5")
     parser.add_argument("--edges", default=None, help="default wrap,clamp")
-    parser.add_argument("--repeat", type=int, default=7, help="timed runs per row (>= 7)")
+    parser.add_argument("--repeat", type=int, default=11,
+                        help="timed runs per row (>= 7; default 11)")
     parser.add_argument("--quick", action="store_true",
                         help="1024 and 4096, sobel3 + wrap only (about 30 s)")
     parser.add_argument("--full", action="store_true",

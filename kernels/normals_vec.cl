@@ -1,9 +1,10 @@
 /* Tangent-space normals for CPU devices: the kernels of normals.cl rewritten with explicit
  * 16-wide vectors, and fused with the height extraction of 8/16-bit grey and RGB(A) images.
  *
- * Every kernel here computes, per pixel, exactly the operations of normals.cl (and of
- * height.cl for the fused sources) in the same order, so the results are the same bits
- * (tests/test_vector_kernels.py checks); they differ only in how work is laid out:
+ * Every kernel here computes, per pixel, the operations of normals.cl (and of height.cl for the
+ * fused sources) in the same order, or, where noted (HN_SCALED16), others that round the same
+ * way, so the results are the same bits (tests/test_vector_kernels.py checks); they differ only
+ * in how work is laid out:
  *
  * `*_x16` kernels: one work-item computes 16 consecutive pixels in each of 4 consecutive rows
  *   with float16 arithmetic; global size ceil(width / 16) x ceil(height / 4), rounded up to the

@@ -523,8 +523,8 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
                 int row = inside ? yt + k : edge_index(yt + k, height, edge);                   \
                 __global const TILE_T *p = src + (size_t)row * width * TILE_NC;                 \
                 ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v = hn_colour16(                \
-                    p + x * TILE_NC, row == height - 1 && x + 16 == width, W0, W1, W2, W3,      \
-                    invert);                                                                    \
+                    p + x * TILE_NC, row == height - 1 && TILE_NC * x + 64 > TILE_NC * width,   \
+                    W0, W1, W2, W3, invert);                                                    \
                 if (x == xt + rad) /* the group's first chunk: columns before it */             \
                     for (int c = 0; c < rad; c++)                                               \
                         tile[k][TCOL(xt + c)] = hn_folded1(                                     \
@@ -786,7 +786,8 @@ inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, fl
 /* 8-bit sources with clang's vector extensions: the 48 or 64 bytes of 16 pixels in one vector,
  * and each channel as 16 zero-extended words by one byte shuffle with zeros (vpermb with a
  * zeroing mask on AVX-512 VBMI). A 64-byte load of RGB pixels reads 16 bytes beyond them, so
- * the last chunk of the image takes the 16-byte loads. */
+ * the chunks of the image's last row whose load would pass its end take the 16-byte loads
+ * (`last`). */
 #if defined(__clang__) && (defined(HN_SOURCE_u8c3) || defined(HN_SOURCE_u8c4))
 typedef uchar hn_bytes64 __attribute__((ext_vector_type(64)));
 typedef struct __attribute__((packed)) { hn_bytes64 v; } hn_bytes64_p;

@@ -5,6 +5,9 @@ widths around the 16-pixel vector width, heights around the 4 rows a work-item c
 images smaller than a filter's footprint.
 """
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -145,3 +148,48 @@ def test_auto_layout_is_vector_on_cpu_and_pixel_elsewhere():
     rt = hn.runtime.get_runtime()
     settings = normals.NormalSettings()
     assert normals._vector_layout(rt, settings, "u8") == (rt.cpu and rt.little_endian)
+
+
+_GUARD_SCRIPT = r"""
+import ctypes, mmap
+import numpy as np
+import heightnorm as hn
+from heightnorm import normals
+
+PAGE = mmap.PAGESIZE
+libc = ctypes.CDLL(None)
+libc.mprotect.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+
+
+def guarded(shape, dtype):
+    # An array whose last byte is followed by an unreadable page: reading past it crashes.
+    n = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    pages = -(-n // PAGE) + 1
+    m = mmap.mmap(-1, (pages + 1) * PAGE)
+    base = ctypes.addressof(ctypes.c_char.from_buffer(m))
+    assert libc.mprotect(base + pages * PAGE, PAGE, 0) == 0
+    flat = np.frombuffer(m, dtype=np.uint8, count=n, offset=pages * PAGE - n)
+    return flat.view(dtype).reshape(shape)
+
+
+normals.KERNEL_LAYOUT = "vector"
+rng = np.random.default_rng(0)
+for shape, dtype in [((5, 530, 3), np.uint8), ((7, 20, 3), np.uint8), ((3, 33, 4), np.uint8),
+                     ((4, 530, 3), np.uint16), ((6, 17, 4), np.uint16), ((5, 40), np.uint8),
+                     ((5, 40), np.uint16), ((5, 40), np.float32)]:
+    a = guarded(shape, dtype)
+    a[...] = (rng.random(shape) * 200).astype(dtype)
+    assert np.array_equal(hn.normal_map(a), hn.normal_map(np.array(a)))
+print("ok")
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="mprotect guard page (Linux)")
+def test_vector_kernels_read_nothing_past_the_image():
+    # The colour kernels load 64 bytes per 16 RGB pixels; in the image's last row that would
+    # pass its end. A guard page after the array turns any such read into a crash (in a child
+    # process, which is zero-copy on the CPU device).
+    result = subprocess.run([sys.executable, "-c", _GUARD_SCRIPT], capture_output=True,
+                            text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.strip() == "ok"

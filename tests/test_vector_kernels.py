@@ -150,6 +150,22 @@ def test_auto_layout_is_vector_on_cpu_and_pixel_elsewhere():
     assert normals._vector_layout(rt, settings, "u8") == (rt.cpu and rt.little_endian)
 
 
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_every_integer_value_gives_the_two_pass_bits(layout, dtype):
+    # The fused kernels turn integers into scaled floats with one multiply-add
+    # ((2^23 + v) * s - 2^23 * s); every value must give height.cl's v * s exactly.
+    top = np.iinfo(dtype).max
+    values = np.arange(top + 1, dtype=np.int64)
+    grey = values.reshape(-1, 256 if dtype == np.uint8 else 1024).astype(dtype)
+    grey = np.repeat(grey, 2, axis=0)  # neighbours differ along both axes
+    rgb = np.stack([grey, grey[::-1], np.roll(grey, 7, axis=1)], axis=-1)
+    for img in (grey, rgb):
+        for invert in (False, True):
+            got = layout("vector", hn.normal_map, img, bits=32, invert=invert, strength=50.0)
+            want = layout("pixel", hn.normal_map, img, bits=32, invert=invert, strength=50.0)
+            np.testing.assert_array_equal(got, want, err_msg=f"{img.shape} {invert}")
+
+
 _GUARD_SCRIPT = r"""
 import ctypes, mmap
 import numpy as np

@@ -1,4 +1,9 @@
-"""Packing unit normals to [0, 1] storage and back (host-side, bit-identical to the kernels)."""
+"""Packing unit normals to [0, 1] storage and back, on the host.
+
+The kernels pack the same way from the normal before it is rounded to float32 (PACK_SCALE in
+kernels/common.h), so their maps equal ``pack_normals`` of the float normals except, by one level,
+where a value lies within float32 rounding of a tie.
+"""
 
 from __future__ import annotations
 
@@ -49,8 +54,8 @@ def pack_normals(normals, *, bits: int = 8) -> np.ndarray:
     if isinstance(bits, bool) or bits not in _HALF_MAX:
         raise ValueError(f"bits must be 8, 16 or 32, not {bits!r}")
     dtype, half_max = _HALF_MAX[bits]
-    # The same float32 expression as PACK_UNORM in kernels/common.h, so results match bit for bit:
-    # n * max / 2 + (max / 2 + 0.5), a value >= 0.5 that the cast truncates.
+    # Round to nearest in float32: n * max / 2 + (max / 2 + 0.5), whose constant (128 or 32768)
+    # is exact; the value is >= 0.5 and the cast truncates.
     return (n * np.float32(half_max) + np.float32(half_max + 0.5)).astype(dtype)
 
 

@@ -68,4 +68,30 @@ inline int edge_index(int i, int n, int edge)
 #define PACK_UNORM_SCALED(c, s, half_max) HN_MUL_ADD(c, s, (half_max) + 0.5f)
 #define PACK_FLOAT_SCALED(c, s) HN_MUL_ADD(c, s, 0.5f)
 
+/* One pixel's output at out[o], out[o + 1], out[o + 2], for each output of the normals kernels:
+ * `normals` float xyz, `u8` / `u16` packed integers, `f32` packed floats. */
+#define STORE_NORMAL_normals(out, o, nx, ny, inv)                                               \
+    {                                                                                           \
+        (out)[o] = (nx) * (inv);                                                                \
+        (out)[(o) + 1] = (ny) * (inv);                                                          \
+        (out)[(o) + 2] = (inv);                                                                 \
+    }
+#define STORE_NORMAL_UNORM(T, out, o, nx, ny, inv, half_max)                                    \
+    {                                                                                           \
+        float s_ = PACK_SCALE(inv, half_max);                                                   \
+        (out)[o] = (T)PACK_UNORM_SCALED(nx, s_, half_max);                                      \
+        (out)[(o) + 1] = (T)PACK_UNORM_SCALED(ny, s_, half_max);                                \
+        (out)[(o) + 2] = (T)PACK_UNORM_SCALED(1.0f, s_, half_max);                              \
+    }
+#define STORE_NORMAL_u8(out, o, nx, ny, inv) STORE_NORMAL_UNORM(uchar, out, o, nx, ny, inv, 127.5f)
+#define STORE_NORMAL_u16(out, o, nx, ny, inv)                                                   \
+    STORE_NORMAL_UNORM(ushort, out, o, nx, ny, inv, 32767.5f)
+#define STORE_NORMAL_f32(out, o, nx, ny, inv)                                                   \
+    {                                                                                           \
+        float s_ = PACK_SCALE(inv, 0.5f);                                                       \
+        (out)[o] = PACK_FLOAT_SCALED(nx, s_);                                                   \
+        (out)[(o) + 1] = PACK_FLOAT_SCALED(ny, s_);                                             \
+        (out)[(o) + 2] = PACK_FLOAT_SCALED(1.0f, s_);                                           \
+    }
+
 #endif

@@ -77,26 +77,6 @@ inline float2 grad5(__global const float *h, int r0, int r1, int r2, int r3, int
 #define GRAD_prewitt5                                                                           \
     grad5(h, r0, r1, r2, r3, r4, c0, c1, c2, c3, c4, 1.0f, 1.0f, 1.0f, 1.0f, 2.0f, 1.0f / 50.0f)
 
-/* Stores of the normal (nx * inv, ny * inv, inv), packed as in common.h. */
-#define STORE_normals(o, nx, ny, inv)                                                           \
-    out[o] = (nx) * (inv); out[o + 1] = (ny) * (inv); out[o + 2] = (inv);
-#define STORE_UNORM(T, o, nx, ny, inv, half_max)                                                \
-    {                                                                                           \
-        float s = PACK_SCALE(inv, half_max);                                                    \
-        out[o] = (T)PACK_UNORM_SCALED(nx, s, half_max);                                         \
-        out[o + 1] = (T)PACK_UNORM_SCALED(ny, s, half_max);                                     \
-        out[o + 2] = (T)PACK_UNORM_SCALED(1.0f, s, half_max);                                   \
-    }
-#define STORE_u8(o, nx, ny, inv) STORE_UNORM(uchar, o, nx, ny, inv, 127.5f)
-#define STORE_u16(o, nx, ny, inv) STORE_UNORM(ushort, o, nx, ny, inv, 32767.5f)
-#define STORE_f32(o, nx, ny, inv)                                                               \
-    {                                                                                           \
-        float s = PACK_SCALE(inv, 0.5f);                                                        \
-        out[o] = PACK_FLOAT_SCALED(nx, s);                                                      \
-        out[o + 1] = PACK_FLOAT_SCALED(ny, s);                                                  \
-        out[o + 2] = PACK_FLOAT_SCALED(1.0f, s);                                                \
-    }
-
 #define NORMAL_BODY(TAPS, IDX, FILT, OUT)                                                       \
     int x = get_global_id(0), y = get_global_id(1);                                            \
     TAPS(IDX)                                                                                   \
@@ -104,7 +84,7 @@ inline float2 grad5(__global const float *h, int r0, int r1, int r2, int r3, int
     float nx = kx * g.x, ny = ky * g.y;                                                         \
     float inv = 1.0f / sqrt(HN_MUL_ADD(nx, nx, HN_MUL_ADD(ny, ny, 1.0f)));                      \
     size_t o = 3 * ((size_t)y * width + x);                                                     \
-    STORE_##OUT(o, nx, ny, inv)
+    STORE_NORMAL_##OUT(out, o, nx, ny, inv)
 
 #define NORMAL_KERNELS(FILT, TAPS, OUT, T)                                                      \
     __kernel void normals_##FILT##_##OUT##_interior(__global const float *h, __global T *out,  \

@@ -588,26 +588,6 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
     int c0 = edge_index(x - 2, width, edge), c1 = edge_index(x - 1, width, edge), c2 = x,       \
         c3 = edge_index(x + 1, width, edge), c4 = edge_index(x + 2, width, edge);
 
-/* The per-pixel stores of normals.cl (STORE_* there). */
-#define STORE1_normals(o, nx, ny, inv)                                                          \
-    out[o] = (nx) * (inv); out[o + 1] = (ny) * (inv); out[o + 2] = (inv);
-#define STORE1_UNORM(T, o, nx, ny, inv, half_max)                                               \
-    {                                                                                           \
-        float s_ = PACK_SCALE(inv, half_max);                                                   \
-        out[o] = (T)PACK_UNORM_SCALED(nx, s_, half_max);                                        \
-        out[o + 1] = (T)PACK_UNORM_SCALED(ny, s_, half_max);                                    \
-        out[o + 2] = (T)PACK_UNORM_SCALED(1.0f, s_, half_max);                                  \
-    }
-#define STORE1_u8(o, nx, ny, inv) STORE1_UNORM(uchar, o, nx, ny, inv, 127.5f)
-#define STORE1_u16(o, nx, ny, inv) STORE1_UNORM(ushort, o, nx, ny, inv, 32767.5f)
-#define STORE1_f32(o, nx, ny, inv)                                                              \
-    {                                                                                           \
-        float s_ = PACK_SCALE(inv, 0.5f);                                                       \
-        out[o] = PACK_FLOAT_SCALED(nx, s_);                                                     \
-        out[o + 1] = PACK_FLOAT_SCALED(ny, s_);                                                 \
-        out[o + 2] = PACK_FLOAT_SCALED(1.0f, s_);                                               \
-    }
-
 #define EDGE_KERNEL(FILT, OUT, T, SRC) EDGE_KERNEL_(FILT, OUT, T, SRC)
 #define EDGE_KERNEL_(FILT, OUT, T, SRC)                                                         \
     __kernel void normals_##FILT##_##OUT##_##SRC##_edge(                                        \
@@ -630,7 +610,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         CHECK1_##SRC(s)                                                                         \
         float inv = 1.0f / HN_SQRT1(s);                                                         \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
-        STORE1_##OUT(o, nx, ny, inv)                                                            \
+        STORE_NORMAL_##OUT(out, o, nx, ny, inv)                                                 \
     }
 
 /* ---- instantiation ------------------------------------------------------------------------ */
@@ -791,36 +771,18 @@ inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, fl
 #if defined(__clang__) && (defined(HN_SOURCE_u8c3) || defined(HN_SOURCE_u8c4))
 typedef uchar hn_bytes64 __attribute__((ext_vector_type(64)));
 typedef struct __attribute__((packed)) { hn_bytes64 v; } hn_bytes64_p;
-#define HN_BYTES_3_0 0, 64, 64, 64, 3, 64, 64, 64, 6, 64, 64, 64, 9, 64, 64, 64, 12, 64, 64, \
-    64, 15, 64, 64, 64, 18, 64, 64, 64, 21, 64, 64, 64, 24, 64, 64, 64, 27, 64, 64, 64, 30, \
-    64, 64, 64, 33, 64, 64, 64, 36, 64, 64, 64, 39, 64, 64, 64, 42, 64, 64, 64, 45, 64, 64, \
-    64
-#define HN_BYTES_3_1 1, 64, 64, 64, 4, 64, 64, 64, 7, 64, 64, 64, 10, 64, 64, 64, 13, 64, 64, \
-    64, 16, 64, 64, 64, 19, 64, 64, 64, 22, 64, 64, 64, 25, 64, 64, 64, 28, 64, 64, 64, 31, \
-    64, 64, 64, 34, 64, 64, 64, 37, 64, 64, 64, 40, 64, 64, 64, 43, 64, 64, 64, 46, 64, 64, \
-    64
-#define HN_BYTES_3_2 2, 64, 64, 64, 5, 64, 64, 64, 8, 64, 64, 64, 11, 64, 64, 64, 14, 64, 64, \
-    64, 17, 64, 64, 64, 20, 64, 64, 64, 23, 64, 64, 64, 26, 64, 64, 64, 29, 64, 64, 64, 32, \
-    64, 64, 64, 35, 64, 64, 64, 38, 64, 64, 64, 41, 64, 64, 64, 44, 64, 64, 64, 47, 64, 64, \
-    64
-#define HN_BYTES_4_0 0, 64, 64, 64, 4, 64, 64, 64, 8, 64, 64, 64, 12, 64, 64, 64, 16, 64, 64, \
-    64, 20, 64, 64, 64, 24, 64, 64, 64, 28, 64, 64, 64, 32, 64, 64, 64, 36, 64, 64, 64, 40, \
-    64, 64, 64, 44, 64, 64, 64, 48, 64, 64, 64, 52, 64, 64, 64, 56, 64, 64, 64, 60, 64, 64, \
-    64
-#define HN_BYTES_4_1 1, 64, 64, 64, 5, 64, 64, 64, 9, 64, 64, 64, 13, 64, 64, 64, 17, 64, 64, \
-    64, 21, 64, 64, 64, 25, 64, 64, 64, 29, 64, 64, 64, 33, 64, 64, 64, 37, 64, 64, 64, 41, \
-    64, 64, 64, 45, 64, 64, 64, 49, 64, 64, 64, 53, 64, 64, 64, 57, 64, 64, 64, 61, 64, 64, \
-    64
-#define HN_BYTES_4_2 2, 64, 64, 64, 6, 64, 64, 64, 10, 64, 64, 64, 14, 64, 64, 64, 18, 64, 64, \
-    64, 22, 64, 64, 64, 26, 64, 64, 64, 30, 64, 64, 64, 34, 64, 64, 64, 38, 64, 64, 64, 42, \
-    64, 64, 64, 46, 64, 64, 64, 50, 64, 64, 64, 54, 64, 64, 64, 58, 64, 64, 64, 62, 64, 64, \
-    64
-#define HN_BYTES_4_3 3, 64, 64, 64, 7, 64, 64, 64, 11, 64, 64, 64, 15, 64, 64, 64, 19, 64, 64, \
-    64, 23, 64, 64, 64, 27, 64, 64, 64, 31, 64, 64, 64, 35, 64, 64, 64, 39, 64, 64, 64, 43, \
-    64, 64, 64, 47, 64, 64, 64, 51, 64, 64, 64, 55, 64, 64, 64, 59, 64, 64, 64, 63, 64, 64, \
-    64
+/* Shuffle indices: byte nc * i + k of B into the low byte of lane i, zeros (index 64: the zero
+ * vector's first byte) above it. */
+#define HN_BYTE_LANE(i, nc, k) (nc) * (i) + (k), 64, 64, 64
+#define HN_BYTE_LANES(nc, k)                                                                    \
+    HN_BYTE_LANE(0, nc, k), HN_BYTE_LANE(1, nc, k), HN_BYTE_LANE(2, nc, k),                     \
+    HN_BYTE_LANE(3, nc, k), HN_BYTE_LANE(4, nc, k), HN_BYTE_LANE(5, nc, k),                     \
+    HN_BYTE_LANE(6, nc, k), HN_BYTE_LANE(7, nc, k), HN_BYTE_LANE(8, nc, k),                     \
+    HN_BYTE_LANE(9, nc, k), HN_BYTE_LANE(10, nc, k), HN_BYTE_LANE(11, nc, k),                   \
+    HN_BYTE_LANE(12, nc, k), HN_BYTE_LANE(13, nc, k), HN_BYTE_LANE(14, nc, k),                  \
+    HN_BYTE_LANE(15, nc, k)
 #define HN_CHANNEL16_U(B, nc, k)                                                                \
-    __builtin_astype(__builtin_shufflevector(B, (hn_bytes64)0, HN_BYTES_##nc##_##k), uint16)
+    __builtin_astype(__builtin_shufflevector(B, (hn_bytes64)0, HN_BYTE_LANES(nc, k)), uint16)
 #define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
 #define HN_BYTES64 1
 #endif

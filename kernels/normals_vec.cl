@@ -166,37 +166,69 @@ inline float hn_height1(float value, float scale, int invert)
  * into p0, p1, ...); LD(r, dx) is the 16 heights of tap row r shifted by dx columns. */
 #define GRADV_3x3(LD, a, b, A, B, C, GX, GY)                                                    \
     {                                                                                           \
-        float16 l0 = LD(A, -1), m0 = LD(A, 0), r0 = LD(A, 1), l1 = LD(B, -1), r1 = LD(B, 1);    \
-        float16 l2 = LD(C, -1), m2 = LD(C, 0), r2 = LD(C, 1);                                   \
+        float16 l0 = LD(A, -1), r0 = LD(A, 1), l1 = LD(B, -1), r1 = LD(B, 1);                   \
+        float16 l2 = LD(C, -1), r2 = LD(C, 1);                                                  \
+        VS3(LD, A, C, vm, v0, vp)                                                               \
         GX = a * (r0 - l0) + b * (r1 - l1) + a * (r2 - l2);                                     \
-        GY = a * (l2 - l0) + b * (m2 - m0) + a * (r2 - r0);                                     \
+        GY = a * vm + b * v0 + a * vp;                                                          \
     }
 #define GRADV_central(LD, A, B, C, GX, GY)                                                      \
     {                                                                                           \
         GX = LD(B, 1) - LD(B, -1);                                                              \
         GY = LD(C, 0) - LD(A, 0);                                                               \
     }
-#define GRADV_sobel3(LD, A, B, C, GX, GY)                                                      \
+/* Sobel: a = 1, b = 2; 2 * d + e is exact in the product, so fused or not it rounds once. */
+#define GRADV_sobel3(LD, A, B, C, GX, GY)                                                       \
     {                                                                                           \
-        float16 l0 = LD(A, -1), m0 = LD(A, 0), r0 = LD(A, 1), l1 = LD(B, -1), r1 = LD(B, 1);    \
-        float16 l2 = LD(C, -1), m2 = LD(C, 0), r2 = LD(C, 1);                                   \
-        GX = HN_MUL_ADD16(2.0f, r1 - l1, r0 - l0) + (r2 - l2);                            \
-        GY = HN_MUL_ADD16(2.0f, m2 - m0, l2 - l0) + (r2 - r0);                            \
+        float16 l0 = LD(A, -1), r0 = LD(A, 1), l1 = LD(B, -1), r1 = LD(B, 1);                   \
+        float16 l2 = LD(C, -1), r2 = LD(C, 1);                                                  \
+        VS3(LD, A, C, vm, v0, vp)                                                               \
+        GX = HN_MUL_ADD16(2.0f, r1 - l1, r0 - l0) + (r2 - l2);                                  \
+        GY = HN_MUL_ADD16(2.0f, v0, vm) + vp;                                                   \
     }
 #define GRADV_scharr3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 3.0f, 10.0f, A, B, C, GX, GY)
 #define GRADV_prewitt3(LD, A, B, C, GX, GY) GRADV_3x3(LD, 1.0f, 1.0f, A, B, C, GX, GY)
 
-/* 5x5: smoothing (s0, s1, s2, s1, s0) across, derivative (-d2, -d1, 0, d1, d2) along. */
-#define D5XV(LD, r) (d1 * (LD(r, 1) - LD(r, -1)) + d2 * (LD(r, 2) - LD(r, -2)))
-#define D5YV(LD, A, B, D, E, c) (d1 * (LD(D, c) - LD(B, c)) + d2 * (LD(E, c) - LD(A, c)))
+/* The vertical differences of one output row at the tap columns: VS3 declares VM, V0, VP =
+ * row C - row A at columns x - 1, x, x + 1; VS5 declares W_m2 .. W_p2, the 5x5 derivative
+ * along y at columns x - 2 .. x + 2. Each lane is the same arithmetic either way; with loaders
+ * whose windows stay inside their rows (LD_DIRECT, LD_TILE) only the outer two are computed
+ * and the others are lane shifts of them (hn_between: a shuffle instead of float work). */
+#define VS3(LD, ...) VS3_(VSMODE_##LD, LD, __VA_ARGS__)
+#define VS3_(M, ...) VS3__(M, __VA_ARGS__)
+#define VS3__(M, ...) VS3_##M(__VA_ARGS__)
+#define VS3_EACH(LD, A, C, VM, V0, VP)                                                          \
+    float16 VM = LD(C, -1) - LD(A, -1), V0 = LD(C, 0) - LD(A, 0), VP = LD(C, 1) - LD(A, 1);
+#define VS3_SHARED(LD, A, C, VM, V0, VP)                                                        \
+    float16 VM = LD(C, -1) - LD(A, -1), VP = LD(C, 1) - LD(A, 1);                               \
+    float16 V0 = hn_between(VM, VP, 1, 0);
+#define VS5(LD, ...) VS5_(VSMODE_##LD, LD, __VA_ARGS__)
+#define VS5_(M, ...) VS5__(M, __VA_ARGS__)
+#define VS5__(M, ...) VS5_##M(__VA_ARGS__)
+#define VS5_EACH(LD, A, B, D, E)                                                                \
+    float16 W_m2 = D5YV(LD, A, B, D, E, -2), W_m1 = D5YV(LD, A, B, D, E, -1);                   \
+    float16 W_0 = D5YV(LD, A, B, D, E, 0), W_p1 = D5YV(LD, A, B, D, E, 1);                      \
+    float16 W_p2 = D5YV(LD, A, B, D, E, 2);
+#define VS5_SHARED(LD, A, B, D, E)                                                              \
+    float16 W_m2 = D5YV(LD, A, B, D, E, -2), W_p2 = D5YV(LD, A, B, D, E, 2);                    \
+    float16 W_m1 = hn_between(W_m2, W_p2, 2, -1), W_0 = hn_between(W_m2, W_p2, 2, 0);           \
+    float16 W_p1 = hn_between(W_m2, W_p2, 2, 1);
+#define VSMODE_LD_EDGE EACH
+#define VSMODE_LD_DIRECT SHARED
+#define VSMODE_LD_TILE SHARED
+
+/* 5x5: smoothing (s0, s1, s2, s1, s0) across, derivative (-d2, -d1, 0, d1, d2) along. The
+ * weights s0, s1, d1, d2 are 1, 2 or 4, so their products are exact and the multiply-adds
+ * round as the separate operations of normals.cl do. */
+#define D5XV(LD, r) HN_MUL_ADD16(d1, LD(r, 1) - LD(r, -1), d2 * (LD(r, 2) - LD(r, -2)))
+#define D5YV(LD, A, B, D, E, c) HN_MUL_ADD16(d1, LD(D, c) - LD(B, c), d2 * (LD(E, c) - LD(A, c)))
 #define GRADV_5x5(LD, S0, S1, S2, D1, D2, A, B, C, D, E, GX, GY)                                \
     {                                                                                           \
         const float s0 = S0, s1 = S1, s2 = S2, d1 = D1, d2 = D2;                                \
-        GX = s0 * (D5XV(LD, A) + D5XV(LD, E)) + s1 * (D5XV(LD, B) + D5XV(LD, D))                \
+        VS5(LD, A, B, D, E)                                                                     \
+        GX = HN_MUL_ADD16(s1, D5XV(LD, B) + D5XV(LD, D), s0 * (D5XV(LD, A) + D5XV(LD, E)))      \
              + s2 * D5XV(LD, C);                                                                \
-        GY = s0 * (D5YV(LD, A, B, D, E, -2) + D5YV(LD, A, B, D, E, 2))                          \
-             + s1 * (D5YV(LD, A, B, D, E, -1) + D5YV(LD, A, B, D, E, 1))                        \
-             + s2 * D5YV(LD, A, B, D, E, 0);                                                    \
+        GY = HN_MUL_ADD16(s1, W_m1 + W_p1, s0 * (W_m2 + W_p2)) + s2 * W_0;                      \
     }
 #define GRADV_sobel5(LD, A, B, C, D, E, GX, GY)                                                 \
     GRADV_5x5(LD, 1.0f, 4.0f, 6.0f, 2.0f, 1.0f, A, B, C, D, E, GX, GY)

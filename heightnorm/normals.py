@@ -375,8 +375,8 @@ def normal_map(image, *, bits: int = 8, source: str = "luminance", srgb: bool = 
 
     Equivalent to ``pack_normals(height_to_normal(height_from_image(image, ...), ...), bits=bits)``
     without host round trips between the stages (and with fewer roundings: the kernels pack the
-    normal before it is rounded to float32, so a component within float32 rounding of a tie,
-    about one in a few million, may be one level apart).
+    normal before it is rounded to float32, so a component within float32 rounding of a tie may
+    be one level apart; about one in a million at 8 bits, one in a few thousand at 16 bits).
 
     Parameters
     ----------

@@ -101,8 +101,9 @@ def test_fused_colour_images_match_two_pass(rng, layout, dtype, filt):
     # 16 rows of a group.
     for shape in [(5, 16, 3), (19, 37, 4), (37, 530, 3), (6, 300, 4)]:
         img = (rng.random(shape) * np.iinfo(dtype).max).astype(dtype)
-        for edge, invert, source in [("wrap", False, "luminance"), ("clamp", True, "average"),
-                                     ("mirror", False, "green")]:
+        sources = [("wrap", False, "luminance"), ("clamp", True, "average"),
+                   ("mirror", False, "green")] + ([("wrap", False, "alpha")] if shape[2] == 4 else [])
+        for edge, invert, source in sources:
             for bits in (8, 16, 32):
                 kwargs = dict(bits=bits, invert=invert, source=source, filter=filt, edge=edge,
                               strength=4.0)

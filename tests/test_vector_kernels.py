@@ -102,7 +102,9 @@ def test_fused_colour_images_match_two_pass(rng, layout, dtype, filt):
     for shape in [(5, 16, 3), (19, 37, 4), (37, 530, 3), (6, 300, 4)]:
         img = (rng.random(shape) * np.iinfo(dtype).max).astype(dtype)
         sources = [("wrap", False, "luminance"), ("clamp", True, "average"),
-                   ("mirror", False, "green")] + ([("wrap", False, "alpha")] if shape[2] == 4 else [])
+                   ("mirror", False, "green")]
+        if shape[2] == 4:
+            sources.append(("wrap", False, "alpha"))
         for edge, invert, source in sources:
             for bits in (8, 16, 32):
                 kwargs = dict(bits=bits, invert=invert, source=source, filter=filt, edge=edge,

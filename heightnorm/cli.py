@@ -128,6 +128,22 @@ def light_direction(text: str) -> tuple[float, float, float]:
     return xyz
 
 
+def background_colour(text: str) -> tuple[int, int, int]:
+    """``R,G,B`` (0-255 each, sRGB) or ``#rrggbb``."""
+    value = text.strip()
+    try:
+        if value.startswith("#") and len(value) == 7:
+            rgb = tuple(int(value[i:i + 2], 16) for i in (1, 3, 5))
+        else:
+            rgb = tuple(int(part) for part in value.split(","))
+    except ValueError:
+        rgb = ()
+    if len(rgb) != 3 or not all(0 <= c <= 255 for c in rgb):
+        raise argparse.ArgumentTypeError(f"expected a colour R,G,B of integers 0-255 (sRGB) or "
+                                         f"#rrggbb, not {text!r}")
+    return rgb
+
+
 def image_size(text: str) -> tuple[int, int]:
     parts = text.lower().split("x")
     try:
@@ -143,8 +159,8 @@ def image_size(text: str) -> tuple[int, int]:
 
 
 def _add_preview_parser(sub) -> None:
-    from .preview import (DEFAULT_AMBIENT, DEFAULT_LIGHT, DEFAULT_SHININESS, DEFAULT_SIZE,
-                          DEFAULT_SPECULAR, SHAPES)
+    from .preview import (DEFAULT_AMBIENT, DEFAULT_BACKGROUND, DEFAULT_LIGHT, DEFAULT_SHININESS,
+                          DEFAULT_SIZE, DEFAULT_SPECULAR, SHAPES)
     p = sub.add_parser(
         "preview", help="render a normal map on a lit quad, sphere or cube",
         description="Render NORMAL_MAP (a tangent-space normal map, OpenGL unless --directx) on "
@@ -184,6 +200,10 @@ def _add_preview_parser(sub) -> None:
                    help="Blinn-Phong highlight intensity (default: %(default)g)")
     p.add_argument("--shininess", type=finite_float, default=DEFAULT_SHININESS, metavar="N",
                    help="Blinn-Phong exponent (default: %(default)g)")
+    p.add_argument("--background", type=background_colour, default=DEFAULT_BACKGROUND,
+                   metavar="R,G,B",
+                   help="colour where the object is not, sRGB 0-255 or #rrggbb (default: %s)"
+                        % ",".join(str(c) for c in DEFAULT_BACKGROUND))
     p.add_argument("--compare", action="store_true",
                    help="two panels side by side: the shape lit without the normal map (left) "
                         "and with it (right)")
@@ -214,6 +234,8 @@ def _add_normal_preview_options(p: argparse.ArgumentParser) -> None:
                    help="light of --preview, toward the light in camera space")
     g.add_argument("--preview-albedo", metavar="IMAGE",
                    help="colour texture for --preview ('input' for the INPUT image itself)")
+    g.add_argument("--preview-background", type=background_colour, metavar="R,G,B",
+                   help="background of --preview, sRGB 0-255 or #rrggbb")
 
 
 def _add_normal_options(p: argparse.ArgumentParser) -> None:
@@ -469,7 +491,7 @@ class _NormalPreview:
 
     def write(self, input_name, packed) -> None:
         from .io import read_image, write_image
-        from .preview import DEFAULT_LIGHT, render_preview
+        from .preview import DEFAULT_BACKGROUND, DEFAULT_LIGHT, render_preview
         a = self.args
         albedo = None
         if a.preview_albedo is not None:
@@ -477,6 +499,7 @@ class _NormalPreview:
         image = render_preview(
             packed[..., :3], albedo=albedo, shape=a.preview_shape, size=a.preview_size,
             light=a.preview_light or DEFAULT_LIGHT, convention=a.convention,
+            background=a.preview_background or DEFAULT_BACKGROUND,
             float_encoding="packed", albedo_srgb=albedo is None or albedo.dtype.kind == "u",
             device=a.device)
         write_image(self.path, image, srgb=True, overwrite=a.overwrite)
@@ -517,7 +540,7 @@ def _cmd_preview(args) -> int:
     options = dict(shape=args.shape, light=args.light, yaw=args.yaw, pitch=args.pitch,
                    roll=args.roll, size=tuple(args.size), convention=args.convention,
                    strength=args.strength, ambient=args.ambient, specular=args.specular,
-                   shininess=args.shininess)
+                   shininess=args.shininess, background=args.background)
     PreviewSettings(**options)  # option errors before any file is read
     source = Path(args.normal_map)
     if args.output is not None:

@@ -526,12 +526,15 @@ def test_cli_preview_options_reach_the_library(files, gravel, capsys):
     args = ["preview", str(files / "n.png"), "-o", str(out), "--albedo",
             str(files / "gravel.png"), "--shape", "cube", "--light", "-0.2,-0.5,1", "--yaw", "30",
             "--pitch", "-15", "--roll", "5", "--size", "72x40", "--directx", "--strength", "1.5",
-            "--ambient", "0.2", "--specular", "0.5", "--shininess", "20", "--device", "pocl"]
+            "--ambient", "0.2", "--specular", "0.5", "--shininess", "20", "--background",
+            "#ff8000", "--device", "pocl"]
     assert main(args) == 0
     assert capsys.readouterr().out.strip() == str(out)
     want = hn.render_preview(packed, albedo=image, shape="cube", light=(-0.2, -0.5, 1), yaw=30,
                              pitch=-15, roll=5, size=(72, 40), convention="directx",
-                             strength=1.5, ambient=0.2, specular=0.5, shininess=20)
+                             strength=1.5, ambient=0.2, specular=0.5, shininess=20,
+                             background=(255, 128, 0))
+    assert want[0, 0].tolist() == [255, 128, 0]
     np.testing.assert_array_equal(hn.read_image(out), want)
     inp = oiio.ImageInput.open(str(out))
     assert inp.spec().get_string_attribute("oiio:ColorSpace").lower().startswith("srgb")
@@ -607,13 +610,14 @@ def test_cli_normal_with_preview(files, gravel, capsys):
     out, prev = files / "m.png", files / "m_prev.png"
     assert main(["normal", str(files / "gravel.png"), "-o", str(out), "--directx", "--strength",
                  "4", "--preview", str(prev), "--preview-shape", "cube", "--preview-size",
-                 "40x30", "--preview-light", "-1,1,1", "--preview-albedo", "input"]) == 0
+                 "40x30", "--preview-light", "-1,1,1", "--preview-albedo", "input",
+                 "--preview-background", "0,0,0"]) == 0
     assert capsys.readouterr().out.split() == [str(out), str(prev)]
     packed = hn.read_image(out)
     np.testing.assert_array_equal(packed, hn.normal_map(image, convention="directx",
                                                         strength=4))
     want = hn.render_preview(packed, albedo=image, shape="cube", size=(40, 30), light=(-1, 1, 1),
-                             convention="directx")
+                             convention="directx", background=(0, 0, 0))
     np.testing.assert_array_equal(hn.read_image(prev), want)
     # The preview's output is checked before the conversion writes anything.
     assert main(["normal", str(files / "gravel.png"), "-o", str(files / "x.png"), "--preview",
@@ -675,7 +679,8 @@ def test_cli_preview_bad_input(files, capsys, args, words):
     ("--light", "1,2"), ("--light", "a,b,c"), ("--light", "0,0,0"), ("--light", "1,nan,0"),
     ("--size", "0x5"), ("--size", "64x"), ("--size", "wide"), ("--size", "20000x10"),
     ("--shape", "torus"), ("--frames", "0"), ("--frames", "x"), ("--yaw", "inf"),
-    ("--strength", "nan"),
+    ("--strength", "nan"), ("--background", "300,0,0"), ("--background", "#12345"),
+    ("--background", "1,2"),
 ])
 def test_cli_preview_bad_arguments_exit_2(option, value, capsys):
     with pytest.raises(SystemExit) as info:

@@ -505,8 +505,8 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 /* ---- x16 kernels for colour images: heights through a local-memory tile ------------------ */
 
 /* RGB(A) images of 8 or 16 bits (sources u8c3, u8c4, u16c3, u16c4): height.cl's weighted sum
- * without sRGB decoding (folded_height there, the same float operations) fused with the
- * normals. Converting a colour pixel costs several float operations, so each height is
+ * without sRGB decoding (folded_height there; the same bits, channel 0 through HN_SCALED16)
+ * fused with the normals. Converting a colour pixel costs several float operations, so each height is
  * computed once: a work-group of TILE_CHUNKS x TILE_BLOCKS work-items (16 * TILE_CHUNKS
  * columns, 4 * TILE_BLOCKS rows) first converts the tap rows of all its rows, with rad columns
  * on either side (edge-mapped), into local memory; after a barrier each work-item computes its

@@ -43,7 +43,8 @@ inline int edge_index(int i, int n, int edge)
  * compilers other than clang (GPU drivers) it is OpenCL's fma(); on x86 CPUs without FMA3
  * that would be a slow software call, so there it is the separate form. */
 #if defined(__clang__) && defined(__has_builtin)
-#if __has_builtin(__builtin_fmaf) && (defined(__FMA__) || !(defined(__x86_64__) || defined(__i386__)))
+#if __has_builtin(__builtin_fmaf) \
+    && (defined(__FMA__) || !(defined(__x86_64__) || defined(__i386__)))
 #define HN_MUL_ADD(a, b, c) __builtin_fmaf(a, b, c)
 #define HN_FMA_BUILTIN 1
 #endif
@@ -55,6 +56,10 @@ inline int edge_index(int i, int n, int edge)
 #define HN_MUL_ADD(a, b, c) fma(a, b, c)
 #endif
 #endif
+
+/* nx^2 + ny^2 + 1, the squared length of (nx, ny, 1), with the multiply-add MUL_ADD (HN_MUL_ADD
+ * or its vector form): every kernel normalises through this one expression. */
+#define HN_LENGTH2(nx, ny, MUL_ADD) MUL_ADD(nx, nx, MUL_ADD(ny, ny, 1.0f))
 
 /* The normal is (nx * inv, ny * inv, inv) with inv = 1 / sqrt(nx^2 + ny^2 + 1). Packed outputs
  * store c * inv * half_max + half_max for each component c in (nx, ny, 1), scaled once

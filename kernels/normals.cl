@@ -82,7 +82,7 @@ inline float2 grad5(__global const float *h, int r0, int r1, int r2, int r3, int
     TAPS(IDX)                                                                                   \
     float2 g = GRAD_##FILT;                                                                     \
     float nx = kx * g.x, ny = ky * g.y;                                                         \
-    float inv = 1.0f / sqrt(HN_MUL_ADD(nx, nx, HN_MUL_ADD(ny, ny, 1.0f)));                      \
+    float inv = 1.0f / sqrt(HN_LENGTH2(nx, ny, HN_MUL_ADD));                                    \
     size_t o = 3 * ((size_t)y * width + x);                                                     \
     STORE_NORMAL_##OUT(out, o, nx, ny, inv)
 

@@ -91,8 +91,10 @@ __attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b,
  * channel with weights (1, 0, 0, 0): value * scale, plus zeros that change nothing, then the
  * inversion. */
 #define HLOAD16_f32(p) LD_PACKED(hn_float16_p, p)
-#define HLOAD16_u8(p) hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_uchar16_p, p))), scale, invert)
-#define HLOAD16_u16(p) hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_ushort16_p, p))), scale, invert)
+#define HLOAD16_u8(p)                                                                           \
+    hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_uchar16_p, p))), scale, invert)
+#define HLOAD16_u16(p)                                                                          \
+    hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_ushort16_p, p))), scale, invert)
 
 /* v * s, rounded once, for 16 integers 0 <= v < 2^23: with a fused multiply-add, as
  * (2^23 + v) * s - 2^23 * s, whose first factor is v's bits under the exponent of 2^23 (an
@@ -387,7 +389,7 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
     T o2 = (T)(Z.sa, X.sb, Y.sb, Z.sb, X.sc, Y.sc, Z.sc, X.sd, Y.sd, Z.sd, X.se, Y.se, Z.se,    \
                X.sf, Y.sf, Z.sf);
 
-#define STORE3(PT, VT, ET, q, skip)                                                                 \
+#define STORE3(PT, VT, ET, q, skip)                                                                \
     if (skip == 0) {                                                                            \
         ST_PACKED(PT, q, o0);                                                                   \
         ST_PACKED(PT, (q) + 16, o1);                                                            \
@@ -495,7 +497,7 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
             gy = gy * norm;                                                                     \
         }                                                                                       \
         float16 nx = kx * gx, ny = ky * gy;                                                     \
-        float16 s = HN_MUL_ADD16(nx, nx, HN_MUL_ADD16(ny, ny, 1.0f));                            \
+        float16 s = HN_LENGTH2(nx, ny, HN_MUL_ADD16);                                           \
         CHECK16_ROW_##SRC(s)                                                                    \
         float16 inv = 1.0f / HN_SQRT16(s);                                                      \
         __global T *q = out + 3 * ((size_t)(y0 + j) * width + x);                               \
@@ -506,8 +508,8 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 
 /* RGB(A) images of 8 or 16 bits (sources u8c3, u8c4, u16c3, u16c4): height.cl's weighted sum
  * without sRGB decoding (folded_height there; the same bits, channel 0 through HN_SCALED16)
- * fused with the normals. Converting a colour pixel costs several float operations, so each height is
- * computed once: a work-group of TILE_CHUNKS x TILE_BLOCKS work-items (16 * TILE_CHUNKS
+ * fused with the normals. Converting a colour pixel costs several float operations, so each
+ * height is computed once: a work-group of TILE_CHUNKS x TILE_BLOCKS work-items (16 * TILE_CHUNKS
  * columns, 4 * TILE_BLOCKS rows) first converts the tap rows of all its rows, with rad columns
  * on either side (edge-mapped), into local memory; after a barrier each work-item computes its
  * 16 x 4 normals from the tile as the float kernels do from a float image. Global size:
@@ -638,7 +640,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
             gy = gy * norm;                                                                     \
         }                                                                                       \
         float nx = kx * gx, ny = ky * gy;                                                       \
-        float s = HN_MUL_ADD(nx, nx, HN_MUL_ADD(ny, ny, 1.0f));                                 \
+        float s = HN_LENGTH2(nx, ny, HN_MUL_ADD);                                               \
         CHECK1_##SRC(s)                                                                         \
         float inv = 1.0f / HN_SQRT1(s);                                                         \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
@@ -690,8 +692,9 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 
 /* One small program per (filter, output, source), chosen by the host with -D options:
  * HN_FILTER=<filter>, HN_OUTPUT=<output> (all four when not given) and HN_SOURCE_<source> for
- * image sources (u8, u16, u8c3, u8c4, u16c3, u16c4; float heights when none). A build then compiles the two kernels a call needs
- * rather than all 144 (seconds on PoCL without its kernel cache). */
+ * image sources (u8, u16, u8c3, u8c4, u16c3, u16c4; float heights when none). A build then
+ * compiles the kernels a call needs rather than all of them (seconds on PoCL without its kernel
+ * cache). */
 #ifndef HN_FILTER
 #define HN_FILTER sobel3
 #endif
@@ -751,19 +754,20 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 /* Helpers of the colour kernels, which depend on the source type. */
 /* Raw channel c of 16 pixels whose NC * 16 values start at p (uchar or ushort). */
 #define CH16_3(A_, B_, C_, k)                                                                      \
-    (k == 0 ? (float16)(TO_FLOAT(A_.s0), TO_FLOAT(A_.s3), TO_FLOAT(A_.s6), TO_FLOAT(A_.s9),         \
-                        TO_FLOAT(A_.sc), TO_FLOAT(A_.sf), TO_FLOAT(B_.s2), TO_FLOAT(B_.s5),         \
-                        TO_FLOAT(B_.s8), TO_FLOAT(B_.sb), TO_FLOAT(B_.se), TO_FLOAT(C_.s1),         \
-                        TO_FLOAT(C_.s4), TO_FLOAT(C_.s7), TO_FLOAT(C_.sa), TO_FLOAT(C_.sd))         \
-   : k == 1 ? (float16)(TO_FLOAT(A_.s1), TO_FLOAT(A_.s4), TO_FLOAT(A_.s7), TO_FLOAT(A_.sa),         \
-                        TO_FLOAT(A_.sd), TO_FLOAT(B_.s0), TO_FLOAT(B_.s3), TO_FLOAT(B_.s6),         \
-                        TO_FLOAT(B_.s9), TO_FLOAT(B_.sc), TO_FLOAT(B_.sf), TO_FLOAT(C_.s2),         \
-                        TO_FLOAT(C_.s5), TO_FLOAT(C_.s8), TO_FLOAT(C_.sb), TO_FLOAT(C_.se))         \
-            : (float16)(TO_FLOAT(A_.s2), TO_FLOAT(A_.s5), TO_FLOAT(A_.s8), TO_FLOAT(A_.sb),         \
-                        TO_FLOAT(A_.se), TO_FLOAT(B_.s1), TO_FLOAT(B_.s4), TO_FLOAT(B_.s7),         \
-                        TO_FLOAT(B_.sa), TO_FLOAT(B_.sd), TO_FLOAT(C_.s0), TO_FLOAT(C_.s3),         \
+    (k == 0 ? (float16)(TO_FLOAT(A_.s0), TO_FLOAT(A_.s3), TO_FLOAT(A_.s6), TO_FLOAT(A_.s9),        \
+                        TO_FLOAT(A_.sc), TO_FLOAT(A_.sf), TO_FLOAT(B_.s2), TO_FLOAT(B_.s5),        \
+                        TO_FLOAT(B_.s8), TO_FLOAT(B_.sb), TO_FLOAT(B_.se), TO_FLOAT(C_.s1),        \
+                        TO_FLOAT(C_.s4), TO_FLOAT(C_.s7), TO_FLOAT(C_.sa), TO_FLOAT(C_.sd))        \
+   : k == 1 ? (float16)(TO_FLOAT(A_.s1), TO_FLOAT(A_.s4), TO_FLOAT(A_.s7), TO_FLOAT(A_.sa),        \
+                        TO_FLOAT(A_.sd), TO_FLOAT(B_.s0), TO_FLOAT(B_.s3), TO_FLOAT(B_.s6),        \
+                        TO_FLOAT(B_.s9), TO_FLOAT(B_.sc), TO_FLOAT(B_.sf), TO_FLOAT(C_.s2),        \
+                        TO_FLOAT(C_.s5), TO_FLOAT(C_.s8), TO_FLOAT(C_.sb), TO_FLOAT(C_.se))        \
+            : (float16)(TO_FLOAT(A_.s2), TO_FLOAT(A_.s5), TO_FLOAT(A_.s8), TO_FLOAT(A_.sb),        \
+                        TO_FLOAT(A_.se), TO_FLOAT(B_.s1), TO_FLOAT(B_.s4), TO_FLOAT(B_.s7),        \
+                        TO_FLOAT(B_.sa), TO_FLOAT(B_.sd), TO_FLOAT(C_.s0), TO_FLOAT(C_.s3),        \
                         TO_FLOAT(C_.s6), TO_FLOAT(C_.s9), TO_FLOAT(C_.sc), TO_FLOAT(C_.sf)))
-#define HN_Q4(V, i0, i1, i2, i3) TO_FLOAT(V.s##i0), TO_FLOAT(V.s##i1), TO_FLOAT(V.s##i2), TO_FLOAT(V.s##i3)
+#define HN_Q4(V, i0, i1, i2, i3)                                                                \
+    TO_FLOAT(V.s##i0), TO_FLOAT(V.s##i1), TO_FLOAT(V.s##i2), TO_FLOAT(V.s##i3)
 #define CH16_4(A_, B_, C_, D_, i0, i1, i2, i3)                                                  \
     (float16)(HN_Q4(A_, i0, i1, i2, i3), HN_Q4(B_, i0, i1, i2, i3), HN_Q4(C_, i0, i1, i2, i3),  \
               HN_Q4(D_, i0, i1, i2, i3))
@@ -774,8 +778,9 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 /* The same, channel 0 given as 16 integers (a fused multiply-add saves converting it). */
 #define HEIGHT_FOLDED16_U(u0, v1, v2, v3, NC)                                                   \
     hn_folded16(HN_SCALED16(u0, W0), v1, v2, v3, NC, W1, W2, W3, invert)
-__attribute__((always_inline)) inline float16 hn_folded16(float16 h0, float16 v1, float16 v2, float16 v3, int nc, float W1,
-                           float W2, float W3, int invert)
+__attribute__((always_inline)) inline float16
+hn_folded16(float16 h0, float16 v1, float16 v2, float16 v3, int nc, float W1, float W2, float W3,
+            int invert)
 {
     float16 h = h0; /* W0 * v0 */
     h = HN_MUL_ADD16(W1, v1, h);

@@ -1,4 +1,5 @@
 import os
+import shutil
 import sys
 
 import numpy as np
@@ -16,3 +17,15 @@ os.environ.setdefault("HEIGHTNORM_CACHE_DIR", "off")
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+#: The bundled sample texture (8-bit grey gravel).
+SAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "gravel.png")
+
+
+@pytest.fixture
+def sample(tmp_path):
+    """A copy of the sample texture in the test's own folder."""
+    path = tmp_path / "gravel.png"
+    shutil.copy(SAMPLE, path)
+    return path

@@ -121,6 +121,25 @@ def _unit(a):
     return a / np.linalg.norm(a, axis=-1, keepdims=True)
 
 
+def _blinn_phong(nw, dirs, light, ambient, specular, shininess):
+    """Diffuse factor (ambient + Lambert) and Blinn-Phong highlight per ray."""
+    light = np.asarray(light, np.float64) / np.linalg.norm(light)
+    half = _unit(light[None, :] - dirs)
+    ndl = nw @ light
+    ndh = np.maximum((nw * half).sum(axis=1), 0)
+    diffuse = ambient + (1 - ambient) * np.maximum(ndl, 0)
+    spec = np.where(ndl > 0, specular * ndh**shininess, 0.0)
+    return diffuse, spec
+
+
+def _image(colour, diffuse, spec, hit, background, width, height):
+    """The lit colour as 8-bit sRGB where rays hit, the background elsewhere; and the hits."""
+    rgb = colour * diffuse[:, None] + spec[:, None]
+    out = np.floor(srgb_encode(rgb) * 255 + 0.5)
+    out = np.where(hit[:, None], out, np.asarray(background, np.float64)[None, :])
+    return out.reshape(height, width, 3).astype(np.uint8), hit.reshape(height, width)
+
+
 def render(mesh, normal_map=None, *, albedo=None, light=(-0.5, 0.5, 1.0), yaw=0.0, pitch=0.0,
            roll=0.0, size=(64, 64), convention="opengl", strength=1.0, ambient=0.08,
            specular=0.2, shininess=40.0, background=(38, 40, 44), float_encoding="unit",
@@ -154,12 +173,7 @@ def render(mesh, normal_map=None, *, albedo=None, light=(-0.5, 0.5, 1.0), yaw=0.
         m[:, :2] *= strength
         m = _unit(m)
     nw = _unit(t * m[:, :1] + b * m[:, 1:2] + n * m[:, 2:])
-    light = np.asarray(light, np.float64) / np.linalg.norm(light)
-    half = _unit(light[None, :] - dirs)
-    ndl = nw @ light
-    ndh = np.maximum((nw * half).sum(axis=1), 0)
-    diffuse = ambient + (1 - ambient) * np.maximum(ndl, 0)
-    spec = np.where(ndl > 0, specular * ndh**shininess, 0.0)
+    diffuse, spec = _blinn_phong(nw, dirs, light, ambient, specular, shininess)
     if albedo is None:
         colour = np.ones((len(dirs), 3))
     else:
@@ -170,10 +184,7 @@ def render(mesh, normal_map=None, *, albedo=None, light=(-0.5, 0.5, 1.0), yaw=0.
         a = a[..., :1] if a.shape[2] < 3 else a[..., :3]
         a = np.repeat(a, 3 // a.shape[2], axis=2)
         colour = sample_wrap(srgb_decode(a) if albedo_srgb else a, uv[:, 0], uv[:, 1])
-    rgb = colour * diffuse[:, None] + spec[:, None]
-    out = np.floor(srgb_encode(rgb) * 255 + 0.5)
-    out = np.where(hit[:, None], out, np.asarray(background, np.float64)[None, :])
-    return out.reshape(height, width, 3).astype(np.uint8), hit.reshape(height, width)
+    return _image(colour, diffuse, spec, hit, background, width, height)
 
 
 def quad_shading(normal_map, *, albedo=None, light=(-0.5, 0.5, 1.0), size=(64, 64),
@@ -196,12 +207,7 @@ def quad_shading(normal_map, *, albedo=None, light=(-0.5, 0.5, 1.0), size=(64, 6
         m[:, 1] *= -1
     m[:, :2] *= strength
     nw = _unit(m)  # T, B, N are the world axes
-    light = np.asarray(light, np.float64) / np.linalg.norm(light)
-    half = _unit(light[None, :] - dirs)
-    ndl = nw @ light
-    ndh = np.maximum((nw * half).sum(axis=1), 0)
-    diffuse = ambient + (1 - ambient) * np.maximum(ndl, 0)
-    spec = np.where(ndl > 0, specular * ndh**shininess, 0.0)
+    diffuse, spec = _blinn_phong(nw, dirs, light, ambient, specular, shininess)
     if albedo is None:
         colour = np.ones((len(dirs), 3))
     else:
@@ -209,7 +215,4 @@ def quad_shading(normal_map, *, albedo=None, light=(-0.5, 0.5, 1.0), size=(64, 6
         a = a[:, :, None] if a.ndim == 2 else a
         a = np.repeat(a[..., :3], 3 // min(a.shape[2], 3), axis=2)
         colour = sample_wrap(srgb_decode(a), u, v)
-    rgb = colour * diffuse[:, None] + spec[:, None]
-    out = np.floor(srgb_encode(rgb) * 255 + 0.5)
-    out = np.where(hit[:, None], out, np.asarray(background, np.float64)[None, :])
-    return out.reshape(height, width, 3).astype(np.uint8), hit.reshape(height, width)
+    return _image(colour, diffuse, spec, hit, background, width, height)

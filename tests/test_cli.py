@@ -11,14 +11,6 @@ import pytest
 import heightnorm as hn
 from heightnorm.cli import main
 
-SAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "gravel.png")
-
-
-@pytest.fixture
-def sample(tmp_path):
-    path = tmp_path / "gravel.png"
-    shutil.copy(SAMPLE, path)
-    return path
 
 
 def test_default_output_and_refusal(sample, capsys):

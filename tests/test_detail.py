@@ -1,7 +1,6 @@
 """Detail stage (heightnorm.detail): blur, bands, flatten, dequantize vs float64 references."""
 
 import os
-import shutil
 
 import numpy as np
 import pytest
@@ -13,7 +12,6 @@ from heightnorm.detail import (DEQUANTIZE_RADIUS, DetailSettings, gaussian_radiu
                                gaussian_weights)
 
 EDGES = list(hn.EDGES)
-SAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "gravel.png")
 # Interior and border code paths, a width that is not a multiple of 8, and images smaller than
 # every radius (edge_index maps any index).
 SHAPES = [(48, 83), (19, 26), (5, 3), (1, 7), (3, 1), (1, 1), (2, 2)]
@@ -326,13 +324,6 @@ def test_blur_smooths_the_normals_of_a_noisy_photo():
 
 
 # -- command line -------------------------------------------------------------------------------
-
-@pytest.fixture
-def sample(tmp_path):
-    path = tmp_path / "gravel.png"
-    shutil.copy(SAMPLE, path)
-    return path
-
 
 def test_cli_detail_options_end_to_end(sample, tmp_path):
     out = tmp_path / "n.png"

@@ -520,6 +520,21 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 /* Tile column of image column c: the group's first chunk starts at tile column 16, so chunk
  * stores are 64-byte aligned; the rad <= 2 columns on either side fit the 16 of padding. */
 #define TILE_WIDTH (16 * TILE_CHUNKS + 32)
+/* The normals phase runs on data already in the tile while the memory bus would idle until
+ * the next group's conversion, which then waits for its pixels; so each work-item prefetches
+ * its share of the pixels of the group TILE_AHEAD columns (two groups) to the right: the
+ * next one this thread converts when PoCL's threads take groups in turn (two groups ahead
+ * measured faster than one, three or four). Prefetches never fault, so addresses past a row
+ * or the image need no check. A hint only: nothing where the compiler has no prefetch. */
+#define TILE_AHEAD (2 * 16 * TILE_CHUNKS)
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_prefetch)
+#define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
+#endif
+#endif
+#ifndef HN_PREFETCH
+#define HN_PREFETCH(a) ((void)0)
+#endif
 #define TCOL(c) ((c) - xt - rad + 16)
 
 typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
@@ -553,27 +568,43 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         x -= skip; /* the last chunk of a row ends at the image's edge */                       \
         int inside = yt >= 0 && yt + rows <= height;                                            \
         if (active) {                                                                           \
-            for (int k = ly; k < rows; k += TILE_BLOCKS) {                                      \
-                int row = inside ? yt + k : edge_index(yt + k, height, edge);                   \
-                __global const TILE_T *p = src + (size_t)row * width * TILE_NC;                 \
-                ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v = hn_colour16(                \
-                    p + x * TILE_NC, row == height - 1 && TILE_NC * x + 64 > TILE_NC * width,   \
-                    W0, W1, W2, W3, invert);                                                    \
-                if (x == xt + rad) /* the group's first chunk: columns before it */             \
-                    for (int c = 0; c < rad; c++)                                               \
-                        tile[k][TCOL(xt + c)] = hn_folded1(                                     \
-                            p + hn_column(xt + c, width, edge) * TILE_NC,                       \
-                                                TILE_NC, W0, W1, W2, W3, invert);               \
-                if (x + 16 == end) /* the group's last chunk: columns after it */               \
-                    for (int c = 0; c < rad; c++)                                               \
-                        tile[k][TCOL(end + c)] =                                                \
-                            hn_folded1(p + hn_column(end + c, width, edge) * TILE_NC, TILE_NC,  \
-                                       W0, W1, W2, W3, invert);                                 \
+            if (inside && yt + rows < height) { /* no row edge-mapped or the image's last */    \
+                __global const TILE_T *p = src + ((size_t)(yt + ly) * width + x) * TILE_NC;     \
+                for (int k = ly; k < rows; k += TILE_BLOCKS, p += TILE_BLOCKS * TILE_NC * width) \
+                    ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v =                         \
+                        hn_colour16(p, 0, W0, W1, W2, W3, invert);                              \
+            } else {                                                                            \
+                for (int k = ly; k < rows; k += TILE_BLOCKS) {                                  \
+                    int row = inside ? yt + k : edge_index(yt + k, height, edge);               \
+                    __global const TILE_T *p = src + ((size_t)row * width + x) * TILE_NC;       \
+                    ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v = hn_colour16(            \
+                        p, row == height - 1 && TILE_NC * x + 64 > TILE_NC * width, W0, W1, W2, \
+                        W3, invert);                                                            \
+                }                                                                               \
             }                                                                                   \
+            if (x == xt + rad || x + 16 == end) /* the group's first or last chunk */           \
+                for (int k = ly; k < rows; k += TILE_BLOCKS) {                                  \
+                    int row = inside ? yt + k : edge_index(yt + k, height, edge);               \
+                    __global const TILE_T *p = src + (size_t)row * width * TILE_NC;             \
+                    for (int c = 0; c < rad; c++) { /* the columns before / after the group */  \
+                        if (x == xt + rad)                                                      \
+                            tile[k][TCOL(xt + c)] = hn_folded1(                                 \
+                                p + hn_column(xt + c, width, edge) * TILE_NC, TILE_NC, W0, W1,  \
+                                W2, W3, invert);                                                \
+                        if (x + 16 == end)                                                      \
+                            tile[k][TCOL(end + c)] = hn_folded1(                                \
+                                p + hn_column(end + c, width, edge) * TILE_NC, TILE_NC, W0, W1, \
+                                W2, W3, invert);                                                \
+                    }                                                                           \
+                }                                                                               \
         }                                                                                       \
         barrier(CLK_LOCAL_MEM_FENCE);                                                           \
         if (active && y0 < height) {                                                            \
             __local const float TILEROWS_##FILT;                                                \
+            /* while computing, fetch this work-item's share of a later group's pixels */       \
+            for (int r = 0; r < (ly == TILE_BLOCKS - 1 ? 4 + 2 * rad : 4); r++)                 \
+                HN_PREFETCH(src                                                                 \
+                            + ((size_t)(yt + 4 * ly + r) * width + x + TILE_AHEAD) * TILE_NC);  \
             float16 gx0, gy0, gx1, gy1, gx2, gy2, gx3, gy3;                                     \
             GRADROWS_##FILT(LD_TILE)                                                            \
             ROW_OUT(FILT, OUT, T, SRC, 0)                                                       \

@@ -855,21 +855,44 @@ typedef struct __attribute__((packed)) { hn_bytes64 v; } hn_bytes64_p;
 #define HN_BYTES64 1
 #endif
 
+/* 16-bit sources likewise: the 96 or 128 bytes of 16 pixels as 64 words, each channel as 16
+ * zero-extended words by one word shuffle with zeros (a 64-word load of RGB pixels reads 32
+ * bytes beyond them: `last` as above). */
+#if defined(__clang__) && (defined(HN_SOURCE_u16c3) || defined(HN_SOURCE_u16c4))
+typedef ushort hn_words64 __attribute__((ext_vector_type(64)));
+typedef struct __attribute__((packed)) { hn_words64 v; } hn_words64_p;
+#define HN_WORD_LANE(i, nc, k) (nc) * (i) + (k), 64
+#define HN_WORD_LANES(nc, k)                                                                    \
+    HN_WORD_LANE(0, nc, k), HN_WORD_LANE(1, nc, k), HN_WORD_LANE(2, nc, k),                     \
+    HN_WORD_LANE(3, nc, k), HN_WORD_LANE(4, nc, k), HN_WORD_LANE(5, nc, k),                     \
+    HN_WORD_LANE(6, nc, k), HN_WORD_LANE(7, nc, k), HN_WORD_LANE(8, nc, k),                     \
+    HN_WORD_LANE(9, nc, k), HN_WORD_LANE(10, nc, k), HN_WORD_LANE(11, nc, k),                   \
+    HN_WORD_LANE(12, nc, k), HN_WORD_LANE(13, nc, k), HN_WORD_LANE(14, nc, k),                  \
+    HN_WORD_LANE(15, nc, k)
+#define HN_CHANNEL16_U(B, nc, k)                                                                \
+    __builtin_astype(__builtin_shufflevector(B, (hn_words64)0, HN_WORD_LANES(nc, k)), uint16)
+#define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
+#define HN_WIDE64 hn_words64_p
+#endif
+#if defined(HN_BYTES64)
+#define HN_WIDE64 hn_bytes64_p
+#endif
+
 /* The heights of the 16 pixels at p (TILE_NC interleaved channels). */
 __attribute__((always_inline)) inline float16
 hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, float W3, int invert)
 {
-#if defined(HN_BYTES64) && defined(HN_SOURCE_u8c4)
-    hn_bytes64 B = LD_PACKED(hn_bytes64_p, p);
-    return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 4, 0), HN_CHANNEL16(B, 4, 1),
-                             HN_CHANNEL16(B, 4, 2), HN_CHANNEL16(B, 4, 3), 4);
+#if defined(HN_WIDE64) && TILE_NC == 4
+    return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(LD_PACKED(HN_WIDE64, p), 4, 0),
+                             HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 4, 1),
+                             HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 4, 2),
+                             HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 4, 3), 4);
 #else
-#if defined(HN_BYTES64) && defined(HN_SOURCE_u8c3)
-    if (!last) {
-        hn_bytes64 B = LD_PACKED(hn_bytes64_p, p);
-        return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 3, 0), HN_CHANNEL16(B, 3, 1),
-                                 HN_CHANNEL16(B, 3, 2), 0.0f, 3);
-    }
+#if defined(HN_WIDE64)
+    if (!last)
+        return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(LD_PACKED(HN_WIDE64, p), 3, 0),
+                                 HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 3, 1),
+                                 HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 3, 2), 0.0f, 3);
 #endif
 #if TILE_NC == 3
     TILE_T16 a = LD_PACKED(TILE_P16, p), b = LD_PACKED(TILE_P16, p + 16);

@@ -872,10 +872,12 @@ typedef struct __attribute__((packed)) { hn_words64 v; } hn_words64_p;
 #define HN_CHANNEL16_U(B, nc, k)                                                                \
     __builtin_astype(__builtin_shufflevector(B, (hn_words64)0, HN_WORD_LANES(nc, k)), uint16)
 #define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
-#define HN_WIDE64 hn_words64_p
+#define HN_WIDE64 hn_words64
+#define HN_WIDE64_P hn_words64_p
 #endif
 #if defined(HN_BYTES64)
-#define HN_WIDE64 hn_bytes64_p
+#define HN_WIDE64 hn_bytes64
+#define HN_WIDE64_P hn_bytes64_p
 #endif
 
 /* The heights of the 16 pixels at p (TILE_NC interleaved channels). */
@@ -883,16 +885,16 @@ __attribute__((always_inline)) inline float16
 hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, float W3, int invert)
 {
 #if defined(HN_WIDE64) && TILE_NC == 4
-    return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(LD_PACKED(HN_WIDE64, p), 4, 0),
-                             HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 4, 1),
-                             HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 4, 2),
-                             HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 4, 3), 4);
+    HN_WIDE64 B = LD_PACKED(HN_WIDE64_P, p);
+    return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 4, 0), HN_CHANNEL16(B, 4, 1),
+                             HN_CHANNEL16(B, 4, 2), HN_CHANNEL16(B, 4, 3), 4);
 #else
 #if defined(HN_WIDE64)
-    if (!last)
-        return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(LD_PACKED(HN_WIDE64, p), 3, 0),
-                                 HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 3, 1),
-                                 HN_CHANNEL16(LD_PACKED(HN_WIDE64, p), 3, 2), 0.0f, 3);
+    if (!last) {
+        HN_WIDE64 B = LD_PACKED(HN_WIDE64_P, p);
+        return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 3, 0), HN_CHANNEL16(B, 3, 1),
+                                 HN_CHANNEL16(B, 3, 2), 0.0f, 3);
+    }
 #endif
 #if TILE_NC == 3
     TILE_T16 a = LD_PACKED(TILE_P16, p), b = LD_PACKED(TILE_P16, p + 16);

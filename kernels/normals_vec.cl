@@ -831,53 +831,30 @@ inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, fl
     return invert ? 1.0f - h : h;
 }
 
-/* 8-bit sources with clang's vector extensions: the 48 or 64 bytes of 16 pixels in one vector,
- * and each channel as 16 zero-extended words by one byte shuffle with zeros (vpermb with a
- * zeroing mask on AVX-512 VBMI). A 64-byte load of RGB pixels reads 16 bytes beyond them, so
- * the chunks of the image's last row whose load would pass its end take the 16-byte loads
- * (`last`). */
-#if defined(__clang__) && (defined(HN_SOURCE_u8c3) || defined(HN_SOURCE_u8c4))
-typedef uchar hn_bytes64 __attribute__((ext_vector_type(64)));
-typedef struct __attribute__((packed)) { hn_bytes64 v; } hn_bytes64_p;
-/* Shuffle indices: byte nc * i + k of B into the low byte of lane i, zeros (index 64: the zero
- * vector's first byte) above it. */
-#define HN_BYTE_LANE(i, nc, k) (nc) * (i) + (k), 64, 64, 64
-#define HN_BYTE_LANES(nc, k)                                                                    \
-    HN_BYTE_LANE(0, nc, k), HN_BYTE_LANE(1, nc, k), HN_BYTE_LANE(2, nc, k),                     \
-    HN_BYTE_LANE(3, nc, k), HN_BYTE_LANE(4, nc, k), HN_BYTE_LANE(5, nc, k),                     \
-    HN_BYTE_LANE(6, nc, k), HN_BYTE_LANE(7, nc, k), HN_BYTE_LANE(8, nc, k),                     \
-    HN_BYTE_LANE(9, nc, k), HN_BYTE_LANE(10, nc, k), HN_BYTE_LANE(11, nc, k),                   \
-    HN_BYTE_LANE(12, nc, k), HN_BYTE_LANE(13, nc, k), HN_BYTE_LANE(14, nc, k),                  \
-    HN_BYTE_LANE(15, nc, k)
-#define HN_CHANNEL16_U(B, nc, k)                                                                \
-    __builtin_astype(__builtin_shufflevector(B, (hn_bytes64)0, HN_BYTE_LANES(nc, k)), uint16)
-#define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
-#define HN_BYTES64 1
+/* With clang's vector extensions: the 16 pixels' 64 values in one vector (48 or 64 bytes of
+ * 8-bit pixels, 96 or 128 of 16-bit ones), and each channel as 16 zero-extended 32-bit lanes
+ * by one shuffle with zeros (vpermb / vpermw with a zeroing mask on AVX-512). A 64-value load
+ * of RGB pixels reads 16 values beyond them, so the chunks of the image's last row whose load
+ * would pass its end take the 16-value loads (`last`). */
+#if defined(__clang__)
+typedef TILE_T hn_wide64 __attribute__((ext_vector_type(64)));
+typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
+/* Shuffle indices: element nc * i + k of B into the low element of lane i, zeros (index 64:
+ * the zero vector's first element) above it. */
+#if defined(HN_SOURCE_u8c3) || defined(HN_SOURCE_u8c4)
+#define HN_LANE(i, nc, k) (nc) * (i) + (k), 64, 64, 64
+#else
+#define HN_LANE(i, nc, k) (nc) * (i) + (k), 64
 #endif
-
-/* 16-bit sources likewise: the 96 or 128 bytes of 16 pixels as 64 words, each channel as 16
- * zero-extended words by one word shuffle with zeros (a 64-word load of RGB pixels reads 32
- * bytes beyond them: `last` as above). */
-#if defined(__clang__) && (defined(HN_SOURCE_u16c3) || defined(HN_SOURCE_u16c4))
-typedef ushort hn_words64 __attribute__((ext_vector_type(64)));
-typedef struct __attribute__((packed)) { hn_words64 v; } hn_words64_p;
-#define HN_WORD_LANE(i, nc, k) (nc) * (i) + (k), 64
-#define HN_WORD_LANES(nc, k)                                                                    \
-    HN_WORD_LANE(0, nc, k), HN_WORD_LANE(1, nc, k), HN_WORD_LANE(2, nc, k),                     \
-    HN_WORD_LANE(3, nc, k), HN_WORD_LANE(4, nc, k), HN_WORD_LANE(5, nc, k),                     \
-    HN_WORD_LANE(6, nc, k), HN_WORD_LANE(7, nc, k), HN_WORD_LANE(8, nc, k),                     \
-    HN_WORD_LANE(9, nc, k), HN_WORD_LANE(10, nc, k), HN_WORD_LANE(11, nc, k),                   \
-    HN_WORD_LANE(12, nc, k), HN_WORD_LANE(13, nc, k), HN_WORD_LANE(14, nc, k),                  \
-    HN_WORD_LANE(15, nc, k)
+#define HN_LANES(nc, k)                                                                         \
+    HN_LANE(0, nc, k), HN_LANE(1, nc, k), HN_LANE(2, nc, k), HN_LANE(3, nc, k),                 \
+    HN_LANE(4, nc, k), HN_LANE(5, nc, k), HN_LANE(6, nc, k), HN_LANE(7, nc, k),                 \
+    HN_LANE(8, nc, k), HN_LANE(9, nc, k), HN_LANE(10, nc, k), HN_LANE(11, nc, k),               \
+    HN_LANE(12, nc, k), HN_LANE(13, nc, k), HN_LANE(14, nc, k), HN_LANE(15, nc, k)
 #define HN_CHANNEL16_U(B, nc, k)                                                                \
-    __builtin_astype(__builtin_shufflevector(B, (hn_words64)0, HN_WORD_LANES(nc, k)), uint16)
+    __builtin_astype(__builtin_shufflevector(B, (hn_wide64)0, HN_LANES(nc, k)), uint16)
 #define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
-#define HN_WIDE64 hn_words64
-#define HN_WIDE64_P hn_words64_p
-#endif
-#if defined(HN_BYTES64)
-#define HN_WIDE64 hn_bytes64
-#define HN_WIDE64_P hn_bytes64_p
+#define HN_WIDE64 1
 #endif
 
 /* The heights of the 16 pixels at p (TILE_NC interleaved channels). */
@@ -885,13 +862,13 @@ __attribute__((always_inline)) inline float16
 hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, float W3, int invert)
 {
 #if defined(HN_WIDE64) && TILE_NC == 4
-    HN_WIDE64 B = LD_PACKED(HN_WIDE64_P, p);
+    hn_wide64 B = LD_PACKED(hn_wide64_p, p);
     return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 4, 0), HN_CHANNEL16(B, 4, 1),
                              HN_CHANNEL16(B, 4, 2), HN_CHANNEL16(B, 4, 3), 4);
 #else
 #if defined(HN_WIDE64)
     if (!last) {
-        HN_WIDE64 B = LD_PACKED(HN_WIDE64_P, p);
+        hn_wide64 B = LD_PACKED(hn_wide64_p, p);
         return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 3, 0), HN_CHANNEL16(B, 3, 1),
                                  HN_CHANNEL16(B, 3, 2), 0.0f, 3);
     }

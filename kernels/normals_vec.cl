@@ -264,10 +264,26 @@ inline float hn_height1(float value, float scale, int invert)
 #define HWINDOW_LOADS(p, dx) HLOAD16((p) + x + (dx))
 #define HWINDOW_SHARED(p, dx) hn_between(HLOAD16((p) + x - rad), HLOAD16((p) + x + rad), rad, dx)
 
+/* An empty asm statement that takes v in a vector register and gives it back: the compiler
+ * must treat the result as an unknown value. Without it, LLVM 14's x86 back end pushes the
+ * lane shifts of hn_between() into the arithmetic that computed its inputs and rebuilds some
+ * lanes with scalar operations, extracts and inserts (for sobel5: ~60 more instructions per
+ * work-item and 15% of its time). Radius 1 compiles well as it is and is ~6% slower with the
+ * barrier. Only where a float16 fits one register (AVX-512). */
+#if defined(__clang__) && defined(__AVX512F__)
+#define HN_OPAQUE(v) __asm__("" : "+v"(v))
+#else
+#define HN_OPAQUE(v) ((void)0)
+#endif
+
 /* Columns x + dx .. x + dx + 15 out of a = columns x - rad .., b = columns x + rad .. */
 inline float16 hn_between(float16 a, float16 b, int rad, int dx)
 {
     int k = dx + rad;
+    if (rad == 2 && k > 0 && k < 4) { /* a shift of both (constant once inlined) */
+        HN_OPAQUE(a);
+        HN_OPAQUE(b);
+    }
     return k == 0 ? a
          : k == 2 * rad ? b
          : k == 1 && rad == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9,

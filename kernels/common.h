@@ -61,39 +61,83 @@ inline int edge_index(int i, int n, int edge)
  * or its vector form): every kernel normalises through this one expression. */
 #define HN_LENGTH2(nx, ny, MUL_ADD) MUL_ADD(nx, nx, MUL_ADD(ny, ny, 1.0f))
 
-/* The normal is (nx * inv, ny * inv, inv) with inv = 1 / sqrt(nx^2 + ny^2 + 1). Packed outputs
- * store c * inv * half_max + half_max for each component c in (nx, ny, 1), scaled once
- * (s = inv * half_max) and offset with one multiply-add: round-to-nearest of (n + 1) / 2 * max
- * for 8 and 16 bits (max = 2 * half_max; the offset half_max + 0.5 = 128 or 32768 is exact,
- * and the sum is >= 0, so the conversion truncates like floor()), (n + 1) / 2 for float.
- * Fewer roundings than packing the rounded normal: the result can differ from
+/* sqrt() is a call PoCL does not inline (its library is built for another CPU target); clang's
+ * builtin is the same correctly rounded llvm.sqrt, inline. Other compilers get sqrt(). */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_sqrtf)
+#define HN_SQRT1(x) __builtin_sqrtf(x)
+#endif
+#endif
+#ifndef HN_SQRT1
+#define HN_SQRT1(x) sqrt(x)
+#endif
+
+/* scale / sqrt(l2), for l2 = nx^2 + ny^2 + 1 (HN_LENGTH2): the normal is (nx, ny, 1) times
+ * this with scale 1, and the packed outputs scale it once by half their range (below).
+ *
+ * Where clang compiles for AVX-512 (PoCL on such CPUs), one Newton step from the 14-bit
+ * estimate vrsqrt14: with r ~ 1/sqrt(l2), e = 1 - l2 * r * r (small) and scale * r * (1 + e/2),
+ * in three multiplies and two multiply-adds. Over 8 million l2 from 1 to 1e36 its relative
+ * error is at most 7.5e-8 for scale 1 and 0.5, 1.34e-7 for 127.5 and 32767.5, against 8.9e-8
+ * and 1.48e-7 for the square root, division and multiply it replaces, so normal maps are as
+ * exact; the two differ in the last bit now and then, which moves a packed level only within
+ * float32 rounding of a tie. Why: a square root and a division of 16 lanes keep the divider
+ * busy ~20 cycles, the largest single cost of the CPU kernels (8-20% of their time; measured
+ * in benchmarks/RESULTS.md). VRSQRT14's result is defined bit for bit and its scalar and
+ * vector forms agree, so every kernel layout on one CPU gives the same bits. l2 = +inf (slopes
+ * whose squares overflow) gives 0, like 1 / sqrt(inf). Other devices: the square root and
+ * division. */
+#if defined(__clang__) && defined(__AVX512F__)
+#define HN_NEWTON_RSQRT 1
+#define HN_RSQRT14(x)                                                                           \
+    (__builtin_ia32_rsqrt14ss_mask((float4)(x), (float4)(x), (float4)(0.0f), (uchar)1)[0])
+#endif
+#define HN_NEWTON_SCALE(l2, r, scale, MUL_ADD)                                                  \
+    MUL_ADD((r) * (0.5f * (scale)), MUL_ADD(-((l2) * (r)), r, 1.0f), (r) * (scale))
+
+inline float hn_inv_length(float l2, float scale)
+{
+#ifdef HN_NEWTON_RSQRT
+    float s = HN_NEWTON_SCALE(l2, HN_RSQRT14(l2), scale, HN_MUL_ADD);
+    return l2 < INFINITY ? s : 0.0f;
+#else
+    return (1.0f / HN_SQRT1(l2)) * scale;
+#endif
+}
+
+/* Packed outputs store c * s + half_max for each component c in (nx, ny, 1), with
+ * s = half_max / sqrt(l2) (hn_inv_length) and one multiply-add: round-to-nearest of
+ * (n + 1) / 2 * max for 8 and 16 bits (max = 2 * half_max; the offset half_max + 0.5 = 128 or
+ * 32768 is exact, and the sum is >= 0, so the conversion truncates like floor()), (n + 1) / 2
+ * for float. Fewer roundings than packing the rounded normal: the result can differ from
  * heightnorm.pack_normals of the float normals by one level where a value lies within float32
  * rounding of a tie. */
-#define PACK_SCALE(inv, half_max) ((inv) * (half_max))
 #define PACK_UNORM_SCALED(c, s, half_max) HN_MUL_ADD(c, s, (half_max) + 0.5f)
 #define PACK_FLOAT_SCALED(c, s) HN_MUL_ADD(c, s, 0.5f)
 
-/* One pixel's output at out[o], out[o + 1], out[o + 2], for each output of the normals kernels:
- * `normals` float xyz, `u8` / `u16` packed integers, `f32` packed floats. */
-#define STORE_NORMAL_normals(out, o, nx, ny, inv)                                               \
+/* One pixel's output at out[o], out[o + 1], out[o + 2] from nx, ny and l2 = HN_LENGTH2(nx, ny),
+ * for each output of the normals kernels: `normals` float xyz, `u8` / `u16` packed integers,
+ * `f32` packed floats. */
+#define STORE_NORMAL_normals(out, o, nx, ny, l2)                                                \
     {                                                                                           \
-        (out)[o] = (nx) * (inv);                                                                \
-        (out)[(o) + 1] = (ny) * (inv);                                                          \
-        (out)[(o) + 2] = (inv);                                                                 \
+        float inv_ = hn_inv_length(l2, 1.0f);                                                   \
+        (out)[o] = (nx) * inv_;                                                                 \
+        (out)[(o) + 1] = (ny) * inv_;                                                           \
+        (out)[(o) + 2] = inv_;                                                                  \
     }
-#define STORE_NORMAL_UNORM(T, out, o, nx, ny, inv, half_max)                                    \
+#define STORE_NORMAL_UNORM(T, out, o, nx, ny, l2, half_max)                                     \
     {                                                                                           \
-        float s_ = PACK_SCALE(inv, half_max);                                                   \
+        float s_ = hn_inv_length(l2, half_max);                                                 \
         (out)[o] = (T)PACK_UNORM_SCALED(nx, s_, half_max);                                      \
         (out)[(o) + 1] = (T)PACK_UNORM_SCALED(ny, s_, half_max);                                \
         (out)[(o) + 2] = (T)PACK_UNORM_SCALED(1.0f, s_, half_max);                              \
     }
-#define STORE_NORMAL_u8(out, o, nx, ny, inv) STORE_NORMAL_UNORM(uchar, out, o, nx, ny, inv, 127.5f)
-#define STORE_NORMAL_u16(out, o, nx, ny, inv)                                                   \
-    STORE_NORMAL_UNORM(ushort, out, o, nx, ny, inv, 32767.5f)
-#define STORE_NORMAL_f32(out, o, nx, ny, inv)                                                   \
+#define STORE_NORMAL_u8(out, o, nx, ny, l2) STORE_NORMAL_UNORM(uchar, out, o, nx, ny, l2, 127.5f)
+#define STORE_NORMAL_u16(out, o, nx, ny, l2)                                                    \
+    STORE_NORMAL_UNORM(ushort, out, o, nx, ny, l2, 32767.5f)
+#define STORE_NORMAL_f32(out, o, nx, ny, l2)                                                    \
     {                                                                                           \
-        float s_ = PACK_SCALE(inv, 0.5f);                                                       \
+        float s_ = hn_inv_length(l2, 0.5f);                                                     \
         (out)[o] = PACK_FLOAT_SCALED(nx, s_);                                                   \
         (out)[(o) + 1] = PACK_FLOAT_SCALED(ny, s_);                                             \
         (out)[(o) + 2] = PACK_FLOAT_SCALED(1.0f, s_);                                           \

@@ -10,7 +10,8 @@
  * edge_index() with the `edge` argument.
  *
  * Outputs: `normals` float xyz; `u8`, `u16` round-to-nearest of (n + 1) / 2 * (2^bits - 1);
- * `f32` float (n + 1) / 2 (see PACK_SCALE in common.h). All interleaved, 3 values per pixel.
+ * `f32` float (n + 1) / 2 (see hn_inv_length and PACK_UNORM_SCALED in common.h). All
+ * interleaved, 3 values per pixel.
  */
 #include "common.h"
 
@@ -82,9 +83,9 @@ inline float2 grad5(__global const float *h, int r0, int r1, int r2, int r3, int
     TAPS(IDX)                                                                                   \
     float2 g = GRAD_##FILT;                                                                     \
     float nx = kx * g.x, ny = ky * g.y;                                                         \
-    float inv = 1.0f / sqrt(HN_LENGTH2(nx, ny, HN_MUL_ADD));                                    \
+    float l2 = HN_LENGTH2(nx, ny, HN_MUL_ADD);                                                  \
     size_t o = 3 * ((size_t)y * width + x);                                                     \
-    STORE_NORMAL_##OUT(out, o, nx, ny, inv)
+    STORE_NORMAL_##OUT(out, o, nx, ny, l2)
 
 #define NORMAL_KERNELS(FILT, TAPS, OUT, T)                                                      \
     __kernel void normals_##FILT##_##OUT##_interior(__global const float *h, __global T *out,  \

@@ -23,7 +23,8 @@
  * is a call it cannot inline, and sqrt(), vloadn() and vstoren() are such calls (PoCL's kernel
  * library is built for another CPU target than the kernels). Explicit float16 code needs no
  * vectorizer; loads and stores go through packed structs (plain unaligned vector accesses), the
- * square root is clang's inline builtin where there is one, and the RGB bytes are interleaved
+ * inverse length is hn_inv_length of common.h (a Newton step from vrsqrt14 on AVX-512, else
+ * clang's inline square root where there is one), and the RGB bytes are interleaved
  * with two byte shuffles and written with two stores. On PoCL this runs ~10x faster than
  * normals.cl; GPUs get the per-pixel kernels of normals.cl (heightnorm.normals.KERNEL_LAYOUT).
  *
@@ -48,17 +49,14 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define LD_PACKED(TYPE, p) (((__global const TYPE *)(p))->v)
 #define ST_PACKED(TYPE, p, value) (((__global TYPE *)(p))->v = (value))
 
-/* sqrt() is a call PoCL does not inline (its library is built for another CPU target), which
- * costs ~10% here; clang's builtin is the same correctly rounded llvm.sqrt, inline. Other
- * compilers get the standard sqrt(). */
+/* HN_SQRT1 (common.h) on 16 lanes: clang's inline builtin where there is one (sqrt() is a call
+ * PoCL does not inline, which costs ~10% here). */
 #if defined(__clang__) && defined(__has_builtin)
 #if __has_builtin(__builtin_sqrtf)
-#define HN_SQRT1(x) __builtin_sqrtf(x)
 #define HN_SQRT16(v) ((float16)(LANES(__builtin_sqrtf, v)))
 #endif
 #endif
-#ifndef HN_SQRT1
-#define HN_SQRT1(x) sqrt(x)
+#ifndef HN_SQRT16
 #define HN_SQRT16(v) sqrt(v)
 #endif
 
@@ -84,6 +82,18 @@ __attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b,
 #else
 #define HN_MUL_ADD16(a, b, c) HN_MUL_ADD((float16)(a), (float16)(b), (float16)(c))
 #endif
+
+/* hn_inv_length (common.h) on 16 lanes: the same operations, lane by lane. */
+inline float16 hn_inv_length16(float16 l2, float scale)
+{
+#ifdef HN_NEWTON_RSQRT
+    float16 r = __builtin_ia32_rsqrt14ps512_mask(l2, (float16)0.0f, (ushort)0xffff);
+    float16 s = HN_NEWTON_SCALE(l2, r, scale, HN_MUL_ADD16);
+    return l2 < INFINITY ? s : (float16)0.0f;
+#else
+    return (1.0f / HN_SQRT16(l2)) * scale;
+#endif
+}
 
 /* ---- height sources -------------------------------------------------------------------- */
 
@@ -378,9 +388,9 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
             << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));
 }
 #endif
-#define STOREV_u8(q, nx, ny, inv, skip)                                                          \
+#define STOREV_u8(q, nx, ny, l2, skip)                                                          \
     {                                                                                           \
-        float16 s_ = PACK_SCALE(inv, 127.5f);                                                   \
+        float16 s_ = hn_inv_length16(l2, 127.5f);                                               \
         uint16 packed = HN_INTERLEAVE_BYTES(                                                    \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f))),                               \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f))),                               \
@@ -422,26 +432,27 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 #define TO_USHORT(x) ((ushort)(x))
 /* PACK_UNORM_SCALED and PACK_FLOAT_SCALED of common.h, 16 lanes; the offsets are
  * half_max + 0.5 (128, 32768) and 0.5. */
-#define STOREV_u16(q, nx, ny, inv, skip)                                                        \
+#define STOREV_u16(q, nx, ny, l2, skip)                                                         \
     {                                                                                           \
-        float16 s_ = PACK_SCALE(inv, 32767.5f);                                                 \
+        float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
         ushort16 X = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(nx, s_, 32768.0f)));              \
         ushort16 Y = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(ny, s_, 32768.0f)));              \
         ushort16 Z = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(1.0f, s_, 32768.0f)));            \
         INTERLEAVE3(ushort16, X, Y, Z)                                                          \
         STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                        \
     }
-#define STOREV_f32(q, nx, ny, inv, skip)                                                        \
+#define STOREV_f32(q, nx, ny, l2, skip)                                                         \
     {                                                                                           \
-        float16 s_ = PACK_SCALE(inv, 0.5f);                                                     \
+        float16 s_ = hn_inv_length16(l2, 0.5f);                                                 \
         float16 X = HN_MUL_ADD16(nx, s_, 0.5f), Y = HN_MUL_ADD16(ny, s_, 0.5f);                 \
         float16 Z = HN_MUL_ADD16(1.0f, s_, 0.5f);                                               \
         INTERLEAVE3(float16, X, Y, Z)                                                           \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
-#define STOREV_normals(q, nx, ny, inv, skip)                                                    \
+#define STOREV_normals(q, nx, ny, l2, skip)                                                     \
     {                                                                                           \
-        float16 X = (nx) * (inv), Y = (ny) * (inv), Z = (inv);                                  \
+        float16 inv_ = hn_inv_length16(l2, 1.0f);                                               \
+        float16 X = (nx) * inv_, Y = (ny) * inv_, Z = inv_;                                     \
         INTERLEAVE3(float16, X, Y, Z)                                                           \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
@@ -515,9 +526,8 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
         float16 nx = kx * gx, ny = ky * gy;                                                     \
         float16 s = HN_LENGTH2(nx, ny, HN_MUL_ADD16);                                           \
         CHECK16_ROW_##SRC(s)                                                                    \
-        float16 inv = 1.0f / HN_SQRT16(s);                                                      \
         __global T *q = out + 3 * ((size_t)(y0 + j) * width + x);                               \
-        STOREV_##OUT(q, nx, ny, inv, skip)                                                      \
+        STOREV_##OUT(q, nx, ny, s, skip)                                                        \
     }
 
 /* ---- x16 kernels for colour images: heights through a local-memory tile ------------------ */
@@ -689,9 +699,8 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         float nx = kx * gx, ny = ky * gy;                                                       \
         float s = HN_LENGTH2(nx, ny, HN_MUL_ADD);                                               \
         CHECK1_##SRC(s)                                                                         \
-        float inv = 1.0f / HN_SQRT1(s);                                                         \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
-        STORE_NORMAL_##OUT(out, o, nx, ny, inv)                                                 \
+        STORE_NORMAL_##OUT(out, o, nx, ny, s)                                                   \
     }
 
 /* ---- instantiation ------------------------------------------------------------------------ */

@@ -87,10 +87,12 @@ inline int edge_index(int i, int n, int edge)
  * vector forms agree, so every kernel layout on one CPU gives the same bits. l2 = +inf (slopes
  * whose squares overflow) gives 0, like 1 / sqrt(inf). Other devices: the square root and
  * division. */
-#if defined(__clang__) && defined(__AVX512F__)
+#if defined(__clang__) && defined(__AVX512F__) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_rsqrt14ss_mask) && __has_builtin(__builtin_ia32_rsqrt14ps512_mask)
 #define HN_NEWTON_RSQRT 1
 #define HN_RSQRT14(x)                                                                           \
     (__builtin_ia32_rsqrt14ss_mask((float4)(x), (float4)(x), (float4)(0.0f), (uchar)1)[0])
+#endif
 #endif
 #define HN_NEWTON_SCALE(l2, r, scale, MUL_ADD)                                                  \
     MUL_ADD((r) * (0.5f * (scale)), MUL_ADD(-((l2) * (r)), r, 1.0f), (r) * (scale))

@@ -6,8 +6,9 @@
 #ifndef HEIGHTNORM_COMMON_H
 #define HEIGHTNORM_COMMON_H
 
-/* No fused multiply-add contraction: results are the same bits on every device, and the packed
- * output equals packing the float normals on the host. */
+/* No fused multiply-add contraction: the kernels spell out each multiply-add (HN_MUL_ADD), so
+ * that every kernel layout gives the same bits on one device, and the packed output equals
+ * packing the float normals on the host up to float32 rounding of a tie. */
 #pragma OPENCL FP_CONTRACT OFF
 
 /* Edge modes; the values are the ones heightnorm.normals passes as the `edge` argument. */

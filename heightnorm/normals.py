@@ -45,7 +45,9 @@ KERNEL_LAYOUT = "auto"
 _VECTOR_GROUP = 64
 #: Work-group size of the fused colour kernels (TILE_CHUNKS, TILE_BLOCKS in
 #: kernels/normals_vec.cl).
-_COLOUR_GROUP = (16, 4)
+_COLOUR_GROUP = (16, 2)
+#: Output rows per work-item of the vector kernels (ITEM_ROWS in kernels/normals_vec.cl).
+_ITEM_ROWS = 8
 
 
 @dataclass(frozen=True)
@@ -142,7 +144,7 @@ def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tup
     kernel.set_args(*args)
     chunks = -(-width // 16)
     group = _VECTOR_GROUP
-    rows = -(-height // 4)  # four rows per work-item
+    rows = -(-height // _ITEM_ROWS)
     return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // group) * group, rows),
                                        (group, 1), wait_for=wait_for)]
 
@@ -160,7 +162,7 @@ def _enqueue_colour(rt: Runtime, data: ImageData, src: "cl.Buffer", weights, inv
     kernel.set_args(src, out, np.int32(width), np.int32(height), kx, ky,
                     np.int32(EDGES[settings.edge]), np.float32(data.scale),
                     *(np.float32(w) for w in weights), np.int32(bool(invert)))
-    chunks, blocks = -(-width // 16), -(-height // 4)
+    chunks, blocks = -(-width // 16), -(-height // _ITEM_ROWS)
     gx, gy = _COLOUR_GROUP
     return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // gx) * gx,
                                                           -(-blocks // gy) * gy), (gx, gy))]

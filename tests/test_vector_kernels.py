@@ -1,7 +1,7 @@
 """The CPU vector kernels (kernels/normals_vec.cl) against the per-pixel kernels and references.
 
 Both layouts must give the same bits for every filter, edge mode, output and size, in particular
-widths around the 16-pixel vector width, heights around the 4 rows a work-item computes, and
+widths around the 16-pixel vector width, heights around the 8 rows a work-item computes, and
 images smaller than a filter's footprint.
 """
 
@@ -17,10 +17,12 @@ from heightnorm import normals
 
 FILTERS = list(hn.FILTERS)
 EDGES = list(hn.EDGES)
-# Every width up to one vector and a bit, one or five rows (fewer rows than a work-item's four,
+# Every width up to one vector and a bit, one or five rows (fewer rows than a work-item's eight,
 # fewer than a footprint), and some larger odd shapes.
 SHAPES = [(h, w) for h in (1, 5) for w in range(1, 18)] + [
-    (2, 2), (3, 1), (2, 16), (9, 31), (6, 32), (9, 33), (3, 47), (8, 50)]
+    (2, 2), (3, 1), (2, 16), (9, 31), (6, 32), (9, 33), (3, 47), (8, 50),
+    # around the 8 rows of a work-item: partial last items, items wholly inside (radius 2)
+    (7, 20), (12, 16), (17, 33), (24, 18), (26, 47)]
 
 
 @pytest.fixture

@@ -336,13 +336,13 @@ def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.
     concerns float images only).
     """
     detailed = detail_settings is not None and detail_settings.active
-    if not detailed and _vector_layout(rt, settings, output) and data.channels in (3, 4) \
-            and not srgb and data.type_name in ("u8", "u16") and data.shape[1] >= 16:
+    fused = not detailed and not srgb and _vector_layout(rt, settings, output)
+    if fused and data.channels in (3, 4) and data.type_name in ("u8", "u16") \
+            and data.shape[1] >= 16:
         weights, mode = height_weights(data.channels, source)
         if mode == 0:
             return _enqueue_colour(rt, data, src, weights, invert, out, settings, output)
-    if not detailed and _vector_layout(rt, settings, output) and data.channels == 1 \
-            and not srgb:
+    if fused and data.channels == 1:
         if data.type_name in ("u8", "u16"):
             return _enqueue_vector(rt, data.type_name, src,
                                    (np.float32(data.scale), np.int32(bool(invert))), out,

@@ -1,8 +1,8 @@
 """Packing unit normals to [0, 1] storage and back, on the host.
 
-The kernels pack the same way from the normal before it is rounded to float32 (PACK_SCALE in
-kernels/common.h), so their maps equal ``pack_normals`` of the float normals except, by one level,
-where a value lies within float32 rounding of a tie.
+The kernels pack the same way from the normal before it is rounded to float32 (hn_inv_length
+and PACK_UNORM_SCALED in kernels/common.h), so their maps equal ``pack_normals`` of the float
+normals except, by one level, where a value lies within float32 rounding of a tie.
 """
 
 from __future__ import annotations

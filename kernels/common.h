@@ -58,6 +58,23 @@ inline int edge_index(int i, int n, int edge)
 #endif
 #endif
 
+/* The weighted sum of an image's raw channel values v0.. without sRGB decoding (height.cl's
+ * mode 0), with the scale folded into the weights (Wi = wi * scale) and the channels added with
+ * multiply-adds: h = W0 v0 (+ W1 v1 (+ W2 v2 (+ W3 v3))) over the first nc channels. height.cl
+ * and the colour kernels of normals_vec.cl (HEIGHT_FOLDED16 there for 16 pixels) compute it. */
+inline float folded_height(float v0, float v1, float v2, float v3, int nc, float W0, float W1,
+                           float W2, float W3)
+{
+    float h = W0 * v0;
+    if (nc > 1)
+        h = HN_MUL_ADD(W1, v1, h);
+    if (nc > 2)
+        h = HN_MUL_ADD(W2, v2, h);
+    if (nc > 3)
+        h = HN_MUL_ADD(W3, v3, h);
+    return h;
+}
+
 /* nx^2 + ny^2 + 1, the squared length of (nx, ny, 1), with the multiply-add MUL_ADD (HN_MUL_ADD
  * or its vector form): every kernel normalises through this one expression. */
 #define HN_LENGTH2(nx, ny, MUL_ADD) MUL_ADD(nx, nx, MUL_ADD(ny, ny, 1.0f))

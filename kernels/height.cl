@@ -45,23 +45,6 @@ inline float mix_height(float c0, float c1, float c2, float c3, int ncolor, floa
 #define LOAD_PLAIN(src, k) ((float)(src)[k])
 #define LOAD_HALF(src, k) vload_half((k), (src))
 
-/* The weighted sum without sRGB decoding (mode 0) folds the scale into the weights and adds the
- * channels with multiply-adds: h = W0 v0 (+ W1 v1 (+ W2 v2 (+ W3 v3))) over the image's channels,
- * Wi = wi * scale, v the raw values. normals_vec.cl's fused colour kernels compute the same
- * expression (HEIGHT_FOLDED there). */
-inline float folded_height(float v0, float v1, float v2, float v3, int nc, float w0, float w1,
-                           float w2, float w3, float scale)
-{
-    float h = (w0 * scale) * v0;
-    if (nc > 1)
-        h = HN_MUL_ADD(w1 * scale, v1, h);
-    if (nc > 2)
-        h = HN_MUL_ADD(w2 * scale, v2, h);
-    if (nc > 3)
-        h = HN_MUL_ADD(w3 * scale, v3, h);
-    return h;
-}
-
 /* Two kernels per (type, channels): `height_<type>_c<n>` decodes sRGB when `srgb` is non-zero,
  * `height_<type>_c<n>_linear` never does (its `srgb` argument is ignored). The second has no
  * call to pow(), so PoCL's loop vectorizer can turn it into vector code. */
@@ -79,7 +62,8 @@ inline float folded_height(float v0, float v1, float v2, float v3, int nc, float
         float v3 = NC > 3 ? LOAD(src, b + (NC > 3 ? 3 : 0)) : 0.0f;                             \
         float h;                                                                                \
         if (mode == 0 && !(SRGB)) {                                                             \
-            h = folded_height(v0, v1, v2, v3, NC, w0, w1, w2, w3, scale);                       \
+            h = folded_height(v0, v1, v2, v3, NC, w0 * scale, w1 * scale, w2 * scale,           \
+                              w3 * scale);                                                      \
             h = invert ? 1.0f - h : h;                                                          \
         } else {                                                                                \
             h = mix_height(v0 * scale, v1 * scale, v2 * scale, v3 * scale, NCOLOR, w0, w1, w2,  \

@@ -546,7 +546,7 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 /* ---- x16 kernels for colour images: heights through a local-memory tile ------------------ */
 
 /* RGB(A) images of 8 or 16 bits (sources u8c3, u8c4, u16c3, u16c4): height.cl's weighted sum
- * without sRGB decoding (folded_height there; the same bits, channel 0 through HN_SCALED16)
+ * without sRGB decoding (folded_height of common.h; the same bits, channel 0 through HN_SCALED16)
  * fused with the normals. Converting a colour pixel costs several float operations, so each
  * height is computed once: a work-group of TILE_CHUNKS x TILE_BLOCKS work-items (16 * TILE_CHUNKS
  * columns, ITEM_ROWS * TILE_BLOCKS rows) first converts the tap rows of all its rows, with rad
@@ -841,7 +841,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
     (float16)(HN_Q4(A_, i0, i1, i2, i3), HN_Q4(B_, i0, i1, i2, i3), HN_Q4(C_, i0, i1, i2, i3),  \
               HN_Q4(D_, i0, i1, i2, i3))
 
-/* folded_height() of height.cl for 16 pixels (v0..v3 raw channel values, W = w * scale). */
+/* folded_height() of common.h for 16 pixels (v0..v3 raw channel values, W = w * scale). */
 #define HEIGHT_FOLDED16(v0, v1, v2, v3, NC)                                                     \
     hn_folded16(W0 * (v0), v1, v2, v3, NC, W1, W2, W3, invert)
 /* The same, channel 0 given as 16 integers (a fused multiply-add saves converting it). */
@@ -858,14 +858,12 @@ hn_folded16(float16 h0, float16 v1, float16 v2, float16 v3, int nc, float W1, fl
         h = HN_MUL_ADD16(W3, v3, h);
     return invert ? 1.0f - h : h;
 }
+/* The height of the one pixel at p. */
 inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, float W2,
                         float W3, int invert)
 {
-    float h = W0 * (float)p[0];
-    h = HN_MUL_ADD(W1, (float)p[1], h);
-    h = HN_MUL_ADD(W2, (float)p[2], h);
-    if (nc > 3)
-        h = HN_MUL_ADD(W3, (float)p[3], h);
+    float h = folded_height((float)p[0], (float)p[1], (float)p[2], nc > 3 ? (float)p[3] : 0.0f,
+                            nc, W0, W1, W2, W3);
     return invert ? 1.0f - h : h;
 }
 

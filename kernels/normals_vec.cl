@@ -471,8 +471,12 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 
 /* ---- tap rows ---------------------------------------------------------------------------- */
 
-/* Tap rows of the vector kernels: rows y0 - rad .. y0 + ITEM_ROWS - 1 + rad as p0, p1, ... */
-#define TAPROWV(k) (src + (size_t)(inside ? y0 + (k) : edge_index(y0 + (k), height, edge)) * width)
+/* Tap rows of the vector kernels: rows y0 - rad .. y0 + ITEM_ROWS - 1 + rad as p0, p1, ...
+ * Inside the image they are row0 (row y0) plus a multiple of the width, which compiles to a few
+ * adds instead of a multiply per row. */
+#define TAPROWV(k)                                                                              \
+    (inside ? row0 + (ptrdiff_t)(k) * width                                                     \
+            : src + (size_t)edge_index(y0 + (k), height, edge) * width)
 #define TAPROWSV_R1                                                                             \
     __global const SRC_T *restrict p0 = TAPROWV(-1), *restrict p1 = TAPROWV(0),                 \
                          *restrict p2 = TAPROWV(1), *restrict p3 = TAPROWV(2),                  \
@@ -512,6 +516,7 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
             skip = skip > 0 ? skip : 0;                                                         \
             x -= skip;                                                                          \
             int inside = y0 >= rad && y0 + ITEM_ROWS - 1 + rad < height;                        \
+            __global const SRC_T *row0 = src + (size_t)y0 * width;                              \
             TAPROWSV_##FILT                                                                     \
             GRAD_DECLS                                                                          \
             if (x >= rad && x + 16 + rad <= width) {                                            \
@@ -523,12 +528,14 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
                 GRADROWS_##FILT(LD_EDGE)                                                        \
             }                                                                                   \
             CHECK16_INIT_##SRC                                                                  \
+            __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                             \
             ROW_OUTS(FILT, OUT, T, SRC)                                                         \
             CHECK16_DONE_##SRC                                                                  \
         }                                                                                       \
     }
 
-/* Normal, check and store of output row y0 + j (skipped below the image). */
+/* Normal, check and store of output row y0 + j (skipped below the image); qrow0 points at the
+ * work-item's first output pixel (row y0). */
 #define ROW_OUT(FILT, OUT, T, SRC, j)                                                           \
     if (y0 + j < height) {                                                                      \
         float16 gx = gx##j, gy = gy##j;                                                         \
@@ -539,7 +546,7 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
         float16 nx = kx * gx, ny = ky * gy;                                                     \
         float16 s = HN_LENGTH2(nx, ny, HN_MUL_ADD16);                                           \
         CHECK16_ROW_##SRC(s)                                                                    \
-        __global T *q = out + 3 * ((size_t)(y0 + j) * width + x);                               \
+        __global T *q = qrow0 + (size_t)(j) * 3 * width;                                        \
         STOREV_##OUT(q, nx, ny, s, skip)                                                        \
     }
 
@@ -640,6 +647,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         }                                                                                       \
         barrier(CLK_LOCAL_MEM_FENCE);                                                           \
         if (active && y0 < height) {                                                            \
+            __local const float *trow0 = &tile[ITEM_ROWS * ly][TCOL(x)];                        \
             __local const float TILEROWS_##FILT;                                                \
             /* while computing, fetch this work-item's share of a later group's pixels */       \
             for (int r = 0; r < (ly == TILE_BLOCKS - 1 ? ITEM_ROWS + 2 * rad : ITEM_ROWS); r++) \
@@ -647,11 +655,12 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
                                       * TILE_NC);                                               \
             GRAD_DECLS                                                                          \
             GRADROWS_##FILT(LD_TILE)                                                            \
+            __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                             \
             ROW_OUTS(FILT, OUT, T, SRC)                                                         \
         }                                                                                       \
     }
 /* The tap rows of this work-item's ITEM_ROWS output rows in the tile. */
-#define TILEROW(k) *t##k = &tile[ITEM_ROWS * ly + k][TCOL(x)]
+#define TILEROW(k) *t##k = trow0 + (k) * TILE_WIDTH
 #define TILEROWS_R1                                                                             \
     TILEROW(0), TILEROW(1), TILEROW(2), TILEROW(3), TILEROW(4), TILEROW(5), TILEROW(6),         \
         TILEROW(7), TILEROW(8), TILEROW(9)

@@ -368,42 +368,41 @@ inline int hn_column(int i, int width, int edge)
 /* 8 bits: the three components converted through int like the per-pixel kernels' (uchar)
  * casts, so that even NaN (from heights so large that their differences overflow) packs to the
  * same bytes, then the low byte of each lane interleaved to 48 bytes r g b r g b ...
- * With clang's vector extensions that is two two-source byte shuffles (vpermt2b where the CPU
- * has AVX-512 VBMI), which leave the float unit alone: on CPUs with one 512-bit FP port every
- * float operation counts. Otherwise: each pixel's bytes in one uint (r | g << 8 | b << 16), and
- * 16 such uints compacted to 48 bytes, every output uint taking the rest of one pixel and the
- * start of the next (the mask keeps a NaN lane's high bits out of its neighbour). */
+ * Each pixel's bytes go into one uint, r | g << 8 | b << 16 (components are 0..255, or
+ * 0x80000000 for NaN, whose set bit lands in the unused top byte or is shifted out). With clang's
+ * vector extensions the 16 uints are then compacted to 48 bytes by one one-source byte shuffle
+ * (vpermb with AVX-512 VBMI): two shifts, one three-way OR and one shuffle, ~5% faster here
+ * (benchmarks/RESULTS.md, round 5) than two two-source shuffles (vpermt2b, two cycles each on
+ * the shuffle port). Otherwise each output uint takes the rest of one pixel and the start of
+ * the next (the mask keeps a NaN lane's high bits out of its neighbour). */
 #if defined(__clang__)
-/* Bytes r0 g0 . r1 g1 . ... of the x and y words (low bytes of lanes 0-15 and 16-31), then
- * the z bytes into the gaps; the last 16 bytes are unused. */
-#define HN_XY_BYTES 0, 64, 0, 4, 68, 0, 8, 72, 0, 12, 76, 0, 16, 80, 0, 20, 84, 0, 24, 88, 0, 28, \
-    92, 0, 32, 96, 0, 36, 100, 0, 40, 104, 0, 44, 108, 0, 48, 112, 0, 52, 116, 0, \
-    56, 120, 0, 60, 124, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
-#define HN_XYZ_BYTES 0, 1, 64, 3, 4, 68, 6, 7, 72, 9, 10, 76, 12, 13, 80, 15, 16, 84, 18, 19, 88, \
-    21, 22, 92, 24, 25, 96, 27, 28, 100, 30, 31, 104, 33, 34, 108, 36, 37, 112, 39, \
-    40, 116, 42, 43, 120, 45, 46, 124, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
 typedef uchar hn_uchar64 __attribute__((ext_vector_type(64)));
-#define HN_INTERLEAVE_BYTES(X, Y, Z)                                                            \
-    __builtin_astype(__builtin_shufflevector(                                                   \
-                         __builtin_shufflevector(__builtin_astype(X, hn_uchar64),               \
-                                                 __builtin_astype(Y, hn_uchar64), HN_XY_BYTES), \
-                         __builtin_astype(Z, hn_uchar64), HN_XYZ_BYTES),                        \
-                     uint16)
-#else
-#define HN_INTERLEAVE_BYTES(X, Y, Z) hn_interleave_bytes(X, Y, Z)
-inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
+#define HN_B3(i) 4 * (i), 4 * (i) + 1, 4 * (i) + 2
+#endif
+__attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
 {
+#if defined(__clang__)
+    uint16 w = as_uint16(x) | (as_uint16(y) << 8) | (as_uint16(z) << 16);
+    hn_uchar64 b = __builtin_astype(w, hn_uchar64);
+    return __builtin_astype(__builtin_shufflevector(b, b, HN_B3(0), HN_B3(1), HN_B3(2), HN_B3(3),
+                                                    HN_B3(4), HN_B3(5), HN_B3(6), HN_B3(7),
+                                                    HN_B3(8), HN_B3(9), HN_B3(10), HN_B3(11),
+                                                    HN_B3(12), HN_B3(13), HN_B3(14), HN_B3(15),
+                                                    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                                                    0),
+                            uint16);
+#else
     uint16 w = (as_uint16(x) & 255u) | (as_uint16(y) << 8) | (as_uint16(z) << 16);
     return (w.s01245689acde0000
             >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))
          | (w.s1235679abdef0000
             << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));
-}
 #endif
+}
 #define STOREV_u8(q, nx, ny, l2, skip)                                                          \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f);                                               \
-        uint16 packed = HN_INTERLEAVE_BYTES(                                                    \
+        uint16 packed = hn_interleave_bytes(                                                    \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f))),                               \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f))),                               \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(1.0f, s_, 128.0f))));                            \

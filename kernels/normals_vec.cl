@@ -897,6 +897,27 @@ typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
     HN_LANE(12, nc, k), HN_LANE(13, nc, k), HN_LANE(14, nc, k), HN_LANE(15, nc, k)
 #define HN_CHANNEL16_U(B, nc, k)                                                                \
     __builtin_astype(__builtin_shufflevector(B, (hn_wide64)0, HN_LANES(nc, k)), uint16)
+/* 8-bit RGB where the CPU has AVX-512 VBMI: LLVM 14 compiles the shuffle above to a two-source
+ * vpermt2b against the zeros, two cycles on the shuffle port (which on CPUs with two 512-bit FMA
+ * units also takes half of the float work). A one-source vpermb of B (index 64 reads byte 0)
+ * and a mask give the same lanes with one cycle of shuffling; the index vector goes through
+ * HN_OPAQUE, or LLVM folds the pair back into the two-source shuffle. Same bits, ~4-7% faster
+ * here (benchmarks/RESULTS.md, round 5). RGBA needs no shuffle: LLVM takes its channels with
+ * shifts and masks. */
+#if defined(HN_SOURCE_u8c3) && defined(__AVX512VBMI__) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_permvarqi512)
+typedef char hn_char64v __attribute__((vector_size(64)));
+__attribute__((always_inline)) inline uint16 hn_rgb8_channel16(hn_wide64 B, hn_char64v index)
+{
+    HN_OPAQUE(index);
+    return __builtin_astype(__builtin_ia32_permvarqi512(__builtin_astype(B, hn_char64v), index),
+                            uint16)
+         & 255u;
+}
+#undef HN_CHANNEL16_U
+#define HN_CHANNEL16_U(B, nc, k) hn_rgb8_channel16(B, (hn_char64v){HN_LANES(nc, k)})
+#endif
+#endif
 #define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
 #define HN_WIDE64 1
 #endif

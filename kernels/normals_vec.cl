@@ -262,10 +262,20 @@ inline float hn_height1(float value, float scale, int invert)
     GRADV_##FILT(LD, 6, 7, 8, 9, 10, gx6, gy6) GRADV_##FILT(LD, 7, 8, 9, 10, 11, gx7, gy7)
 #define GRAD_DECLS                                                                              \
     float16 gx0, gy0, gx1, gy1, gx2, gy2, gx3, gy3, gx4, gy4, gx5, gy5, gx6, gy6, gx7, gy7;
+/* The outputs of the ITEM_ROWS rows. Work-items whose rows are all in the image and whose chunk
+ * stores all 16 pixels (nearly all) take a copy with no per-row test, which LLVM schedules as one
+ * block (~5% faster than testing each row); the others test each row and store only new pixels. */
 #define ROW_OUTS(FILT, OUT, T, SRC)                                                             \
-    ROW_OUT(FILT, OUT, T, SRC, 0) ROW_OUT(FILT, OUT, T, SRC, 1) ROW_OUT(FILT, OUT, T, SRC, 2)   \
-    ROW_OUT(FILT, OUT, T, SRC, 3) ROW_OUT(FILT, OUT, T, SRC, 4) ROW_OUT(FILT, OUT, T, SRC, 5)   \
-    ROW_OUT(FILT, OUT, T, SRC, 6) ROW_OUT(FILT, OUT, T, SRC, 7)
+    if (y0 + ITEM_ROWS <= height && skip == 0) {                                                \
+        ROW_OUTS_(FILT, OUT, T, SRC, 1)                                                         \
+    } else {                                                                                    \
+        ROW_OUTS_(FILT, OUT, T, SRC, 0)                                                         \
+    }
+#define ROW_OUTS_(FILT, OUT, T, SRC, FULL)                                                      \
+    ROW_OUT(FILT, OUT, T, SRC, 0, FULL) ROW_OUT(FILT, OUT, T, SRC, 1, FULL)                     \
+    ROW_OUT(FILT, OUT, T, SRC, 2, FULL) ROW_OUT(FILT, OUT, T, SRC, 3, FULL)                     \
+    ROW_OUT(FILT, OUT, T, SRC, 4, FULL) ROW_OUT(FILT, OUT, T, SRC, 5, FULL)                     \
+    ROW_OUT(FILT, OUT, T, SRC, 6, FULL) ROW_OUT(FILT, OUT, T, SRC, 7, FULL)
 
 #define NORM_central 0.5f
 #define NORM_sobel3 (1.0f / 8.0f)
@@ -533,10 +543,10 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
         }                                                                                       \
     }
 
-/* Normal, check and store of output row y0 + j (skipped below the image); qrow0 points at the
- * work-item's first output pixel (row y0). */
-#define ROW_OUT(FILT, OUT, T, SRC, j)                                                           \
-    if (y0 + j < height) {                                                                      \
+/* Normal, check and store of output row y0 + j (skipped below the image unless FULL); qrow0
+ * points at the work-item's first output pixel (row y0). */
+#define ROW_OUT(FILT, OUT, T, SRC, j, FULL)                                                     \
+    if (FULL || y0 + j < height) {                                                              \
         float16 gx = gx##j, gy = gy##j;                                                         \
         if (!FOLDED(FILT, OUT)) {                                                               \
             gx = gx * norm;                                                                     \
@@ -546,7 +556,7 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
         float16 s = HN_LENGTH2(nx, ny, HN_MUL_ADD16);                                           \
         CHECK16_ROW_##SRC(s)                                                                    \
         __global T *q = qrow0 + (size_t)(j) * 3 * width;                                        \
-        STOREV_##OUT(q, nx, ny, s, skip)                                                        \
+        STOREV_##OUT(q, nx, ny, s, (FULL ? 0 : skip))                                           \
     }
 
 /* ---- x16 kernels for colour images: heights through a local-memory tile ------------------ */

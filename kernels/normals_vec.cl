@@ -578,11 +578,13 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
 #define TILE_WIDTH (16 * TILE_CHUNKS + 32)
 /* The normals phase runs on data already in the tile while the memory bus would idle until
  * the next group's conversion, which then waits for its pixels; so each work-item prefetches
- * its share of the pixels of the group TILE_AHEAD columns (two groups) to the right: the
- * next one this thread converts when PoCL's threads take groups in turn (two groups ahead
- * measured faster than one, three or four). Prefetches never fault, so addresses past a row
- * or the image need no check. A hint only: nothing where the compiler has no prefetch. */
-#define TILE_AHEAD (2 * 16 * TILE_CHUNKS)
+ * its share of the pixels of the group TILE_AHEAD columns (one group) to the right, the next
+ * one its thread converts (PoCL's pthread device hands each thread a run of consecutive
+ * groups). One group ahead measured fastest against two, three and none (benchmarks/
+ * RESULTS.md, round 5; two was faster with round 3's slower normals). Prefetches never fault,
+ * so addresses past a row or the image need no check. A hint only: nothing where the compiler
+ * has no prefetch. */
+#define TILE_AHEAD (16 * TILE_CHUNKS)
 #if defined(__clang__) && defined(__has_builtin)
 #if __has_builtin(__builtin_prefetch)
 #define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
@@ -659,9 +661,11 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
             __local const float *trow0 = &tile[ITEM_ROWS * ly][TCOL(x)];                        \
             __local const float TILEROWS_##FILT;                                                \
             /* while computing, fetch this work-item's share of a later group's pixels */       \
-            for (int r = 0; r < (ly == TILE_BLOCKS - 1 ? ITEM_ROWS + 2 * rad : ITEM_ROWS); r++) \
-                HN_PREFETCH(src + ((size_t)(yt + ITEM_ROWS * ly + r) * width + x + TILE_AHEAD)  \
-                                      * TILE_NC);                                               \
+            __global const TILE_T *pf =                                                         \
+                src + ((size_t)(yt + ITEM_ROWS * ly) * width + x + TILE_AHEAD) * TILE_NC;       \
+            for (int r = 0; r < (ly == TILE_BLOCKS - 1 ? ITEM_ROWS + 2 * rad : ITEM_ROWS);      \
+                 r++, pf += (size_t)width * TILE_NC)                                            \
+                HN_PREFETCH(pf);                                                                \
             GRAD_DECLS                                                                          \
             GRADROWS_##FILT(LD_TILE)                                                            \
             __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                             \

@@ -264,7 +264,8 @@ inline float hn_height1(float value, float scale, int invert)
     float16 gx0, gy0, gx1, gy1, gx2, gy2, gx3, gy3, gx4, gy4, gx5, gy5, gx6, gy6, gx7, gy7;
 /* The outputs of the ITEM_ROWS rows. Work-items whose rows are all in the image and whose chunk
  * stores all 16 pixels (nearly all) take a copy with no per-row test, which LLVM schedules as one
- * block (~5% faster than testing each row); the others test each row and store only new pixels. */
+ * block (2-5% faster than testing each row); the others test each row and store only new
+ * pixels. */
 #define ROW_OUTS(FILT, OUT, T, SRC)                                                             \
     if (y0 + ITEM_ROWS <= height && skip == 0) {                                                \
         ROW_OUTS_(FILT, OUT, T, SRC, 1)                                                         \
@@ -381,7 +382,7 @@ inline int hn_column(int i, int width, int edge)
  * Each pixel's bytes go into one uint, r | g << 8 | b << 16 (components are 0..255, or
  * 0x80000000 for NaN, whose set bit lands in the unused top byte or is shifted out). With clang's
  * vector extensions the 16 uints are then compacted to 48 bytes by one one-source byte shuffle
- * (vpermb with AVX-512 VBMI): two shifts, one three-way OR and one shuffle, ~5% faster here
+ * (vpermb with AVX-512 VBMI): two shifts, one three-way OR and one shuffle, 1-8% faster here
  * (benchmarks/RESULTS.md, round 5) than two two-source shuffles (vpermt2b, two cycles each on
  * the shuffle port). Otherwise each output uint takes the rest of one pixel and the start of
  * the next (the mask keeps a NaN lane's high bits out of its neighbour). */
@@ -891,7 +892,7 @@ inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, fl
 
 /* With clang's vector extensions: the 16 pixels' 64 values in one vector (48 or 64 bytes of
  * 8-bit pixels, 96 or 128 of 16-bit ones), and each channel as 16 zero-extended 32-bit lanes
- * by one shuffle with zeros (vpermb / vpermw with a zeroing mask on AVX-512). A 64-value load
+ * by one shuffle with zeros (what LLVM makes of it: below). A 64-value load
  * of RGB pixels reads 16 values beyond them, so the chunks of the image's last row whose load
  * would pass its end take the 16-value loads (`last`). */
 #if defined(__clang__)
@@ -909,17 +910,19 @@ typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
     HN_LANE(4, nc, k), HN_LANE(5, nc, k), HN_LANE(6, nc, k), HN_LANE(7, nc, k),                 \
     HN_LANE(8, nc, k), HN_LANE(9, nc, k), HN_LANE(10, nc, k), HN_LANE(11, nc, k),               \
     HN_LANE(12, nc, k), HN_LANE(13, nc, k), HN_LANE(14, nc, k), HN_LANE(15, nc, k)
-#define HN_CHANNEL16_U(B, nc, k)                                                                \
-    __builtin_astype(__builtin_shufflevector(B, (hn_wide64)0, HN_LANES(nc, k)), uint16)
-/* 8-bit RGB where the CPU has AVX-512 VBMI: LLVM 14 compiles the shuffle above to a two-source
- * vpermt2b against the zeros, two cycles on the shuffle port (which on CPUs with two 512-bit FMA
- * units also takes half of the float work). A one-source vpermb of B (index 64 reads byte 0)
- * and a mask give the same lanes with one cycle of shuffling; the index vector goes through
- * HN_OPAQUE, or LLVM folds the pair back into the two-source shuffle. Same bits, ~4-7% faster
- * here (benchmarks/RESULTS.md, round 5). RGBA needs no shuffle: LLVM takes its channels with
+/* 8-bit RGB where the CPU has AVX-512 VBMI: LLVM 14 compiles the shuffle with zeros below to a
+ * two-source vpermt2b, two cycles on the shuffle port (which on CPUs with two 512-bit FMA units
+ * also takes half of the float work). A one-source vpermb of B (index 64 reads byte 0) and a
+ * mask give the same lanes with one cycle of shuffling; the index vector goes through
+ * HN_OPAQUE, or LLVM folds the pair back into the two-source shuffle. Same bits, 2-8% faster
+ * here (benchmarks/RESULTS.md, round 5). RGBA needs neither: LLVM takes its channels with
  * shifts and masks. */
 #if defined(HN_SOURCE_u8c3) && defined(__AVX512VBMI__) && defined(__has_builtin)
 #if __has_builtin(__builtin_ia32_permvarqi512)
+#define HN_RGB8_VPERMB 1
+#endif
+#endif
+#ifdef HN_RGB8_VPERMB
 typedef char hn_char64v __attribute__((vector_size(64)));
 __attribute__((always_inline)) inline uint16 hn_rgb8_channel16(hn_wide64 B, hn_char64v index)
 {
@@ -928,9 +931,10 @@ __attribute__((always_inline)) inline uint16 hn_rgb8_channel16(hn_wide64 B, hn_c
                             uint16)
          & 255u;
 }
-#undef HN_CHANNEL16_U
 #define HN_CHANNEL16_U(B, nc, k) hn_rgb8_channel16(B, (hn_char64v){HN_LANES(nc, k)})
-#endif
+#else
+#define HN_CHANNEL16_U(B, nc, k)                                                                \
+    __builtin_astype(__builtin_shufflevector(B, (hn_wide64)0, HN_LANES(nc, k)), uint16)
 #endif
 #define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
 #define HN_WIDE64 1

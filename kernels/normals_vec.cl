@@ -877,7 +877,9 @@ hn_folded16(float16 h0, float16 v1, float16 v2, float16 v3, int nc, float W1, fl
     float16 h = h0; /* W0 * v0 */
     h = HN_MUL_ADD16(W1, v1, h);
     h = HN_MUL_ADD16(W2, v2, h);
-    if (nc > 3)
+    /* alpha's weight is 0 unless the source is alpha; adding 0 * v3 would not change h (>= 0,
+     * so never -0), so the alpha channel is not converted then */
+    if (nc > 3 && W3 != 0.0f)
         h = HN_MUL_ADD16(W3, v3, h);
     return invert ? 1.0f - h : h;
 }

@@ -453,7 +453,57 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
 
 #define TO_USHORT(x) ((ushort)(x))
 /* PACK_UNORM_SCALED and PACK_FLOAT_SCALED of common.h, 16 lanes; the offsets are
- * half_max + 0.5 (128, 32768) and 0.5. */
+ * half_max + 0.5 (128, 32768) and 0.5.
+ * With clang's vector extensions the three vectors are interleaved by two-source shuffles, as
+ * the 8-bit case: 16 bits through int like its (ushort) casts, each pixel's x and y words in
+ * one uint (x & 0xffff | y << 16, so a NaN lane's 0x80000000 stays out of y) and two word
+ * shuffles with the z words; floats two float shuffles per output vector. The element-wise
+ * vector literals of INTERLEAVE3 compiled to ~75 shuffles per 16 pixels and made these outputs
+ * ~4x slower than 8 bits (benchmarks/RESULTS.md, round 5). */
+#if defined(__clang__)
+typedef ushort hn_ushort32 __attribute__((ext_vector_type(32)));
+typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
+/* Output word j of x0 y0 z0 x1 ...: x_i and y_i are words 2i and 2i + 1 of the first table,
+ * z_i word 2i of the second (index 32 + 2i). */
+#define HN_W3_LO 0, 1, 32, 2, 3, 34, 4, 5, 36, 6, 7, 38, 8, 9, 40, 10, 11, 42, 12, 13, 44, 14, 15, \
+    46, 16, 17, 48, 18, 19, 50, 20, 21
+#define HN_W3_HI 52, 22, 23, 54, 24, 25, 56, 26, 27, 58, 28, 29, 60, 30, 31, 62
+#define STOREV_u16(q, nx, ny, l2, skip)                                                         \
+    {                                                                                           \
+        float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
+        int16 xi = (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 32768.0f)));                      \
+        int16 yi = (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 32768.0f)));                      \
+        int16 zi = (int16)(LANES(TO_INT, HN_MUL_ADD16(1.0f, s_, 32768.0f)));                    \
+        hn_ushort32 xy_ = __builtin_astype((as_uint16(xi) & 0xffffu) | (as_uint16(yi) << 16),   \
+                                           hn_ushort32);                                        \
+        hn_ushort32 z_ = __builtin_astype(zi, hn_ushort32);                                     \
+        union { struct { hn_ushort32 lo; ushort16 hi; } v; ushort e[48]; } o_;                  \
+        o_.v.lo = __builtin_shufflevector(xy_, z_, HN_W3_LO);                                   \
+        o_.v.hi = __builtin_shufflevector(xy_, z_, HN_W3_HI);                                   \
+        if (skip == 0) {                                                                        \
+            ST_PACKED(hn_ushort32_p, q, o_.v.lo);                                               \
+            ST_PACKED(hn_ushort16_p, (q) + 32, o_.v.hi);                                        \
+        } else {                                                                                \
+            for (int i = 3 * (skip); i < 48; i++)                                               \
+                (q)[i] = o_.e[i];                                                               \
+        }                                                                                       \
+    }
+/* Output vector m of x0 y0 z0 x1 ...: its x and y elements from (X, Y), then its z elements
+ * from Z (index 16 + i); 0 marks a place the second shuffle fills. */
+#define HN_F3_XY0 0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5
+#define HN_F3_Z0 0, 1, 16, 3, 4, 17, 6, 7, 18, 9, 10, 19, 12, 13, 20, 15
+#define HN_F3_XY1 21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26
+#define HN_F3_Z1 0, 21, 2, 3, 22, 5, 6, 23, 8, 9, 24, 11, 12, 25, 14, 15
+#define HN_F3_XY2 0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0
+#define HN_F3_Z2 26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31
+#define INTERLEAVE3F(X, Y, Z)                                                                   \
+    HN_OPAQUE(X); /* else LLVM moves the shuffles into the multiply-adds and splits those */    \
+    HN_OPAQUE(Y);                                                                               \
+    HN_OPAQUE(Z);                                                                               \
+    float16 o0 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY0), Z, HN_F3_Z0); \
+    float16 o1 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY1), Z, HN_F3_Z1); \
+    float16 o2 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY2), Z, HN_F3_Z2);
+#else
 #define STOREV_u16(q, nx, ny, l2, skip)                                                         \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
@@ -463,19 +513,21 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
         INTERLEAVE3(ushort16, X, Y, Z)                                                          \
         STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                        \
     }
+#define INTERLEAVE3F(X, Y, Z) INTERLEAVE3(float16, X, Y, Z)
+#endif
 #define STOREV_f32(q, nx, ny, l2, skip)                                                         \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 0.5f);                                                 \
         float16 X = HN_MUL_ADD16(nx, s_, 0.5f), Y = HN_MUL_ADD16(ny, s_, 0.5f);                 \
         float16 Z = HN_MUL_ADD16(1.0f, s_, 0.5f);                                               \
-        INTERLEAVE3(float16, X, Y, Z)                                                           \
+        INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
 #define STOREV_normals(q, nx, ny, l2, skip)                                                     \
     {                                                                                           \
         float16 inv_ = hn_inv_length16(l2, 1.0f);                                               \
         float16 X = (nx) * inv_, Y = (ny) * inv_, Z = inv_;                                     \
-        INTERLEAVE3(float16, X, Y, Z)                                                           \
+        INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
 

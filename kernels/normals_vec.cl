@@ -468,12 +468,12 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define HN_W3_LO 0, 1, 32, 2, 3, 34, 4, 5, 36, 6, 7, 38, 8, 9, 40, 10, 11, 42, 12, 13, 44, 14, 15, \
     46, 16, 17, 48, 18, 19, 50, 20, 21
 #define HN_W3_HI 52, 22, 23, 54, 24, 25, 56, 26, 27, 58, 28, 29, 60, 30, 31, 62
-#define STOREV_u16(q, nx, ny, l2, skip)                                                         \
+/* The 16-bit store of the three components' packed floats FX, FY, FZ. */
+#define HN_STORE_U16(q, FX, FY, FZ, skip)                                                       \
     {                                                                                           \
-        float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
-        int16 xi = (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 32768.0f)));                      \
-        int16 yi = (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 32768.0f)));                      \
-        int16 zi = (int16)(LANES(TO_INT, HN_MUL_ADD16(1.0f, s_, 32768.0f)));                    \
+        float16 fx_ = (FX), fy_ = (FY), fz_ = (FZ);                                             \
+        int16 xi = (int16)(LANES(TO_INT, fx_)), yi = (int16)(LANES(TO_INT, fy_));               \
+        int16 zi = (int16)(LANES(TO_INT, fz_));                                                 \
         hn_ushort32 xy_ = __builtin_astype((as_uint16(xi) & 0xffffu) | (as_uint16(yi) << 16),   \
                                            hn_ushort32);                                        \
         hn_ushort32 z_ = __builtin_astype(zi, hn_ushort32);                                     \
@@ -504,17 +504,22 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
     float16 o1 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY1), Z, HN_F3_Z1); \
     float16 o2 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY2), Z, HN_F3_Z2);
 #else
-#define STOREV_u16(q, nx, ny, l2, skip)                                                         \
+#define HN_STORE_U16(q, FX, FY, FZ, skip)                                                       \
     {                                                                                           \
-        float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
-        ushort16 X = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(nx, s_, 32768.0f)));              \
-        ushort16 Y = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(ny, s_, 32768.0f)));              \
-        ushort16 Z = (ushort16)(LANES(TO_USHORT, HN_MUL_ADD16(1.0f, s_, 32768.0f)));            \
+        float16 fx_ = (FX), fy_ = (FY), fz_ = (FZ);                                             \
+        ushort16 X = (ushort16)(LANES(TO_USHORT, fx_)), Y = (ushort16)(LANES(TO_USHORT, fy_));  \
+        ushort16 Z = (ushort16)(LANES(TO_USHORT, fz_));                                         \
         INTERLEAVE3(ushort16, X, Y, Z)                                                          \
         STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                        \
     }
 #define INTERLEAVE3F(X, Y, Z) INTERLEAVE3(float16, X, Y, Z)
 #endif
+#define STOREV_u16(q, nx, ny, l2, skip)                                                         \
+    {                                                                                           \
+        float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
+        HN_STORE_U16(q, HN_MUL_ADD16(nx, s_, 32768.0f), HN_MUL_ADD16(ny, s_, 32768.0f),         \
+                     HN_MUL_ADD16(1.0f, s_, 32768.0f), skip)                                    \
+    }
 #define STOREV_f32(q, nx, ny, l2, skip)                                                         \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 0.5f);                                                 \

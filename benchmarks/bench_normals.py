@@ -12,6 +12,10 @@ Rows, for every size, filter and edge mode (float32 height -> 8-bit RGB):
 * ``opencv``   cv2.Sobel (the same 3x3 or 5x5 Sobel) + cv2 arithmetic + cv2.merge.
 * ``skimage``  skimage.filters.sobel_h / sobel_v + numpy normalise + pack (3x3 only).
 
+Then, at sobel3/wrap, float32 heights to 16-bit and packed-float outputs (kernel, e2e and a copy
+of their own bytes: 4 B in, 6 or 12 B out), with ``per px vs 8-bit`` their kernel against the
+8-bit output's in the same loop (8-bit time / their time).
+
 Then the image paths at sobel3/wrap: grey uint8 and uint16 images (height fused into the normals
 kernels) and RGB uint8 and uint16 images (luminance fused through a local-memory tile), as kernel
 time, end to end, and a copy of the same bytes (1, 2, 3 or 6 B in, 3 B out per pixel). Their
@@ -85,6 +89,19 @@ __kernel void copy_rgb16(__global const ushort *src, __global uchar *dst, int n)
 {
     int i = get_global_id(0);
     dst[i] = (uchar)src[i]; dst[n + i] = (uchar)src[n + i]; dst[2 * n + i] = (uchar)src[2 * n + i];
+}
+/* 16-bit and float outputs: read 4 B, write 6 or 12 B per pixel. */
+__kernel void copy_f32_u16(__global const float *src, __global ushort *dst, int n)
+{
+    int i = get_global_id(0);
+    ushort b = (ushort)as_uint(src[i]);
+    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
+}
+__kernel void copy_f32_f32(__global const float *src, __global float *dst, int n)
+{
+    int i = get_global_id(0);
+    float b = src[i];
+    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
 }
 """
 
@@ -241,7 +258,7 @@ class Bench:
         self.copy = cl.Program(self.rt.context, COPY_SOURCE).build()
         self.copy_kernels = {name: cl.Kernel(self.copy, name)
                              for name in ("copy_f32", "copy_u8", "copy_rgb8", "copy_u16",
-                                          "copy_rgb16")}
+                                          "copy_rgb16", "copy_f32_u16", "copy_f32_f32")}
         skip = set(args.skip.split(",")) if args.skip else set()
         self.baselines = load_baselines(skip)
         self.run_numpy = "numpy" not in skip
@@ -347,6 +364,48 @@ class Bench:
             self.compare_with_float(size, [kernel, e2e])
             self.finish(base, copy, [kernel, e2e])
 
+    def output_rows(self, size: int):
+        """float32 heights (sobel3, wrap) to 16-bit and packed-float normal maps, each against a
+        copy kernel over its own bytes and, per pixel, the 8-bit output in the same loop."""
+        rt, repeat = self.rt, self.args.repeat
+        rng = np.random.default_rng(size + 2)
+        h = (rng.random((size, size), dtype=np.float32) * 0.05
+             + np.sin(np.arange(size, dtype=np.float32) / 37.0)[None, :] * 0.5)
+        npix = size * size
+        settings = hn_normals.NormalSettings(strength=STRENGTH)
+        flag = getattr(hn_normals, "_nonfinite_flag", lambda rt: None)(rt)
+        extra = {} if flag is None else {"nonfinite": flag}
+        src = rt.input_buffer(h)
+        out8 = np.empty((size, size, 3), np.uint8)
+        dst8 = rt.output_buffer(out8)
+        kernel8 = lambda: hn_normals.enqueue_normals(rt, src, dst8, (size, size),  # noqa: E731
+                                                     settings, "u8", **extra)
+        outputs = (("16-bit", np.uint16, "u16", "copy_f32_u16", 16),
+                   ("float", np.float32, "f32", "copy_f32_f32", 32))
+        for name, dtype, kind, copy_kind, bits in outputs:
+            out = np.empty((size, size, 3), dtype)
+            dst = rt.output_buffer(out)
+            run = lambda dst=dst, kind=kind: hn_normals.enqueue_normals(  # noqa: E731
+                rt, src, dst, (size, size), settings, kind, **extra)
+            e2e = lambda bits=bits: hn.normal_map(h, strength=STRENGTH, bits=bits,  # noqa: E731
+                                                  device=self.args.device)
+            cl.wait_for_events(run())
+            rt.read_into(out, dst)
+            if not np.array_equal(out, e2e()):
+                raise AssertionError(f"kernel-only and normal_map() {name} outputs differ")
+            base = dict(size=size, filter="sobel3", edge="wrap", input="float32", output=name,
+                        bytes=(4 + 3 * np.dtype(dtype).itemsize) * npix)
+            ms = interleaved_ms({"copy": self.copy_enqueue(copy_kind, src, dst, npix),
+                                 "kernel": run, "kernel 8-bit": kernel8}, {"e2e": e2e}, repeat)
+            copy = self.add(**base, impl="copy", ms=ms["copy"], note=f"{name} output")
+            ours = [self.add(**base, impl="kernel", ms=ms["kernel"],
+                             per_px_vs_8bit=ms["kernel 8-bit"] / ms["kernel"]),
+                    self.add(**base, impl="e2e", ms=ms["e2e"])]
+            for row in ours:
+                row["note"] = f"{name} output" + (f", per px vs 8-bit {row['per_px_vs_8bit']:.2f}"
+                                                  if "per_px_vs_8bit" in row else "")
+            self.finish(base, copy, ours)
+
     def compare_with_float(self, size: int, ours: list[dict]) -> None:
         """Speed-ups of image rows over the float32 sobel3/wrap baselines of ``size``."""
         floats = {r["impl"]: r for r in self.rows if r["size"] == size and r["input"] == "float32"
@@ -429,6 +488,7 @@ def main(argv=None) -> int:
                 baselines = args.full or size < 8192 or first
                 bench.height_rows(size, filt, edge, baselines)
                 first = False
+        bench.output_rows(size)
         if not args.no_images:
             bench.image_rows(size)
     env["load_average_end"] = [round(x, 2) for x in os.getloadavg()]

@@ -61,48 +61,31 @@ from heightnorm.runtime import get_runtime  # noqa: E402
 STRENGTH = 8.0
 
 COPY_SOURCE = """
-/* The roofline: read IN_BYTES and write 3 bytes per pixel, as streams the vectorizer loves. */
-__kernel void copy_f32(__global const float *src, __global uchar *dst, int n)
-{
-    int i = get_global_id(0);
-    uchar b = (uchar)as_uint(src[i]);
-    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
-}
-__kernel void copy_u8(__global const uchar *src, __global uchar *dst, int n)
-{
-    int i = get_global_id(0);
-    uchar b = src[i];
-    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
-}
-__kernel void copy_rgb8(__global const uchar *src, __global uchar *dst, int n)
-{
-    int i = get_global_id(0);
-    dst[i] = src[i]; dst[n + i] = src[n + i]; dst[2 * n + i] = src[2 * n + i];
-}
-__kernel void copy_u16(__global const ushort *src, __global uchar *dst, int n)
-{
-    int i = get_global_id(0);
-    uchar b = (uchar)src[i];
-    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
-}
-__kernel void copy_rgb16(__global const ushort *src, __global uchar *dst, int n)
-{
-    int i = get_global_id(0);
-    dst[i] = (uchar)src[i]; dst[n + i] = (uchar)src[n + i]; dst[2 * n + i] = (uchar)src[2 * n + i];
-}
+/* The roofline: read the input's bytes and write three values per pixel (3 planes of n), as
+ * streams the vectorizer loves. IN(k) is the value stored at dst[k]. */
+#define COPY3(NAME, IN_T, OUT_T, IN)                                                         \\
+    __kernel void NAME(__global const IN_T *src, __global OUT_T *dst, int n)                \\
+    {                                                                                        \\
+        int i = get_global_id(0);                                                            \\
+        dst[i] = IN(i); dst[n + i] = IN(n + i); dst[2 * n + i] = IN(2 * n + i);              \\
+    }
+/* one input value per pixel, stored three times */
+#define F32_BYTE(k) ((uchar)as_uint(src[i]))
+#define U8_BYTE(k) (src[i])
+#define U16_BYTE(k) ((uchar)src[i])
+#define F32_WORD(k) ((ushort)as_uint(src[i]))
+#define F32_FLOAT(k) (src[i])
+/* three input values per pixel */
+#define RGB8_BYTE(k) (src[k])
+#define RGB16_BYTE(k) ((uchar)src[k])
+COPY3(copy_f32, float, uchar, F32_BYTE)
+COPY3(copy_u8, uchar, uchar, U8_BYTE)
+COPY3(copy_rgb8, uchar, uchar, RGB8_BYTE)
+COPY3(copy_u16, ushort, uchar, U16_BYTE)
+COPY3(copy_rgb16, ushort, uchar, RGB16_BYTE)
 /* 16-bit and float outputs: read 4 B, write 6 or 12 B per pixel. */
-__kernel void copy_f32_u16(__global const float *src, __global ushort *dst, int n)
-{
-    int i = get_global_id(0);
-    ushort b = (ushort)as_uint(src[i]);
-    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
-}
-__kernel void copy_f32_f32(__global const float *src, __global float *dst, int n)
-{
-    int i = get_global_id(0);
-    float b = src[i];
-    dst[i] = b; dst[n + i] = b; dst[2 * n + i] = b;
-}
+COPY3(copy_f32_u16, float, ushort, F32_WORD)
+COPY3(copy_f32_f32, float, float, F32_FLOAT)
 """
 
 
@@ -251,6 +234,19 @@ def load_baselines(skip: set[str]) -> dict:
 
 # -- the benchmark --------------------------------------------------------------------------------
 
+def smooth_heights(size: int, seed: int) -> np.ndarray:
+    """A smooth random surface plus noise: realistic slopes, every pixel different."""
+    rng = np.random.default_rng(seed)
+    return (rng.random((size, size), dtype=np.float32) * 0.05
+            + np.sin(np.arange(size, dtype=np.float32) / 37.0)[None, :] * 0.5)
+
+
+def nonfinite_args(rt) -> dict:
+    """The NaN/infinity flag argument that normal_map() passes to enqueue_normals(), if any."""
+    flag = getattr(hn_normals, "_nonfinite_flag", lambda rt: None)(rt)
+    return {} if flag is None else {"nonfinite": flag}
+
+
 class Bench:
     def __init__(self, args):
         self.args = args
@@ -275,18 +271,13 @@ class Bench:
 
     def height_rows(self, size: int, filt: str, edge: str, baselines: bool):
         rt, repeat = self.rt, self.args.repeat
-        rng = np.random.default_rng(size)
-        # A smooth random surface plus noise: realistic slopes, every pixel different.
-        h = (rng.random((size, size), dtype=np.float32) * 0.05
-             + np.sin(np.arange(size, dtype=np.float32) / 37.0)[None, :] * 0.5)
+        h = smooth_heights(size, seed=size)
         npix, nbytes = size * size, 7 * size * size
         settings = hn_normals.NormalSettings(strength=STRENGTH, filter=filt, edge=edge)
         out = np.empty((size, size, 3), np.uint8)
         src, dst = rt.input_buffer(h), rt.output_buffer(out)
         base = dict(size=size, filter=filt, edge=edge, input="float32", bytes=nbytes)
-        # As normal_map() launches them (with its NaN/infinity flag where there is one).
-        flag = getattr(hn_normals, "_nonfinite_flag", lambda rt: None)(rt)
-        extra = {} if flag is None else {"nonfinite": flag}
+        extra = nonfinite_args(rt)  # as normal_map() launches them
         run_kernel = lambda: hn_normals.enqueue_normals(rt, src, dst, (size, size), settings,  # noqa: E731
                                                         "u8", **extra)
         cl.wait_for_events(run_kernel())
@@ -336,9 +327,9 @@ class Bench:
         fsrc = rt.input_buffer(height)
         fout = np.empty((size, size, 3), np.uint8)
         fdst = rt.output_buffer(fout)
-        flag = hn_normals._nonfinite_flag(rt)
+        extra = nonfinite_args(rt)
         float_kernel = lambda: hn_normals.enqueue_normals(rt, fsrc, fdst, (size, size),  # noqa: E731
-                                                          settings, "u8", nonfinite=flag)
+                                                          settings, "u8", **extra)
         float_e2e = lambda: hn.normal_map(height, strength=STRENGTH,  # noqa: E731
                                           device=self.args.device)
         for name, image, copy_kind, in_bytes in images:
@@ -368,13 +359,10 @@ class Bench:
         """float32 heights (sobel3, wrap) to 16-bit and packed-float normal maps, each against a
         copy kernel over its own bytes and, per pixel, the 8-bit output in the same loop."""
         rt, repeat = self.rt, self.args.repeat
-        rng = np.random.default_rng(size + 2)
-        h = (rng.random((size, size), dtype=np.float32) * 0.05
-             + np.sin(np.arange(size, dtype=np.float32) / 37.0)[None, :] * 0.5)
+        h = smooth_heights(size, seed=size + 2)
         npix = size * size
         settings = hn_normals.NormalSettings(strength=STRENGTH)
-        flag = getattr(hn_normals, "_nonfinite_flag", lambda rt: None)(rt)
-        extra = {} if flag is None else {"nonfinite": flag}
+        extra = nonfinite_args(rt)
         src = rt.input_buffer(h)
         out8 = np.empty((size, size, 3), np.uint8)
         dst8 = rt.output_buffer(out8)

@@ -670,6 +670,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         const int rows = ITEM_ROWS * TILE_BLOCKS + 2 * rad; /* tile rows */                     \
         const float norm = NORM_##FILT;                                                         \
         const float W0 = w0 * scale, W1 = w1 * scale, W2 = w2 * scale, W3 = w3 * scale;         \
+        HN_MAGIC_MASK_DECL                                                                      \
         int ly = (int)get_local_id(1);                                                          \
         int y0 = ITEM_ROWS * (int)get_global_id(1);                                             \
         int x = 16 * (int)get_global_id(0);                                                     \
@@ -688,14 +689,14 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
                 __global const TILE_T *p = src + ((size_t)(yt + ly) * width + x) * TILE_NC;     \
                 for (int k = ly; k < rows; k += TILE_BLOCKS, p += TILE_BLOCKS * TILE_NC * width) \
                     ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v =                         \
-                        hn_colour16(p, 0, W0, W1, W2, W3, invert);                              \
+                        hn_colour16(p, 0, W0, W1, W2, W3, invert, magic_mask);                  \
             } else {                                                                            \
                 for (int k = ly; k < rows; k += TILE_BLOCKS) {                                  \
                     int row = inside ? yt + k : edge_index(yt + k, height, edge);               \
                     __global const TILE_T *p = src + ((size_t)row * width + x) * TILE_NC;       \
                     ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v = hn_colour16(            \
                         p, row == height - 1 && TILE_NC * x + 64 > TILE_NC * width, W0, W1, W2, \
-                        W3, invert);                                                            \
+                        W3, invert, magic_mask);                                                \
                 }                                                                               \
             }                                                                                   \
             if (x == xt + rad || x + 16 == end) /* the group's first or last chunk */           \
@@ -969,39 +970,72 @@ typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
     HN_LANE(4, nc, k), HN_LANE(5, nc, k), HN_LANE(6, nc, k), HN_LANE(7, nc, k),                 \
     HN_LANE(8, nc, k), HN_LANE(9, nc, k), HN_LANE(10, nc, k), HN_LANE(11, nc, k),               \
     HN_LANE(12, nc, k), HN_LANE(13, nc, k), HN_LANE(14, nc, k), HN_LANE(15, nc, k)
-/* 8-bit RGB where the CPU has AVX-512 VBMI: LLVM 14 compiles the shuffle with zeros below to a
- * two-source vpermt2b, two cycles on the shuffle port (which on CPUs with two 512-bit FMA units
- * also takes half of the float work). A one-source vpermb of B (index 64 reads byte 0) and a
- * mask give the same lanes with one cycle of shuffling; the index vector goes through
- * HN_OPAQUE, or LLVM folds the pair back into the two-source shuffle. Same bits, 2-8% faster
- * here (benchmarks/RESULTS.md, round 5). RGBA needs neither: LLVM takes its channels with
- * shifts and masks. */
-#if defined(HN_SOURCE_u8c3) && defined(__AVX512VBMI__) && defined(__has_builtin)
-#if __has_builtin(__builtin_ia32_permvarqi512)
-#define HN_RGB8_VPERMB 1
-#endif
-#endif
-#ifdef HN_RGB8_VPERMB
-typedef char hn_char64v __attribute__((vector_size(64)));
-__attribute__((always_inline)) inline uint16 hn_rgb8_channel16(hn_wide64 B, hn_char64v index)
-{
-    HN_OPAQUE(index);
-    return __builtin_astype(__builtin_ia32_permvarqi512(__builtin_astype(B, hn_char64v), index),
-                            uint16)
-         & 255u;
-}
-#define HN_CHANNEL16_U(B, nc, k) hn_rgb8_channel16(B, (hn_char64v){HN_LANES(nc, k)})
-#else
 #define HN_CHANNEL16_U(B, nc, k)                                                                \
     __builtin_astype(__builtin_shufflevector(B, (hn_wide64)0, HN_LANES(nc, k)), uint16)
-#endif
 #define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
+/* RGB with AVX-512 (VBMI for 8 bits): each channel is shuffled straight into the low bits of the
+ * float 2^23 (0x4B000000) by one masked shuffle whose other bytes keep 2^23's, which gives
+ * 2^23 + value exactly. Channel 0 goes into HN_SCALED16's multiply-add as it is; channels 1 and 2
+ * become floats by subtracting 2^23 (exact). That is one shuffle and at most one float operation
+ * per channel, where the shuffle with zeros above (a two-source vpermt2b or vpermt2w, two cycles
+ * on the shuffle port), a mask and a conversion took three. Same bits; 8-bit RGB 4-6% and 16-bit
+ * RGB ~6% faster here (benchmarks/RESULTS.md, round 6). 16-bit RGBA measured slower this way;
+ * 8-bit RGBA takes its channels with byte shuffles that zero the rest, so it gains nothing.
+ * Inline asm, because LLVM folds a shuffle followed by a blend back into the two-source shuffle.
+ *   8 bits: vpermb of B under the mask of each lane's byte 0, into a copy of 2^23.
+ *   16 bits: vpermi2w of B's two halves under the mask of each lane's low word; its index vector
+ *   is also its destination, so the index vector's high words are 2^23's (0x4B00).
+ * The mask comes from the kernel (HN_MAGIC_MASK_DECL), held in a mask register by an empty asm:
+ * as a constant, LLVM loads it into the mask register at every call, inside the conversion loop
+ * (2-3% slower). */
+#if defined(HN_SOURCE_u8c3) && defined(__AVX512VBMI__) && defined(HN_FMA_BUILTIN)
+typedef char hn_char64v __attribute__((vector_size(64)));
+#define HN_MAGIC_MASK 0x1111111111111111ul
+__attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_char64v index,
+                                                         ulong mask)
+{
+    uint16 m = (uint16)0x4B000000u;
+    __asm__("vpermb %[tab], %[idx], %[dst] %{%[k]%}"
+            : [dst] "+v"(m)
+            : [tab] "v"(B), [idx] "v"(index), [k] "Yk"(mask));
+    return as_float16(m);
+}
+#define HN_MAGIC16(B, nc, k, mask) hn_magic16(B, (hn_char64v){HN_LANES(nc, k)}, mask)
+#elif defined(HN_SOURCE_u16c3) && defined(__AVX512BW__) && defined(HN_FMA_BUILTIN)
+typedef ushort hn_ushort32i __attribute__((ext_vector_type(32)));
+#define HN_MAGIC_MASK 0x55555555ul
+#define HN_WLANE(i, nc, k) (nc) * (i) + (k), 0x4B00
+#define HN_WLANES(nc, k)                                                                        \
+    HN_WLANE(0, nc, k), HN_WLANE(1, nc, k), HN_WLANE(2, nc, k), HN_WLANE(3, nc, k),             \
+    HN_WLANE(4, nc, k), HN_WLANE(5, nc, k), HN_WLANE(6, nc, k), HN_WLANE(7, nc, k),             \
+    HN_WLANE(8, nc, k), HN_WLANE(9, nc, k), HN_WLANE(10, nc, k), HN_WLANE(11, nc, k),           \
+    HN_WLANE(12, nc, k), HN_WLANE(13, nc, k), HN_WLANE(14, nc, k), HN_WLANE(15, nc, k)
+__attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_ushort32i index,
+                                                         ulong mask)
+{
+    __asm__("vpermi2w %[b], %[a], %[idx] %{%[k]%}"
+            : [idx] "+v"(index)
+            : [a] "v"(B.lo), [b] "v"(B.hi), [k] "Yk"(mask));
+    return __builtin_astype(index, float16);
+}
+#define HN_MAGIC16(B, nc, k, mask) hn_magic16(B, (hn_ushort32i){HN_WLANES(nc, k)}, mask)
+#endif
+#ifdef HN_MAGIC_MASK
+#define HN_MAGIC_MASK_DECL                                                                      \
+    ulong magic_mask = HN_MAGIC_MASK;                                                           \
+    __asm__("" : "+Yk"(magic_mask));
+#endif
 #define HN_WIDE64 1
 #endif
+#ifndef HN_MAGIC_MASK_DECL
+#define HN_MAGIC_MASK_DECL ulong magic_mask = 0; /* unused */
+#endif
 
-/* The heights of the 16 pixels at p (TILE_NC interleaved channels). */
+/* The heights of the 16 pixels at p (TILE_NC interleaved channels); magic_mask from
+ * HN_MAGIC_MASK_DECL. */
 __attribute__((always_inline)) inline float16
-hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, float W3, int invert)
+hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, float W3, int invert,
+            ulong magic_mask)
 {
 #if defined(HN_WIDE64) && TILE_NC == 4
     hn_wide64 B = LD_PACKED(hn_wide64_p, p);
@@ -1011,8 +1045,15 @@ hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, fl
 #if defined(HN_WIDE64)
     if (!last) {
         hn_wide64 B = LD_PACKED(hn_wide64_p, p);
+#ifdef HN_MAGIC_MASK
+        return hn_folded16(hn_mul_add16(HN_MAGIC16(B, 3, 0, magic_mask), W0, -8388608.0f * W0),
+                           HN_MAGIC16(B, 3, 1, magic_mask) - 8388608.0f,
+                           HN_MAGIC16(B, 3, 2, magic_mask) - 8388608.0f, 0.0f, 3, W1, W2, W3,
+                           invert);
+#else
         return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 3, 0), HN_CHANNEL16(B, 3, 1),
                                  HN_CHANNEL16(B, 3, 2), 0.0f, 3);
+#endif
     }
 #endif
 #if TILE_NC == 3

@@ -50,6 +50,20 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define LD_PACKED(TYPE, p) (((__global const TYPE *)(p))->v)
 #define ST_PACKED(TYPE, p, value) (((__global TYPE *)(p))->v = (value))
 
+/* Prefetches for reading and for writing (prefetchw where the CPU has it): hints only, nothing
+ * where the compiler has no prefetch. They never fault, so addresses past a row or the image
+ * need no check. */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_prefetch)
+#define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
+#define HN_PREFETCH_W(a) __builtin_prefetch(a, 1, 3)
+#endif
+#endif
+#ifndef HN_PREFETCH
+#define HN_PREFETCH(a) ((void)0)
+#define HN_PREFETCH_W(a) ((void)0)
+#endif
+
 /* HN_SQRT1 (common.h) on 16 lanes: clang's inline builtin where there is one (sqrt() is a call
  * PoCL does not inline, which costs ~10% here). */
 #if defined(__clang__) && defined(__has_builtin)
@@ -601,6 +615,22 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
         }                                                                                       \
     }
 
+/* Before each output row's store, a work-item prefetches for writing the lines of that row
+ * which the work-item STORE_AHEAD chunks to its right will store (with the work-group sizes of
+ * these kernels, one its thread runs soon after). A store to a line not in the cache waits for
+ * it to be read first; prefetched, it mostly does not. 6-14% faster here for every source and
+ * output (benchmarks/RESULTS.md, round 6); the distances measured best among 2-6 chunks. */
+#define STORE_AHEAD_f32 6
+#define STORE_AHEAD_u8 6
+#define STORE_AHEAD_u16 6
+#define STORE_AHEAD_u8c3 3
+#define STORE_AHEAD_u8c4 3
+#define STORE_AHEAD_u16c3 3
+#define STORE_AHEAD_u16c4 3
+#define PREFETCH_OUT(q, SRC)                                                                    \
+    for (int b_ = 0; b_ < 48 * (int)sizeof(*(q)); b_ += 64) /* each line of a chunk's row */    \
+        HN_PREFETCH_W((__global const uchar *)((q) + 48 * STORE_AHEAD_##SRC) + b_);
+
 /* Normal, check and store of output row y0 + j (skipped below the image unless FULL); qrow0
  * points at the work-item's first output pixel (row y0). */
 #define ROW_OUT(FILT, OUT, T, SRC, j, FULL)                                                     \
@@ -614,6 +644,7 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
         float16 s = HN_LENGTH2(nx, ny, HN_MUL_ADD16);                                           \
         CHECK16_ROW_##SRC(s)                                                                    \
         __global T *q = qrow0 + (size_t)(j) * 3 * width;                                        \
+        PREFETCH_OUT(q, SRC)                                                                    \
         STOREV_##OUT(q, nx, ny, s, (FULL ? 0 : skip))                                           \
     }
 
@@ -640,17 +671,8 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
  * one its thread converts (PoCL's pthread device hands each thread a run of consecutive
  * groups). One group ahead measured fastest against two, three and none (benchmarks/
  * RESULTS.md, round 5; two was faster with round 3's slower normals). Prefetches never fault,
- * so addresses past a row or the image need no check. A hint only: nothing where the compiler
- * has no prefetch. */
+ * so addresses past a row or the image need no check (HN_PREFETCH, above). */
 #define TILE_AHEAD (16 * TILE_CHUNKS)
-#if defined(__clang__) && defined(__has_builtin)
-#if __has_builtin(__builtin_prefetch)
-#define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
-#endif
-#endif
-#ifndef HN_PREFETCH
-#define HN_PREFETCH(a) ((void)0)
-#endif
 #define TCOL(c) ((c) - xt - rad + 16)
 
 typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;

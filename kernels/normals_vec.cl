@@ -673,6 +673,11 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
  * RESULTS.md, round 5; two was faster with round 3's slower normals). Prefetches never fault,
  * so addresses past a row or the image need no check (HN_PREFETCH, above). */
 #define TILE_AHEAD (16 * TILE_CHUNKS)
+/* Each line of one chunk's row of pixels (16-bit pixels span two or more: prefetching them all
+ * made 16-bit RGB 7% and RGBA 11% faster than the first line alone). */
+#define PREFETCH_PIXELS(pf)                                                                     \
+    for (int b_ = 0; b_ < 16 * TILE_NC * (int)sizeof(TILE_T); b_ += 64)                         \
+        HN_PREFETCH((__global const uchar *)(pf) + b_);
 #define TCOL(c) ((c) - xt - rad + 16)
 
 typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
@@ -746,7 +751,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
                 src + ((size_t)(yt + ITEM_ROWS * ly) * width + x + TILE_AHEAD) * TILE_NC;       \
             for (int r = 0; r < (ly == TILE_BLOCKS - 1 ? ITEM_ROWS + 2 * rad : ITEM_ROWS);      \
                  r++, pf += (size_t)width * TILE_NC)                                            \
-                HN_PREFETCH(pf);                                                                \
+                PREFETCH_PIXELS(pf)                                                             \
             GRAD_DECLS                                                                          \
             GRADROWS_##FILT(LD_TILE)                                                            \
             __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                             \

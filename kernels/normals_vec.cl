@@ -25,8 +25,8 @@
  * library is built for another CPU target than the kernels). Explicit float16 code needs no
  * vectorizer; loads and stores go through packed structs (plain unaligned vector accesses), the
  * inverse length is hn_inv_length of common.h (a Newton step from vrsqrt14 on AVX-512, else
- * clang's inline square root where there is one), and the RGB bytes are interleaved
- * with two byte shuffles and written with two stores. On PoCL this runs ~10x faster than
+ * clang's inline square root where there is one), and the 16 pixels' packed bytes are
+ * interleaved by one byte shuffle and written with two stores. On PoCL this runs ~10x faster than
  * normals.cl; GPUs get the per-pixel kernels of normals.cl (heightnorm.normals.KERNEL_LAYOUT).
  *
  * Sources (`SRC` in the names): `f32` float heights; `u8`, `u16` a one-channel image whose

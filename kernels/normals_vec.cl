@@ -619,7 +619,7 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 /* Before each output row's store, a work-item prefetches for writing the lines of that row
  * which the work-item STORE_AHEAD chunks to its right will store (with the work-group sizes of
  * these kernels, one its thread runs soon after). A store to a line not in the cache waits for
- * it to be read first; prefetched, it mostly does not. 6-14% faster here for every source and
+ * it to be read first; prefetched, it mostly does not. 3-14% faster here for every source and
  * output (benchmarks/RESULTS.md, round 6); the distances measured best among 2-6 chunks. */
 #define STORE_AHEAD_f32 6
 #define STORE_AHEAD_u8 6

@@ -5,7 +5,8 @@ Measured in the same run, each as a fresh Python process:
 * ``cli``    ``heightnorm normal IN.png -o OUT.png`` (the installed entry point's code).
 * ``floor``  a process that only reads IN.png and writes the same normal map with
              OpenImageIO (same PNG settings): Python start-up, numpy and OpenImageIO imports,
-             reading and writing. The CLI cannot be faster than this.
+             reading and writing, then an exit without interpreter teardown as the command's
+             (``os._exit``). The CLI cannot be faster than this.
 * stages     an instrumented process doing what the command does: import, read, device
              init (platform, context, queue), program build, compute, write.
 
@@ -52,6 +53,8 @@ out = oiio.ImageOutput.create(sys.argv[3])
 out.open(sys.argv[3], spec)
 out.write_image(np.ascontiguousarray(normals))
 out.close()
+import os
+os._exit(0)  # as the heightnorm command does (heightnorm.cli.entry_point): no teardown
 """
 
 STAGES = r"""
@@ -135,8 +138,8 @@ def main(argv=None) -> int:
         out = tmp / "normal.png"
         env = dict(os.environ)
         env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-        cli = [sys.executable, "-c", "import sys; from heightnorm.cli import main; "
-               "sys.exit(main())", "normal", str(src), "-o", str(out), "--overwrite", "-q"]
+        cli = [sys.executable, "-c", "from heightnorm.cli import entry_point; "
+               "entry_point()", "normal", str(src), "-o", str(out), "--overwrite", "-q"]
         # The floor writes the very normal map the CLI writes.
         run(cli, env)
         normals = tmp / "normals.npy"

@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from . import __version__
 from .detail import DETAIL_SIGMAS, MAX_SIGMA
@@ -643,6 +644,23 @@ def _attach_negative_vectors(argv: list[str]) -> list[str]:
             out.append(token)
             k += 1
     return out
+
+
+def entry_point() -> NoReturn:
+    """The ``heightnorm`` command (and ``python -m heightnorm``): :func:`main`, then exit at once.
+
+    Everything main() does is finished when it returns (outputs renamed into place, batch
+    threads joined), so the process skips the interpreter's teardown, which took 30-60 ms of a
+    ~0.45 s run (stopping OpenImageIO's and PoCL's threads, unloading every module;
+    benchmarks/RESULTS.md, round 6). Only stdout and stderr are flushed first.
+    """
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing more can be said
+            pass
+    os._exit(code)
 
 
 def main(argv=None) -> int:

@@ -650,9 +650,9 @@ def entry_point() -> NoReturn:
     """The ``heightnorm`` command (and ``python -m heightnorm``): :func:`main`, then exit at once.
 
     Everything main() does is finished when it returns (outputs renamed into place, batch
-    threads joined), so the process skips the interpreter's teardown, which took 30-60 ms of a
-    ~0.45 s run (stopping OpenImageIO's and PoCL's threads, unloading every module;
-    benchmarks/RESULTS.md, round 6). Only stdout and stderr are flushed first.
+    threads joined), so the process skips the interpreter's teardown (stopping OpenImageIO's
+    and PoCL's threads, unloading every module), which took ~45 ms of a 0.37 s run on a 2048^2
+    PNG (benchmarks/RESULTS.md, round 6). Only stdout and stderr are flushed first.
     """
     code = main()
     for stream in (sys.stdout, sys.stderr):

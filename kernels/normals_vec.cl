@@ -125,8 +125,11 @@ inline float16 hn_inv_length16(float16 l2, float scale)
  * (2^23 + v) * s - 2^23 * s, whose first factor is v's bits under the exponent of 2^23 (an
  * integer OR) and whose exact value is v * s: the same bits as converting v to float and
  * multiplying, with one float operation instead of two (the float unit is the bottleneck). */
+#define HN_TWO23 8388608.0f
 #ifdef HN_FMA_BUILTIN
-#define HN_SCALED16(u, s) hn_mul_add16(as_float16((u) | 0x4B000000u), s, -8388608.0f * (s))
+/* m * s - 2^23 * s for m = 2^23 + v as a float (v's bits under 2^23's exponent) */
+#define HN_SCALED16_MAGIC(m, s) hn_mul_add16(m, s, -HN_TWO23 * (s))
+#define HN_SCALED16(u, s) HN_SCALED16_MAGIC(as_float16((u) | 0x4B000000u), s)
 #else
 #define HN_SCALED16(u, s) ((float16)(LANES(TO_FLOAT, u)) * (s))
 #endif
@@ -390,6 +393,11 @@ inline int hn_column(int i, int width, int edge)
 
 /* ---- stores of 16 pixels: out[3 * i + c] for lanes skip..15 ----------------------------- */
 
+/* The values of lanes skip..15 out of the 48 interleaved values e (a shifted last chunk). */
+#define STORE_NEW(q, e, skip)                                                                   \
+    for (int i = 3 * (skip); i < 48; i++)                                                       \
+        (q)[i] = (e)[i];
+
 /* 8 bits: the three components converted through int like the per-pixel kernels' (uchar)
  * casts, so that even NaN (from heights so large that their differences overflow) packs to the
  * same bytes, then the low byte of each lane interleaved to 48 bytes r g b r g b ...
@@ -437,8 +445,7 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
         } else {                                                                                \
             union { uint16 v; uchar b[64]; } tail; /* little-endian devices only */             \
             tail.v = packed;                                                                    \
-            for (int i = 3 * (skip); i < 48; i++)                                               \
-                (q)[i] = tail.b[i];                                                             \
+            STORE_NEW(q, tail.b, skip)                                                          \
         }                                                                                       \
     }
 
@@ -461,8 +468,7 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
         tail.v[0] = o0;                                                                         \
         tail.v[1] = o1;                                                                         \
         tail.v[2] = o2;                                                                         \
-        for (int i = 3 * (skip); i < 48; i++)                                                   \
-            (q)[i] = tail.e[i];                                                                 \
+        STORE_NEW(q, tail.e, skip)                                                              \
     }
 
 #define TO_USHORT(x) ((ushort)(x))
@@ -498,8 +504,7 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
             ST_PACKED(hn_ushort32_p, q, o_.v.lo);                                               \
             ST_PACKED(hn_ushort16_p, (q) + 32, o_.v.hi);                                        \
         } else {                                                                                \
-            for (int i = 3 * (skip); i < 48; i++)                                               \
-                (q)[i] = o_.e[i];                                                               \
+            STORE_NEW(q, o_.e, skip)                                                            \
         }                                                                                       \
     }
 /* Output vector m of x0 y0 z0 x1 ...: its x and y elements from (X, Y), then its z elements
@@ -600,7 +605,7 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
             __global const SRC_T *row0 = src + (size_t)y0 * width;                              \
             TAPROWSV_##FILT                                                                     \
             GRAD_DECLS                                                                          \
-            PREFETCH_INPUT_##SRC(FILT)                                                          \
+            PREFETCH_INPUT_##SRC                                                                \
             if (x >= rad && x + 16 + rad <= width) {                                            \
                 GRADROWS_##FILT(LD_DIRECT)                                                      \
             } else {                                                                            \
@@ -639,13 +644,13 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
  * the bytes per chunk) slower, so they go without. */
 #define INPUT_AHEAD 8
 #define PREFETCH_TAP(k) HN_PREFETCH(p##k + x + 16 * INPUT_AHEAD);
-#define PREFETCH_TAPS_R1                                                                        \
-    PREFETCH_TAP(0) PREFETCH_TAP(1) PREFETCH_TAP(2) PREFETCH_TAP(3) PREFETCH_TAP(4)             \
-    PREFETCH_TAP(5) PREFETCH_TAP(6) PREFETCH_TAP(7) PREFETCH_TAP(8) PREFETCH_TAP(9)
-#define PREFETCH_TAPS_R2
-#define PREFETCH_INPUT_f32(FILT) PREFETCH_TAPS_##FILT
-#define PREFETCH_INPUT_u8(FILT)
-#define PREFETCH_INPUT_u16(FILT)
+#define PREFETCH_INPUT_f32                                                                      \
+    if (rad == 1) {                                                                             \
+        PREFETCH_TAP(0) PREFETCH_TAP(1) PREFETCH_TAP(2) PREFETCH_TAP(3) PREFETCH_TAP(4)         \
+        PREFETCH_TAP(5) PREFETCH_TAP(6) PREFETCH_TAP(7) PREFETCH_TAP(8) PREFETCH_TAP(9)         \
+    }
+#define PREFETCH_INPUT_u8
+#define PREFETCH_INPUT_u16
 
 /* Normal, check and store of output row y0 + j (skipped below the image unless FULL); qrow0
  * points at the work-item's first output pixel (row y0). */
@@ -850,32 +855,26 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 #define TAPROWS_prewitt5 TAPROWS_2
 #define TAPCOLS_central TAPCOLS_1
 #define TAPROWSV_central TAPROWSV_R1
-#define PREFETCH_TAPS_central PREFETCH_TAPS_R1
 #define TILEROWS_central TILEROWS_R1
 #define GRADROWS_central(LD) GRADROWS_R1(central, LD)
 #define TAPCOLS_sobel3 TAPCOLS_1
 #define TAPROWSV_sobel3 TAPROWSV_R1
-#define PREFETCH_TAPS_sobel3 PREFETCH_TAPS_R1
 #define TILEROWS_sobel3 TILEROWS_R1
 #define GRADROWS_sobel3(LD) GRADROWS_R1(sobel3, LD)
 #define TAPCOLS_scharr3 TAPCOLS_1
 #define TAPROWSV_scharr3 TAPROWSV_R1
-#define PREFETCH_TAPS_scharr3 PREFETCH_TAPS_R1
 #define TILEROWS_scharr3 TILEROWS_R1
 #define GRADROWS_scharr3(LD) GRADROWS_R1(scharr3, LD)
 #define TAPCOLS_prewitt3 TAPCOLS_1
 #define TAPROWSV_prewitt3 TAPROWSV_R1
-#define PREFETCH_TAPS_prewitt3 PREFETCH_TAPS_R1
 #define TILEROWS_prewitt3 TILEROWS_R1
 #define GRADROWS_prewitt3(LD) GRADROWS_R1(prewitt3, LD)
 #define TAPCOLS_sobel5 TAPCOLS_2
 #define TAPROWSV_sobel5 TAPROWSV_R2
-#define PREFETCH_TAPS_sobel5 PREFETCH_TAPS_R2
 #define TILEROWS_sobel5 TILEROWS_R2
 #define GRADROWS_sobel5(LD) GRADROWS_R2(sobel5, LD)
 #define TAPCOLS_prewitt5 TAPCOLS_2
 #define TAPROWSV_prewitt5 TAPROWSV_R2
-#define PREFETCH_TAPS_prewitt5 PREFETCH_TAPS_R2
 #define TILEROWS_prewitt5 TILEROWS_R2
 #define GRADROWS_prewitt5(LD) GRADROWS_R2(prewitt5, LD)
 
@@ -1024,12 +1023,13 @@ typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
 #define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
 /* RGB with AVX-512 (VBMI for 8 bits): each channel is shuffled straight into the low bits of the
  * float 2^23 (0x4B000000) by one masked shuffle whose other bytes keep 2^23's, which gives
- * 2^23 + value exactly. Channel 0 goes into HN_SCALED16's multiply-add as it is; channels 1 and 2
- * become floats by subtracting 2^23 (exact). That is one shuffle and at most one float operation
- * per channel, where the shuffle with zeros above (a two-source vpermt2b or vpermt2w, two cycles
- * on the shuffle port), a mask and a conversion took three. Same bits; 8-bit RGB 4-6% and 16-bit
- * RGB ~6% faster here (benchmarks/RESULTS.md, round 6). 16-bit RGBA measured slower this way;
- * 8-bit RGBA takes its channels with byte shuffles that zero the rest, so it gains nothing.
+ * 2^23 + value exactly. Channel 0 goes into HN_SCALED16_MAGIC's multiply-add as it is;
+ * channels 1 and 2 become floats by subtracting 2^23 (exact). That is one shuffle and at most one
+ * float operation per channel, where the shuffle with zeros above (a two-source vpermt2b or
+ * vpermt2w, two cycles on the shuffle port), a mask and a conversion took three. Same bits;
+ * 8-bit RGB 4-6% and 16-bit RGB ~6% faster here (benchmarks/RESULTS.md, round 6). 16-bit RGBA
+ * measured slower this way; 8-bit RGBA takes its channels with byte shuffles that zero the
+ * rest, so it gains nothing.
  * Inline asm, because LLVM folds a shuffle followed by a blend back into the two-source shuffle.
  *   8 bits: vpermb of B under the mask of each lane's byte 0, into a copy of 2^23.
  *   16 bits: vpermi2w of B's two halves under the mask of each lane's low word; its index vector
@@ -1095,9 +1095,9 @@ hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, fl
     if (!last) {
         hn_wide64 B = LD_PACKED(hn_wide64_p, p);
 #ifdef HN_MAGIC_MASK
-        return hn_folded16(hn_mul_add16(HN_MAGIC16(B, 3, 0, magic_mask), W0, -8388608.0f * W0),
-                           HN_MAGIC16(B, 3, 1, magic_mask) - 8388608.0f,
-                           HN_MAGIC16(B, 3, 2, magic_mask) - 8388608.0f, 0.0f, 3, W1, W2, W3,
+        return hn_folded16(HN_SCALED16_MAGIC(HN_MAGIC16(B, 3, 0, magic_mask), W0),
+                           HN_MAGIC16(B, 3, 1, magic_mask) - HN_TWO23,
+                           HN_MAGIC16(B, 3, 2, magic_mask) - HN_TWO23, 0.0f, 3, W1, W2, W3,
                            invert);
 #else
         return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 3, 0), HN_CHANNEL16(B, 3, 1),

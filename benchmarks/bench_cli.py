@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 FLOOR = r"""
 import sys, numpy as np, OpenImageIO as oiio
-level, png_filter = int(sys.argv[4]), int(sys.argv[5])  # heightnorm.io's settings
+level, png_filter = int(sys.argv[4]), int(sys.argv[5])  # heightnorm.formats.images's settings
 inp = oiio.ImageInput.open(sys.argv[1])
 pixels = inp.read_image(0, 0, 0, inp.spec().nchannels, "uint8")
 inp.close()
@@ -63,8 +63,8 @@ t0 = time.perf_counter()
 import numpy as np
 import pyopencl as cl
 import heightnorm as hn
-from heightnorm import runtime
-from heightnorm.files import convert_file
+from heightnorm.cl import runtime
+from heightnorm.batch.files import convert_file
 t1 = time.perf_counter()
 image = hn.read_image(sys.argv[1])
 t2 = time.perf_counter()
@@ -146,7 +146,7 @@ def main(argv=None) -> int:
         subprocess.run([sys.executable, "-c", "import sys, numpy, heightnorm as hn; "
                         "numpy.save(sys.argv[2], hn.read_image(sys.argv[1]))",
                         str(out), str(normals)], env=env, check=True)
-        from heightnorm import io as hn_io  # the PNG settings the CLI writes with
+        from heightnorm.formats import images as hn_io  # the PNG settings the CLI writes with
         level = hn_io.PNG_COMPRESSION
         fast = getattr(hn_io, "PNG_FAST_FILTER_MAX_LEVEL", -1)
         png_filter = getattr(hn_io, "_PNG_FILTER_UP", 0) if level <= fast else 0

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from heightnorm.io import ImageReader, ImageWriter
+from heightnorm.formats.images import ImageReader, ImageWriter
 
 
 def run(cmd):

@@ -54,9 +54,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import pyopencl as cl  # noqa: E402
 
 import heightnorm as hn  # noqa: E402
-from heightnorm import normals as hn_normals  # noqa: E402
-from heightnorm.height import prepare_image  # noqa: E402
-from heightnorm.runtime import get_runtime  # noqa: E402
+from heightnorm.maps import normals as hn_normals  # noqa: E402
+from heightnorm.maps.height import prepare_image  # noqa: E402
+from heightnorm.cl.runtime import get_runtime  # noqa: E402
 
 STRENGTH = 8.0
 

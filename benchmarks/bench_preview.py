@@ -25,8 +25,8 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
 import heightnorm as hn  # noqa: E402
 import preview_reference  # noqa: E402
-from heightnorm import preview as pv  # noqa: E402
-from heightnorm.runtime import get_runtime  # noqa: E402
+from heightnorm.preview import render as pv  # noqa: E402
+from heightnorm.cl.runtime import get_runtime  # noqa: E402
 
 
 def kernel_ms(scene, out, runs: int) -> list[float]:

@@ -10,15 +10,15 @@ Examples
 (64, 64, 3)
 """
 
-from .detail import DETAIL_SIGMAS, DetailSettings, blur_height, filter_height
+from .maps.detail import DETAIL_SIGMAS, DetailSettings, blur_height, filter_height
 from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
-from .height import SOURCES, height_from_image
-from .io import read_image, write_image
-from .mesh import compute_tangents
-from .normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
-from .pack import pack_normals, unpack_normals
-from .preview import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
-from .runtime import list_devices
+from .maps.height import SOURCES, height_from_image
+from .formats.images import read_image, write_image
+from .mesh.primitives import compute_tangents
+from .maps.normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
+from .maps.pack import pack_normals, unpack_normals
+from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
+from .cl.runtime import list_devices
 
 __version__ = "0.1.0"
 

@@ -1,4 +1,4 @@
-"""Float64 numpy reference of the lighting preview (test oracle for kernels/preview.cl).
+"""Float64 numpy reference of the lighting preview (test oracle for kernels/preview/preview.cl).
 
 Written from the documented model, not from the kernel: rays from the eye through pixel centres,
 brute-force intersection with every triangle of the mesh, barycentric interpolation of the

@@ -137,7 +137,7 @@ def height(image: np.ndarray, source="luminance", srgb=False, invert=False) -> n
     return 1 - h if invert else h
 
 
-# -- detail stage (heightnorm.detail) ---------------------------------------------------------
+# -- detail stage (heightnorm.maps.detail) ---------------------------------------------------------
 
 SCIPY_MODES = {"wrap": "wrap", "clamp": "nearest", "mirror": "mirror"}  # scipy.ndimage names
 

@@ -1,4 +1,4 @@
-"""Detail stage (heightnorm.detail): blur, bands, flatten, dequantize vs float64 references."""
+"""Detail stage (heightnorm.maps.detail): blur, bands, flatten, dequantize vs float64 references."""
 
 import os
 
@@ -8,7 +8,7 @@ import pytest
 import heightnorm as hn
 import reference as ref
 from heightnorm.cli import main
-from heightnorm.detail import (DEQUANTIZE_RADIUS, DetailSettings, gaussian_radius,
+from heightnorm.maps.detail import (DEQUANTIZE_RADIUS, DetailSettings, gaussian_radius,
                                gaussian_weights)
 
 EDGES = list(hn.EDGES)
@@ -136,8 +136,8 @@ def test_dequantize_matches_reference(rng, edge, shape):
 def dequantize_on_device(h, *, srgb, invert, edge):
     """The dequantize stage as normal_map runs it for an 8-bit image with ``srgb`` / ``invert``."""
     import pyopencl as cl
-    from heightnorm.detail import enqueue_detail
-    from heightnorm.runtime import get_runtime
+    from heightnorm.maps.detail import enqueue_detail
+    from heightnorm.cl.runtime import get_runtime
     rt = get_runtime()
     out = np.empty_like(h)
     src, dst = rt.input_buffer(h), rt.output_buffer(out)

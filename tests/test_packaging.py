@@ -1,6 +1,7 @@
 """The OpenCL sources ship inside the wheel and are found from an installed package."""
 
 import os
+import pathlib
 import subprocess
 import sys
 import zipfile
@@ -18,11 +19,13 @@ def test_wheel_contains_kernels(tmp_path):
         pytest.skip(f"cannot build a wheel here: {run.stderr[-300:]}")
     wheel = next(p for p in os.listdir(tmp_path) if p.endswith(".whl"))
     names = set(zipfile.ZipFile(tmp_path / wheel).namelist())
-    kernels = {n for n in os.listdir(os.path.join(ROOT, "kernels")) if n.endswith((".cl", ".h"))}
+    folder = pathlib.Path(ROOT, "kernels")
+    kernels = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.suffix in (".cl", ".h")}
+    assert len(kernels) >= 6
     assert {f"heightnorm/kernels/{n}" for n in kernels} <= names
-    assert "heightnorm/cli.py" in names
+    assert "heightnorm/cli/__init__.py" in names
 
 
 def test_kernel_folder_found():
-    from heightnorm.runtime import kernel_folder
+    from heightnorm.cl.runtime import kernel_folder
     assert (kernel_folder() / "common.h").is_file()

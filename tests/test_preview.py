@@ -11,10 +11,10 @@ import pytest
 
 import heightnorm as hn
 import preview_reference as ref
-from heightnorm import mesh as hm
-from heightnorm import preview as pv
+from heightnorm.mesh import primitives as hm
+from heightnorm.preview import render as pv
 from heightnorm.cli import main
-from heightnorm.runtime import get_runtime
+from heightnorm.cl.runtime import get_runtime
 
 SAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "gravel.png")
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import heightnorm as hn
-from heightnorm import runtime
+from heightnorm.cl import runtime
 
 
 def test_list_devices_and_specs():
@@ -37,11 +37,11 @@ def test_env_and_explicit_choice(monkeypatch):
 def test_programs_cached_and_kernels_per_thread():
     rt = runtime.get_runtime()
     assert rt is runtime.get_runtime()
-    assert rt.program("normals") is rt.program("normals")
-    k = rt.kernel("normals", "normals_sobel3_u8_interior")
-    assert k is rt.kernel("normals", "normals_sobel3_u8_interior")
+    assert rt.program("maps/normals") is rt.program("maps/normals")
+    k = rt.kernel("maps/normals", "normals_sobel3_u8_interior")
+    assert k is rt.kernel("maps/normals", "normals_sobel3_u8_interior")
     other = []
-    t = threading.Thread(target=lambda: other.append(rt.kernel("normals",
+    t = threading.Thread(target=lambda: other.append(rt.kernel("maps/normals",
                                                                "normals_sobel3_u8_interior")))
     t.start()
     t.join()
@@ -89,7 +89,7 @@ def test_threads_give_serial_results():
 def test_no_opencl_at_import():
     import subprocess
     import sys
-    code = ("import heightnorm, heightnorm.runtime as r; "
+    code = ("import heightnorm, heightnorm.cl.runtime as r; "
             "assert not r._runtimes; print('ok')")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.stdout.strip() == "ok", run.stderr
@@ -98,8 +98,8 @@ def test_no_opencl_at_import():
 def test_program_binaries_cached_between_processes(tmp_path):
     import subprocess
     import sys
-    code = ("import os, time, heightnorm.runtime as r; rt = r.get_runtime(); "
-            "t = time.perf_counter(); rt.kernel('normals_vec', 'normals_central_u8_u8_x16', "
+    code = ("import os, time, heightnorm.cl.runtime as r; rt = r.get_runtime(); "
+            "t = time.perf_counter(); rt.kernel('maps/normals_vec', 'normals_central_u8_u8_x16', "
             "('HN_FILTER=central', 'HN_OUTPUT=u8', 'HN_SOURCE_u8')); "
             "print(r.binary_cache_dir())")
     env = dict(os.environ, HEIGHTNORM_CACHE_DIR=str(tmp_path / "cache"))
@@ -129,7 +129,7 @@ def test_broken_binary_cache_falls_back(tmp_path, monkeypatch):
     cache.write_text("not a folder")
     monkeypatch.setenv("HEIGHTNORM_CACHE_DIR", str(cache))
     rt = runtime.Runtime(runtime.resolve_device())
-    assert rt.kernel("normals_vec", "normals_sobel3_u8_f32_x16",
+    assert rt.kernel("maps/normals_vec", "normals_sobel3_u8_f32_x16",
                      ("HN_FILTER=sobel3", "HN_OUTPUT=u8")) is not None
 
 

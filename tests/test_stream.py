@@ -5,7 +5,7 @@ import pytest
 
 import heightnorm as hn
 from heightnorm.cli import main
-from heightnorm.files import convert_file
+from heightnorm.batch.files import convert_file
 
 
 @pytest.fixture(scope="module")

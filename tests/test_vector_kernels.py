@@ -1,4 +1,4 @@
-"""The CPU vector kernels (kernels/normals_vec.cl) against the per-pixel kernels and references.
+"""The CPU vector kernels (kernels/maps/normals_vec.cl) against the per-pixel kernels and references.
 
 Both layouts must give the same bits for every filter, edge mode, output and size, in particular
 widths around the 16-pixel vector width, heights around the 8 rows a work-item computes, and
@@ -13,7 +13,7 @@ import pytest
 
 import heightnorm as hn
 import reference as ref
-from heightnorm import normals
+from heightnorm.maps import normals
 
 FILTERS = list(hn.FILTERS)
 EDGES = list(hn.EDGES)
@@ -175,7 +175,7 @@ _GUARD_SCRIPT = r"""
 import ctypes, mmap
 import numpy as np
 import heightnorm as hn
-from heightnorm import normals
+from heightnorm.maps import normals
 
 PAGE = mmap.PAGESIZE
 libc = ctypes.CDLL(None)

@@ -7,6 +7,7 @@ exit code and no traceback (``--debug`` shows it).
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import os
 import signal
@@ -14,13 +15,13 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from . import __version__
-from .detail import DETAIL_SIGMAS, MAX_SIGMA
-from .errors import HeightnormError
-from .files import ALPHA_MODES, DEFAULT_MAX_MEMORY
-from .height import SOURCES
-from .io import PNG_COMPRESSION, WRITE_BITS
-from .normals import DEFAULT_STRENGTH, EDGES, FILTERS
+from .. import __version__
+from ..maps.detail import DETAIL_SIGMAS, MAX_SIGMA
+from ..errors import HeightnormError
+from ..batch.files import ALPHA_MODES, DEFAULT_MAX_MEMORY
+from ..maps.height import SOURCES
+from ..formats.images import PNG_COMPRESSION, WRITE_BITS
+from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -28,6 +29,14 @@ EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
 
 USER_ERRORS = (ValueError, TypeError, OSError, HeightnormError)
+
+#: Subcommands that live in modules of their own (see :mod:`heightnorm.cli.common`):
+#: command name -> module name under ``heightnorm.cli``, in the order ``--help`` lists them.
+COMMANDS: dict[str, str] = {}
+
+
+def _command_module(name: str):
+    return importlib.import_module(f"{__name__}.{COMMANDS[name]}")
 
 
 class Terminated(Exception):
@@ -160,7 +169,7 @@ def image_size(text: str) -> tuple[int, int]:
 
 
 def _add_preview_parser(sub) -> None:
-    from .preview import (DEFAULT_AMBIENT, DEFAULT_BACKGROUND, DEFAULT_LIGHT, DEFAULT_SHININESS,
+    from ..preview.render import (DEFAULT_AMBIENT, DEFAULT_BACKGROUND, DEFAULT_LIGHT, DEFAULT_SHININESS,
                           DEFAULT_SIZE, DEFAULT_SPECULAR, SHAPES)
     p = sub.add_parser(
         "preview", help="render a normal map on a lit quad, sphere or cube",
@@ -222,7 +231,7 @@ def _add_preview_parser(sub) -> None:
 
 
 def _add_normal_preview_options(p: argparse.ArgumentParser) -> None:
-    from .preview import SHAPES
+    from ..preview.render import SHAPES
     g = p.add_argument_group("preview (one INPUT)")
     g.add_argument("--preview", metavar="IMAGE",
                    help="also render the new map on a lit shape to IMAGE (see 'heightnorm "
@@ -352,6 +361,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("devices", help="list OpenCL devices",
                    description="List the OpenCL devices; '*' marks the one used by default.")
+    for name in COMMANDS:
+        _command_module(name).add_parser(sub)
     return parser
 
 
@@ -360,7 +371,7 @@ def _error(message: str) -> None:
 
 
 def _cmd_devices(args) -> int:
-    from .runtime import list_devices, resolve_device
+    from ..cl.runtime import list_devices, resolve_device
     default = resolve_device(None)
     for info in list_devices():
         mark = "*" if info.name == default.name.strip() and \
@@ -378,7 +389,7 @@ def _progress(total: int, quiet: bool):
 
 
 def _cmd_normal(args, parser) -> int:
-    from .files import convert_batch, default_output_path, expand_inputs
+    from ..batch.files import convert_batch, default_output_path, expand_inputs
 
     inputs, problems = expand_inputs(args.inputs, suffix=args.suffix)
     if args.output is not None and (len(inputs) != 1 or problems or args.out_dir):
@@ -446,7 +457,7 @@ def _cmd_normal(args, parser) -> int:
             bar.close()
     failed += len(result.failed)
     if preview is not None and result.converted:
-        from .io import read_image
+        from ..formats.images import read_image
         name, output = result.converted[0]
         try:
             preview.write(name, read_image(output))
@@ -480,7 +491,7 @@ class _NormalPreview:
 
     def check(self, input_name, output) -> None:
         """Refuse a preview output that would fail, before the conversion writes anything."""
-        from .files import check_output_path
+        from ..batch.files import check_output_path
         if Path(output).resolve() == self.path.resolve():
             raise ValueError(f"{self.path}: --preview is the normal-map output")
         albedo = self.args.preview_albedo
@@ -491,8 +502,8 @@ class _NormalPreview:
                 check_output_path(other, self.path, overwrite=self.args.overwrite)
 
     def write(self, input_name, packed) -> None:
-        from .io import read_image, write_image
-        from .preview import DEFAULT_BACKGROUND, DEFAULT_LIGHT, render_preview
+        from ..formats.images import read_image, write_image
+        from ..preview.render import DEFAULT_BACKGROUND, DEFAULT_LIGHT, render_preview
         a = self.args
         albedo = None
         if a.preview_albedo is not None:
@@ -535,9 +546,9 @@ def _frame_paths(output: Path, frames: int, png_frames: bool) -> list[Path]:
 def _cmd_preview(args) -> int:
     import numpy as np
 
-    from .files import check_output_path, default_output_path
-    from .io import read_image, write_animation, write_image
-    from .preview import PreviewSettings, render_preview_frames
+    from ..batch.files import check_output_path, default_output_path
+    from ..formats.images import read_image, write_animation, write_image
+    from ..preview.render import PreviewSettings, render_preview_frames
     options = dict(shape=args.shape, light=args.light, yaw=args.yaw, pitch=args.pitch,
                    roll=args.roll, size=tuple(args.size), convention=args.convention,
                    strength=args.strength, ambient=args.ambient, specular=args.specular,
@@ -683,6 +694,8 @@ def _run(args, parser) -> int:
     except ValueError:  # not the main thread
         pass
     try:
+        if args.command in COMMANDS:
+            return _command_module(args.command).run(args)
         if args.command == "devices":
             return _cmd_devices(args)
         if args.command == "preview":

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pyopencl as cl
 
-from .errors import KernelBuildError, OpenCLUnavailableError
+from ..errors import KernelBuildError, OpenCLUnavailableError
 
 __all__ = ["DeviceInfo", "Runtime", "get_runtime", "host_empty", "list_devices", "resolve_device"]
 
@@ -165,7 +165,7 @@ def resolve_device(device: "cl.Device | str | None" = None) -> "cl.Device":
 
     Examples
     --------
-    >>> from heightnorm.runtime import resolve_device
+    >>> from heightnorm.cl.runtime import resolve_device
     >>> resolve_device("cpu").type & 2 != 0  # CL_DEVICE_TYPE_CPU
     True
     """
@@ -195,7 +195,7 @@ def resolve_device(device: "cl.Device | str | None" = None) -> "cl.Device":
 def kernel_folder():
     """The folder holding the OpenCL sources: ``kernels/`` of a source checkout (editable
     installs), else the ``heightnorm.kernels`` package data of an installed wheel."""
-    checkout = Path(__file__).resolve().parent.parent / "kernels"
+    checkout = Path(__file__).resolve().parents[2] / "kernels"
     if (checkout / "common.h").is_file():
         return checkout
     return resources.files("heightnorm.kernels")
@@ -208,7 +208,7 @@ def _kernel_source(name: str) -> str:
     cache) is involved.
     """
     folder = kernel_folder()
-    text = (folder / f"{name}.cl").read_text(encoding="utf-8")
+    text = folder.joinpath(*f"{name}.cl".split("/")).read_text(encoding="utf-8")
 
     def include(match: re.Match) -> str:
         return (folder / match.group(1)).read_text(encoding="utf-8")
@@ -457,7 +457,7 @@ def host_empty(shape, dtype) -> np.ndarray:
 
     Examples
     --------
-    >>> from heightnorm.runtime import host_empty
+    >>> from heightnorm.cl.runtime import host_empty
     >>> host_empty((2048, 2048, 3), "uint8").shape
     (2048, 2048, 3)
     """
@@ -473,7 +473,7 @@ def get_runtime(device: "cl.Device | str | None" = None) -> Runtime:
 
     Examples
     --------
-    >>> from heightnorm.runtime import get_runtime
+    >>> from heightnorm.cl.runtime import get_runtime
     >>> rt = get_runtime("cpu")
     >>> rt is get_runtime("cpu")
     True

@@ -29,7 +29,7 @@ def _block(block: np.ndarray, *, halo: tuple[int, int], wrap: bool, kind: str, o
     wrap every side got that overlap (periodic); otherwise the sides at the array's border got
     none, and the kernels apply the edge rule there.
     """
-    from .normals import height_to_normal, normal_map
+    from ..maps.normals import height_to_normal, normal_map
     compute = height_to_normal if kind == "height" else normal_map
     out = compute(block, **options)
     location = block_info[0]["chunk-location"] if block_info else (0, 0)

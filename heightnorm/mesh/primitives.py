@@ -169,7 +169,7 @@ def quad_mesh(*, aspect: float = 1.0) -> Mesh:
 
     Examples
     --------
-    >>> from heightnorm.mesh import quad_mesh
+    >>> from heightnorm.mesh.primitives import quad_mesh
     >>> quad_mesh().positions.tolist()
     [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]]
     """
@@ -214,7 +214,7 @@ def sphere_mesh(*, rings: int = SPHERE_RINGS, segments: int = SPHERE_SEGMENTS) -
 
     Examples
     --------
-    >>> from heightnorm.mesh import sphere_mesh
+    >>> from heightnorm.mesh.primitives import sphere_mesh
     >>> m = sphere_mesh(rings=4, segments=8)
     >>> m.positions.shape, m.triangles.shape
     ((45, 3), (48, 3))
@@ -279,7 +279,7 @@ def cube_mesh(*, half_size: float = CUBE_HALF_SIZE) -> Mesh:
 
     Examples
     --------
-    >>> from heightnorm.mesh import cube_mesh
+    >>> from heightnorm.mesh.primitives import cube_mesh
     >>> cube_mesh().triangles.shape
     (12, 3)
     """

@@ -1,4 +1,4 @@
-"""Height -> tangent-space normals (kernels/normals.cl), and the fused image -> packed map pipeline.
+"""Height -> tangent-space normals (kernels/maps/normals.cl), and the fused image -> packed map pipeline.
 
 Contract: dx, dy estimate dh/dcolumn and dh/drow in height units per pixel (every filter is
 normalised so a ramp ``a*column + b*row`` gives exactly ``(a, b)``). OpenGL (Y+):
@@ -14,11 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from .daskarray import is_dask_array, lazy_normals
+from ..batch.daskarray import is_dask_array, lazy_normals
 from .detail import FLOAT_LEVEL, DetailSettings, enqueue_detail
 from .height import SOURCES, ImageData, enqueue_height, height_weights, prepare_image
-from .options import EDGES, check_choice
-from .runtime import Runtime, get_runtime, host_empty
+from ..options import EDGES, check_choice
+from ..cl.runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_normal",
            "normal_map"]
@@ -26,7 +26,7 @@ __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_nor
 #: Filter name -> radius in pixels.
 FILTERS = {"central": 1, "sobel3": 1, "scharr3": 1, "prewitt3": 1, "sobel5": 2, "prewitt5": 2}
 #: Filters whose normaliser is a power of two, which the vector kernels fold into kx, ky for
-#: packed outputs (FOLD_* in kernels/normals_vec.cl).
+#: packed outputs (FOLD_* in kernels/maps/normals_vec.cl).
 _FOLDED_NORMS = {"central": 0.5, "sobel3": 1 / 8, "scharr3": 1 / 32, "sobel5": 1 / 128}
 CONVENTIONS = ("opengl", "directx")
 #: Default gain on the slope. An 8-bit photo texture's neighbouring pixels differ by a few levels,
@@ -44,9 +44,9 @@ KERNEL_LAYOUT = "auto"
 #: PoCL compiles one work-group function for every image size.
 _VECTOR_GROUP = 64
 #: Work-group size of the fused colour kernels (TILE_CHUNKS, TILE_BLOCKS in
-#: kernels/normals_vec.cl).
+#: kernels/maps/normals_vec.cl).
 _COLOUR_GROUP = (16, 2)
-#: Output rows per work-item of the vector kernels (ITEM_ROWS in kernels/normals_vec.cl).
+#: Output rows per work-item of the vector kernels (ITEM_ROWS in kernels/maps/normals_vec.cl).
 _ITEM_ROWS = 8
 
 
@@ -136,11 +136,11 @@ def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tup
     args = (src, out, np.int32(width), np.int32(height), kx, ky,
             np.int32(EDGES[settings.edge])) + tuple(source_args)
     if width < 16:  # narrower than one vector: one pixel per work-item
-        kernel = rt.kernel("normals_vec", base + "_edge", defines)
+        kernel = rt.kernel("maps/normals_vec", base + "_edge", defines)
         kernel.set_args(*args)
         return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (width, height), None,
                                            wait_for=wait_for)]
-    kernel = rt.kernel("normals_vec", base + "_x16", defines)
+    kernel = rt.kernel("maps/normals_vec", base + "_x16", defines)
     kernel.set_args(*args)
     chunks = -(-width // 16)
     group = _VECTOR_GROUP
@@ -156,7 +156,7 @@ def _enqueue_colour(rt: Runtime, data: ImageData, src: "cl.Buffer", weights, inv
     height, width = data.shape
     kx, ky = _vector_gains(settings, output)
     source = f"{data.type_name}c{data.channels}"
-    kernel = rt.kernel("normals_vec", f"normals_{settings.filter}_{output}_{source}_x16",
+    kernel = rt.kernel("maps/normals_vec", f"normals_{settings.filter}_{output}_{source}_x16",
                        (f"HN_FILTER={settings.filter}", f"HN_OUTPUT={output}",
                         f"HN_SOURCE_{source}"))
     kernel.set_args(src, out, np.int32(width), np.int32(height), kx, ky,
@@ -189,12 +189,12 @@ def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: 
     args = (heights, out, np.int32(width), np.int32(height), np.float32(kx), np.float32(ky))
     events = []
     if width > 2 * r and height > 2 * r:
-        kernel = rt.kernel("normals", base + "_interior")
+        kernel = rt.kernel("maps/normals", base + "_interior")
         kernel.set_args(*args)
         events.append(cl.enqueue_nd_range_kernel(
             rt.queue, kernel, (width - 2 * r, height - 2 * r), None, global_work_offset=(r, r),
             wait_for=wait_for))
-    kernel = rt.kernel("normals", base + "_border")
+    kernel = rt.kernel("maps/normals", base + "_border")
     kernel.set_args(*args, np.int32(EDGES[settings.edge]))
     for x, y, w, h in _border_rects(width, height, r):
         events.append(cl.enqueue_nd_range_kernel(
@@ -260,14 +260,14 @@ def height_to_normal(height, *, strength: float = DEFAULT_STRENGTH, filter: str 
         Gaussian sigma in pixels applied to the height first (0: off); against photo noise.
     detail : sequence of 4 floats, optional
         Weights of the detail bands, fine to large (bands between the height and its Gaussians
-        of sigma 1, 2, 4, 8 pixels); None or all ones: off. See :mod:`heightnorm.detail`.
+        of sigma 1, 2, 4, 8 pixels); None or all ones: off. See :mod:`heightnorm.maps.detail`.
     flatten : float, optional
         Subtract the height's Gaussian of this sigma first (removes baked-in shading); None: off.
     dequantize : bool
         Smooth the staircase of 8-bit heights, moving each pixel by at most half a level
         (float heights are taken to be 8-bit levels, 1/255).
     device : pyopencl.Device or str, optional
-        OpenCL device (see :func:`heightnorm.runtime.resolve_device`).
+        OpenCL device (see :func:`heightnorm.cl.runtime.resolve_device`).
 
     Returns
     -------
@@ -331,7 +331,7 @@ def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.
     With the vector kernels and no detail stage, an image without sRGB decoding skips the height
     pass: uint8 and uint16 grey images go through fused kernels that compute each height where
     it is read, RGB(A) ones (weighted-sum sources) through fused kernels that convert a tile of
-    heights into local memory first (both the same float operations as kernels/height.cl);
+    heights into local memory first (both the same float operations as kernels/maps/height.cl);
     float32 grey heights are read as they are. ``nonfinite`` as for :func:`enqueue_normals` (it
     concerns float images only).
     """

@@ -1,4 +1,4 @@
-"""Image -> height: validation of image arrays and the height-extraction kernels (kernels/height.cl)."""
+"""Image -> height: validation of image arrays and the height-extraction kernels (kernels/maps/height.cl)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from .options import check_choice
-from .runtime import Runtime, get_runtime, host_empty
+from ..options import check_choice
+from ..cl.runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["SOURCES", "height_from_image"]
 
@@ -101,7 +101,7 @@ def enqueue_height(rt: Runtime, data: ImageData, src: "cl.Buffer", dst: "cl.Buff
     """Launch the height kernel for ``data`` (already in ``src``) writing float heights to ``dst``."""
     weights, mode = height_weights(data.channels, source)
     name = f"height_{data.type_name}_c{data.channels}" + ("" if srgb else "_linear")
-    kernel = rt.kernel("height", name, (f"HN_TYPE_{data.type_name}",
+    kernel = rt.kernel("maps/height", name, (f"HN_TYPE_{data.type_name}",
                                         f"HN_CHANNELS={data.channels}"))
     npix = data.shape[0] * data.shape[1]
     kernel.set_args(src, dst, np.float32(data.scale), *(np.float32(w) for w in weights),
@@ -127,7 +127,7 @@ def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
     invert : bool
         Return ``1 - h`` (dark is high).
     device : pyopencl.Device or str, optional
-        OpenCL device (see :func:`heightnorm.runtime.resolve_device`).
+        OpenCL device (see :func:`heightnorm.cl.runtime.resolve_device`).
 
     Returns
     -------

@@ -1,7 +1,7 @@
 """File-level conversion: image files -> normal-map files, whole or in bands, one or a batch.
 
 Used by the CLI (``heightnorm normal``) and usable from Python. Every output is written atomically
-(see :class:`heightnorm.io.ImageWriter`); inputs are never overwritten.
+(see :class:`heightnorm.formats.images.ImageWriter`); inputs are never overwritten.
 """
 
 from __future__ import annotations
@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .height import height_from_image, height_weights, prepare_image
-from .options import check_choice
-from .io import PNG_COMPRESSION, ImageReader, ImageWriter, image_extension_ok
-from .detail import DetailSettings
-from .normals import DEFAULT_STRENGTH, NormalSettings, check_bits, normal_map
+from ..maps.height import height_from_image, height_weights, prepare_image
+from ..options import check_choice
+from ..formats.images import PNG_COMPRESSION, ImageReader, ImageWriter, image_extension_ok
+from ..maps.detail import DetailSettings
+from ..maps.normals import DEFAULT_STRENGTH, NormalSettings, check_bits, normal_map
 
 DETAIL_OPTIONS = ("blur", "detail", "flatten", "dequantize")
 
@@ -42,7 +42,7 @@ def default_output_path(input_path, *, out_dir=None, suffix: str = "_normal",
 
     Examples
     --------
-    >>> from heightnorm.files import default_output_path
+    >>> from heightnorm.batch.files import default_output_path
     >>> str(default_output_path("tex/rock.jpg"))
     'tex/rock_normal.png'
     >>> str(default_output_path("tex/rock.jpg", out_dir="normals", extension=".exr"))
@@ -67,7 +67,7 @@ def expand_inputs(items, *, suffix: str = "_normal") -> tuple[list[Path], list[s
 
     Examples
     --------
-    >>> from heightnorm.files import expand_inputs
+    >>> from heightnorm.batch.files import expand_inputs
     >>> expand_inputs(["no/such/*.png"])
     ([], ['no/such/*.png: no files match'])
     """
@@ -259,7 +259,7 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
     Examples
     --------
     >>> import numpy as np, heightnorm, tempfile, os
-    >>> from heightnorm.files import convert_file
+    >>> from heightnorm.batch.files import convert_file
     >>> folder = tempfile.mkdtemp()
     >>> heightnorm.write_image(os.path.join(folder, "h.png"), np.zeros((8, 8), np.uint8))
     >>> convert_file(os.path.join(folder, "h.png"), os.path.join(folder, "n.png"))
@@ -360,7 +360,7 @@ def convert_batch(pairs, *, jobs: int | None = None, skip_existing: bool = False
     Examples
     --------
     >>> import numpy as np, heightnorm, tempfile, os
-    >>> from heightnorm.files import convert_batch
+    >>> from heightnorm.batch.files import convert_batch
     >>> d = tempfile.mkdtemp()
     >>> heightnorm.write_image(os.path.join(d, "a.png"), np.zeros((8, 8), np.uint8))
     >>> r = convert_batch([(os.path.join(d, "a.png"), os.path.join(d, "a_n.png")),

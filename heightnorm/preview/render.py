@@ -1,4 +1,4 @@
-"""Lighting preview: a normal map rendered on a lit quad, UV sphere or cube (kernels/preview.cl).
+"""Lighting preview: a normal map rendered on a lit quad, UV sphere or cube (kernels/preview/preview.cl).
 
 The camera sits on the +z axis looking at the origin (perspective, +x right, +y up, +z toward
 the viewer); the object is rotated by yaw, pitch and roll and lit by one directional light given
@@ -15,10 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from .options import check_choice
-from .mesh import Mesh, cube_mesh, quad_mesh, sphere_mesh
-from .normals import CONVENTIONS, DEFAULT_STRENGTH, check_bits, launch_normal_map
-from .runtime import Runtime, get_runtime
+from ..options import check_choice
+from ..mesh.primitives import Mesh, cube_mesh, quad_mesh, sphere_mesh
+from ..maps.normals import CONVENTIONS, DEFAULT_STRENGTH, check_bits, launch_normal_map
+from ..cl.runtime import Runtime, get_runtime
 
 __all__ = ["DEFAULT_LIGHT", "FLOAT_ENCODINGS", "SHAPES", "normal_map_with_preview",
            "render_preview", "render_preview_frames"]
@@ -42,8 +42,8 @@ MAX_FRAMES = 1000
 EYE_DISTANCE = 5.0
 FILL = 0.9
 
-_SC_COUNT = 41  # kernels/preview.cl SC_COUNT
-_LANES = 8  # kernels/preview.cl PV_LANES: pixels per work-item
+_SC_COUNT = 41  # kernels/preview/preview.cl SC_COUNT
+_LANES = 8  # kernels/preview/preview.cl PV_LANES: pixels per work-item
 _INTEGER_TYPES = {np.dtype(np.uint8): ("u8", 255.0), np.dtype(np.uint16): ("u16", 65535.0)}
 
 
@@ -255,7 +255,7 @@ class _Scene:
         dst = self._hold(self.rt.scratch_buffer(h * w * 16))
         s = settings.strength
         sy = s if settings.convention == "opengl" else -s
-        kernel = self.rt.kernel("preview", f"normal_texture_{tex.type_name}")
+        kernel = self.rt.kernel("preview/preview", f"normal_texture_{tex.type_name}")
         kernel.set_args(self._source(tex), dst, np.int32(tex.channels), np.float32(tex.scale),
                         np.float32(tex.bias), np.float32(s), np.float32(sy))
         self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (h * w,), None,
@@ -270,7 +270,7 @@ class _Scene:
             return self._input(np.array([1.0, 1.0, 1.0, 0.0], np.float32)), 1, 1
         h, w = tex.shape
         dst = self._hold(self.rt.scratch_buffer(h * w * 16))
-        kernel = self.rt.kernel("preview", f"albedo_texture_{tex.type_name}")
+        kernel = self.rt.kernel("preview/preview", f"albedo_texture_{tex.type_name}")
         kernel.set_args(self._source(tex), dst, np.int32(tex.channels), np.float32(tex.scale),
                         np.int32(bool(srgb)))
         self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (4 * h * w,),
@@ -305,7 +305,7 @@ class _Scene:
         normal = self.flat if (flat or self.normal is None) else self.normal
         scene = self._input(self.scene_array(light))
         dst = self._hold(self.rt.output_buffer(out))
-        kernel = self.rt.kernel("preview", f"preview_{self.mesh.kind}")
+        kernel = self.rt.kernel("preview/preview", f"preview_{self.mesh.kind}")
         kernel.set_args(dst, np.int32(width), np.int32(height), scene,
                         normal[0], np.int32(normal[1]), np.int32(normal[2]),
                         self.albedo[0], np.int32(self.albedo[1]), np.int32(self.albedo[2]),
@@ -440,7 +440,7 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
         The albedo is sRGB-encoded (default, as colour textures are) and is decoded to linear
         before filtering and shading; False takes its values as linear.
     device : pyopencl.Device or str, optional
-        OpenCL device (see :func:`heightnorm.runtime.resolve_device`).
+        OpenCL device (see :func:`heightnorm.cl.runtime.resolve_device`).
 
     Returns
     -------

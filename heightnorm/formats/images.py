@@ -82,7 +82,7 @@ class ImageReader:
     Examples
     --------
     >>> import numpy as np, heightnorm, tempfile, os
-    >>> from heightnorm.io import ImageReader
+    >>> from heightnorm.formats.images import ImageReader
     >>> path = os.path.join(tempfile.mkdtemp(), "h.png")
     >>> heightnorm.write_image(path, np.arange(12, dtype=np.uint8).reshape(4, 3, 1))
     >>> with ImageReader(path) as r:
@@ -269,7 +269,7 @@ class ImageWriter:
     Examples
     --------
     >>> import numpy as np, tempfile, os
-    >>> from heightnorm.io import ImageWriter
+    >>> from heightnorm.formats.images import ImageWriter
     >>> path = os.path.join(tempfile.mkdtemp(), "n.png")
     >>> with ImageWriter(path, height=2, width=3, channels=3, dtype=np.uint8) as w:
     ...     w.write_rows(0, np.zeros((2, 3, 3), np.uint8))
@@ -437,7 +437,7 @@ def write_animation(path, frames, *, fps: float = 12.0, loop: int = 0,
     Examples
     --------
     >>> import numpy as np, heightnorm, tempfile, os
-    >>> from heightnorm.io import write_animation
+    >>> from heightnorm.formats.images import write_animation
     >>> path = os.path.join(tempfile.mkdtemp(), "a.gif")
     >>> write_animation(path, [np.full((4, 4, 3), k * 60, np.uint8) for k in range(3)])
     >>> os.path.exists(path)

@@ -1,4 +1,4 @@
-"""Detail controls on the height before the normals (kernels/filters.cl), all on the device.
+"""Detail controls on the height before the normals (kernels/maps/filters.cl), all on the device.
 
 The chain, each step optional, runs in this order between height extraction and the normals:
 
@@ -38,8 +38,8 @@ from functools import lru_cache
 import numpy as np
 import pyopencl as cl
 
-from .options import EDGES, check_choice
-from .runtime import Runtime, get_runtime
+from ..options import EDGES, check_choice
+from ..cl.runtime import Runtime, get_runtime
 
 __all__ = ["DEQUANTIZE_RADIUS", "DEQUANTIZE_SCHEDULE", "DETAIL_SIGMAS", "MAX_SIGMA",
            "DetailSettings", "blur_height", "enqueue_blur", "enqueue_detail", "filter_height",
@@ -84,7 +84,7 @@ def gaussian_radius(sigma: float) -> int:
 
     Examples
     --------
-    >>> from heightnorm.detail import gaussian_radius
+    >>> from heightnorm.maps.detail import gaussian_radius
     >>> gaussian_radius(1.0), gaussian_radius(2.5), gaussian_radius(0.1)
     (4, 10, 0)
     """
@@ -99,7 +99,7 @@ def gaussian_weights(sigma: float) -> np.ndarray:
 
     Examples
     --------
-    >>> from heightnorm.detail import gaussian_weights
+    >>> from heightnorm.maps.detail import gaussian_weights
     >>> gaussian_weights(1.0).shape, round(float(gaussian_weights(1.0).sum()), 6)
     ((9,), 1.0)
     """
@@ -128,7 +128,7 @@ class DetailSettings:
 
     Examples
     --------
-    >>> from heightnorm.detail import DetailSettings
+    >>> from heightnorm.maps.detail import DetailSettings
     >>> DetailSettings(blur=1.5, detail=(1, 1, 1, 1)).detail is None  # all ones: off
     True
     >>> DetailSettings(blur=2.0, flatten=16.0).radius  # halo: 8 + 64 pixels
@@ -190,7 +190,7 @@ class DetailSettings:
 
 # -- launching --------------------------------------------------------------------------------
 
-#: Pixels per work-item of the ``*_interior`` kernels (LANES in kernels/filters.cl).
+#: Pixels per work-item of the ``*_interior`` kernels (LANES in kernels/maps/filters.cl).
 LANES = 8
 #: Work-group width of the ``*_interior`` launches (any device allows 32 x 1).
 GROUP = 32
@@ -218,13 +218,13 @@ def _enqueue_split(rt: Runtime, name: str, args, edge: str, shape, rx: int, ry: 
     interior, borders = _rects(width, height, rx, ry)
     events = []
     if interior is not None:
-        kernel = rt.kernel("filters", name + "_interior")
+        kernel = rt.kernel("maps/filters", name + "_interior")
         x, y, w, h = interior
         kernel.set_args(*args, np.int32(x), np.int32(x + w))
         items = -(-(w // LANES) // GROUP) * GROUP  # rounded up; the kernel skips the excess
         events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (items, h), (GROUP, 1),
                                                  global_work_offset=(0, y), wait_for=wait_for))
-    kernel = rt.kernel("filters", name + "_border")
+    kernel = rt.kernel("maps/filters", name + "_border")
     kernel.set_args(*args, np.int32(EDGES[edge]))
     for x, y, w, h in borders:
         events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (w, h), None,
@@ -233,7 +233,7 @@ def _enqueue_split(rt: Runtime, name: str, args, edge: str, shape, rx: int, ry: 
 
 
 def _enqueue_axpby(rt: Runtime, x, y, dst, a: float, b: float, npix: int, wait_for):
-    kernel = rt.kernel("filters", "axpby")
+    kernel = rt.kernel("maps/filters", "axpby")
     kernel.set_args(x, y, dst, np.float32(a), np.float32(b))
     return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)]
 
@@ -257,7 +257,7 @@ def _enqueue_dequantize(rt: Runtime, heights, shape, edge: str, *, level: float,
     height, width = shape
     npix = height * width
     lo, hi = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
-    kernel = rt.kernel("filters", "dequantize_bounds")
+    kernel = rt.kernel("maps/filters", "dequantize_bounds")
     kernel.set_args(heights, lo, hi, np.float32(level), np.int32(bool(srgb)),
                     np.int32(bool(invert)))
     events = [cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)]
@@ -353,7 +353,7 @@ def filter_height(height, *, blur: float = 0.0, detail=None, flatten: float | No
     edge : {"wrap", "clamp", "mirror"}
         Pixels beyond the border, as for the normals (scipy modes "wrap", "nearest", "mirror").
     device : pyopencl.Device or str, optional
-        OpenCL device (see :func:`heightnorm.runtime.resolve_device`).
+        OpenCL device (see :func:`heightnorm.cl.runtime.resolve_device`).
 
     Returns
     -------

@@ -1,0 +1,1 @@
+"""OpenCL plumbing: devices, contexts, program builds, host memory."""

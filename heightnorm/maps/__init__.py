@@ -1,0 +1,1 @@
+"""Maps made from a height field: height from images, detail, normals, packing."""

@@ -1,0 +1,1 @@
+"""Meshes: preview shapes and tangent frames."""

@@ -14,6 +14,23 @@ os.environ.setdefault("HEIGHTNORM_DEVICE", "pocl")
 os.environ.setdefault("HEIGHTNORM_CACHE_DIR", "off")
 
 
+# Hypothesis: random examples on a developer's machine (new cases each run), the same examples
+# on every CI run (a red build is reproducible and not an accident of the draw). CI services set
+# CI (a non-empty value other than 0/false/no); .ci/run sets it too. HYPOTHESIS_PROFILE chooses
+# explicitly. Both profiles are spelled out because hypothesis picks its own "ci" default when
+# the CI variable merely exists, and a profile inherits the default it was registered under.
+try:
+    from hypothesis import settings as _hypothesis_settings
+except ImportError:  # the property tests need it; the rest of the suite does not
+    _hypothesis_settings = None
+if _hypothesis_settings is not None:
+    _hypothesis_settings.register_profile("ci", derandomize=True, print_blob=True)
+    _hypothesis_settings.register_profile("dev", derandomize=False)
+    _ci = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+    _hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE")
+                                      or ("ci" if _ci else "dev"))
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

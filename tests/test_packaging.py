@@ -10,13 +10,28 @@ import pytest
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 
+#: pip's words when the isolated build cannot fetch its backend (setuptools, wheel) or finds
+#: none: the only failures that say nothing about heightnorm's packaging, so the only skips.
+NO_BUILD_BACKEND = ("No matching distribution found", "Could not find a version that satisfies",
+                    "NewConnectionError", "Temporary failure in name resolution",
+                    "Network is unreachable", "Name or service not known", "ConnectTimeout",
+                    "ReadTimeoutError", "BackendUnavailable", "No module named 'setuptools'")
+
+
+def _skip_or_fail(run) -> None:
+    text = run.stdout + run.stderr
+    reason = next((words for words in NO_BUILD_BACKEND if words in text), None)
+    if reason is not None:
+        pytest.skip(f"no build backend here ({reason}): {run.stderr[-300:]}")
+    pytest.fail(f"the wheel build failed:\n{text[-3000:]}")
+
 
 def test_wheel_contains_kernels(tmp_path):
     run = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
                           str(tmp_path), ROOT], capture_output=True, text=True, timeout=600,
                          cwd=tmp_path)
     if run.returncode != 0:
-        pytest.skip(f"cannot build a wheel here: {run.stderr[-300:]}")
+        _skip_or_fail(run)
     wheel = next(p for p in os.listdir(tmp_path) if p.endswith(".whl"))
     names = set(zipfile.ZipFile(tmp_path / wheel).namelist())
     folder = pathlib.Path(ROOT, "kernels")
@@ -29,3 +44,14 @@ def test_wheel_contains_kernels(tmp_path):
 def test_kernel_folder_found():
     from heightnorm.cl.runtime import kernel_folder
     assert (kernel_folder() / "common.h").is_file()
+
+
+def test_a_broken_build_fails_rather_than_skips():
+    class Run:
+        stdout = ""
+        stderr = "error: invalid command 'bdist_wheel'"
+    with pytest.raises(pytest.fail.Exception, match="bdist_wheel"):
+        _skip_or_fail(Run())
+    Run.stderr = "ERROR: No matching distribution found for setuptools>=68"
+    with pytest.raises(pytest.skip.Exception, match="no build backend"):
+        _skip_or_fail(Run())

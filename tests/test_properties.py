@@ -75,3 +75,12 @@ def test_image_dtypes_pack_consistently(data, dtype, channels, bits, filt, edge)
     packed = hn.normal_map(img, bits=bits, filter=filt, edge=edge)
     n = hn.height_to_normal(hn.height_from_image(img), filter=filt, edge=edge)
     ref.assert_packs_normals(packed, n, hn.pack_normals(n, bits=bits), bits)
+
+
+def test_ci_runs_are_derandomised():
+    """Under CI (see conftest.py) every property test draws the same examples each run."""
+    import os
+
+    ci = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+    profile = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if ci else "dev")
+    assert SETTINGS.derandomize == (profile == "ci")

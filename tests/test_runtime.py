@@ -30,8 +30,11 @@ def test_env_and_explicit_choice(monkeypatch):
     monkeypatch.setenv("HEIGHTNORM_DEVICE", spec)
     assert runtime.resolve_device().int_ptr == runtime.resolve_device(spec).int_ptr
     monkeypatch.delenv("HEIGHTNORM_DEVICE")
-    monkeypatch.setenv("PYOPENCL_CTX", "0")
-    assert runtime.resolve_device() is not None
+    monkeypatch.setenv("PYOPENCL_CTX", "0")  # pyopencl's grammar: platform 0, its first device
+    import pyopencl as cl
+    chosen = runtime.resolve_device()
+    first = cl.get_platforms()[0].get_devices()[0]
+    assert chosen.int_ptr == first.int_ptr
 
 
 def test_programs_cached_and_kernels_per_thread():
@@ -95,20 +98,50 @@ def test_no_opencl_at_import():
     assert run.stdout.strip() == "ok", run.stderr
 
 
-def test_program_binaries_cached_between_processes(tmp_path):
+#: Run in a fresh process: build one program through the binary cache and print how each
+#: cl.Program was made, "source" (compiled) or "binary" (loaded from the cache's file).
+#: ``save_always`` makes the first process store its binary even after a slow build (PoCL's own
+#: cache off), which the runtime otherwise leaves to a later process.
+_CACHE_PROBE = """
+import sys, pyopencl as cl, heightnorm.cl.runtime as r
+made = []
+class Spy:
+    def __getattr__(self, name):
+        return getattr(cl, name)
+    def Program(self, context, *args):
+        made.append("source" if isinstance(args[0], str) else "binary")
+        return cl.Program(context, *args)
+r.cl = Spy()
+if sys.argv[1] == "save_always":
+    r._CHEAP_BUILD_S = float("inf")
+rt = r.get_runtime()
+k = rt.kernel("maps/normals_vec", "normals_central_u8_u8_x16",
+              ("HN_FILTER=central", "HN_OUTPUT=u8", "HN_SOURCE_u8"))
+assert k.function_name == "normals_central_u8_u8_x16"
+print(r.binary_cache_dir(), ",".join(made))
+"""
+
+
+@pytest.mark.parametrize("pocl_cache", [None, "0"])
+def test_program_binaries_cached_between_processes(tmp_path, pocl_cache):
     import subprocess
     import sys
-    code = ("import os, time, heightnorm.cl.runtime as r; rt = r.get_runtime(); "
-            "t = time.perf_counter(); rt.kernel('maps/normals_vec', 'normals_central_u8_u8_x16', "
-            "('HN_FILTER=central', 'HN_OUTPUT=u8', 'HN_SOURCE_u8')); "
-            "print(r.binary_cache_dir())")
     env = dict(os.environ, HEIGHTNORM_CACHE_DIR=str(tmp_path / "cache"))
-    for _ in range(2):
-        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             env=env)
+    if pocl_cache is not None:
+        env["POCL_KERNEL_CACHE"] = pocl_cache
+
+    def probe(mode):
+        run = subprocess.run([sys.executable, "-c", _CACHE_PROBE, mode], capture_output=True,
+                             text=True, env=env, timeout=300)
         assert run.returncode == 0, run.stderr
-        assert run.stdout.strip() == str(tmp_path / "cache")
-    assert any((tmp_path / "cache").iterdir())
+        folder, made = run.stdout.split()
+        assert folder == str(tmp_path / "cache")
+        return made
+    assert probe("save_always") == "source"
+    assert len(list((tmp_path / "cache").iterdir())) == 1
+    # a second process loads the stored binary and compiles nothing
+    assert probe("plain") == "binary"
+    assert probe("plain") == "binary"
 
 
 def test_binary_cache_dir_settings(monkeypatch):
@@ -129,8 +162,11 @@ def test_broken_binary_cache_falls_back(tmp_path, monkeypatch):
     cache.write_text("not a folder")
     monkeypatch.setenv("HEIGHTNORM_CACHE_DIR", str(cache))
     rt = runtime.Runtime(runtime.resolve_device())
-    assert rt.kernel("maps/normals_vec", "normals_sobel3_u8_f32_x16",
-                     ("HN_FILTER=sobel3", "HN_OUTPUT=u8")) is not None
+    kernel = rt.kernel("maps/normals_vec", "normals_sobel3_u8_f32_x16",
+                       ("HN_FILTER=sobel3", "HN_OUTPUT=u8"))
+    assert kernel.function_name == "normals_sobel3_u8_f32_x16"
+    assert kernel.num_args > 0
+    assert cache.read_text() == "not a folder"  # left as it was
 
 
 def test_host_arrays_recycled_only_when_unreferenced():

@@ -341,7 +341,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "in it are left out of folders and globs (default: %(default)s)")
     g.add_argument("--format", choices=sorted({e.lstrip(".") for e in WRITE_BITS} - {"gif"}),
                    help="format (extension) of outputs named after their inputs (default: png, "
-                        "exr for --bits 32)")
+                        "exr for --bits 32); jpg is lossy even at its quality 98 and 4:4:4 "
+                        "chroma: normals off by ~1 degree on average, 5 at worst, on the sample")
     g.add_argument("-j", "--jobs", type=positive_int, default=os.cpu_count() or 1, metavar="N",
                    help="files converted at once, overlapping reading, computing and writing "
                         "(default: the number of cores, %(default)s)")

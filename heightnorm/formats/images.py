@@ -31,6 +31,12 @@ PNG_COMPRESSION = 1
 #: instead of ~290 ms) for ~4% larger files. Higher levels keep libpng's adaptive choice.
 PNG_FAST_FILTER_MAX_LEVEL = 3
 _PNG_FILTER_UP = 0x20
+#: JPEG quality and chroma subsampling. A normal map's x and y live mostly in the chroma of
+#: JPEG's YCbCr, so the usual 4:2:0 (chroma at half resolution, OpenImageIO's default) turns the
+#: sample's map 8.2 degrees on average and 55 at worst; 4:4:4 at quality 98 gives 0.93 and 5.0
+#: (99 gives 0.59 and 2.6 in a file larger than the PNG). docs/formats.md has the table.
+JPEG_QUALITY = 98
+JPEG_SUBSAMPLING = "4:4:4"
 
 _READ_TYPES = {oiio.UINT8: "uint8", oiio.UINT16: "uint16", oiio.HALF: "half", oiio.FLOAT: "float"}
 _WRITE_TYPES = {8: "uint8", 16: "uint16", 32: "float"}
@@ -302,6 +308,9 @@ class ImageWriter:
                 spec.attribute("png:filter", _PNG_FILTER_UP)
         elif ext in (".tif", ".tiff"):  # OpenImageIO's ZIP is ~4x slower than LZW at any level
             spec.attribute("compression", "lzw" if png_compression <= 3 else "zip")
+        elif ext in (".jpg", ".jpeg"):
+            spec.attribute("Compression", f"jpeg:{JPEG_QUALITY}")
+            spec.attribute("jpeg:subsampling", JPEG_SUBSAMPLING)
         self._half = fmt == "half"
         self._next_row = 0
         self._output = None
@@ -374,7 +383,9 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
     ----------
     path : str or os.PathLike
         Output file; the extension picks the format: .png (8/16-bit), .tif (8/16/32-bit),
-        .tga (8-bit), .exr (16 = half, 32 = float), .jpg, .bmp, .gif (8-bit).
+        .tga (8-bit), .exr (16 = half, 32 = float), .jpg, .bmp, .gif (8-bit). JPEG is lossy:
+        it is written at quality 98 with full-resolution chroma (4:4:4), which keeps a normal
+        map within about 1 degree on average (5 at worst) of the PNG.
     array : ndarray
         (H, W, C) or (H, W) uint8, uint16 or float array with 1 to 4 channels. Float data is
         converted to the integer range as [0, 1] when written to an integer format.

@@ -98,5 +98,6 @@ def test_large_finite_ridge_passes_the_same_checks(layout, filt, bits):
     h = (ridge(1) / BIG * np.float32(1e18)).astype(np.float32)
     if bits is None:
         _check_float(h, filt)
+        _check_float((ridge(0) / BIG * np.float32(1e18)).astype(np.float32), filt)
     else:
         _check_packed(h, filt, bits)

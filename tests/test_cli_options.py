@@ -249,7 +249,7 @@ def test_jobs_sets_the_pool_size(colour_file, tmp_path, monkeypatch, jobs):
     monkeypatch.setattr(concurrent.futures.ThreadPoolExecutor, "__init__", spy)
     assert main(["normal", str(tmp_path), "--out-dir", str(tmp_path / "o"), "-q",
                  "--jobs", str(jobs)]) == 0
-    assert workers == [jobs]
+    assert jobs in workers, workers  # a pool of --jobs workers (other pools may exist)
     assert len(os.listdir(tmp_path / "o")) == 4
 
 

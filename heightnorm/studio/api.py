@@ -41,8 +41,11 @@ __all__ = ["DRAFT_SIDE", "DISPLAY_SIDE", "LIT_SIZES", "QUALITIES", "Studio", "St
 DRAFT_SIDE = 512
 #: Longest side of the normal map as the page shows it (Save / Download are full size).
 DISPLAY_SIDE = 1024
-#: quality -> side of the square lit preview.
-LIT_SIZES = {"draft": 384, "full": 512}
+#: quality -> side of the square lit preview (a draft is rendered small: rendering is the
+#: largest part of an update, see docs/studio.md).
+LIT_SIZES = {"draft": 256, "full": 512}
+#: quality -> zlib level of the PNGs sent to the page (0: stored, no compression time).
+PNG_LEVELS = {"draft": 0, "full": 1}
 QUALITIES = tuple(LIT_SIZES)
 ALBEDOS = ("input", "white")
 DEFAULT_VIEW = {"shape": "sphere", "albedo": "input", "light": list(DEFAULT_LIGHT),
@@ -358,7 +361,9 @@ class Studio:
                              device=self.device)
         t2 = time.perf_counter()
         shown = packed if quality == "draft" else downscale(packed, DISPLAY_SIDE)[0]
-        result = {"normal_png": png_bytes(shown), "lit_png": png_bytes(lit)}
+        level = PNG_LEVELS[quality]
+        result = {"normal_png": png_bytes(shown, level=level),
+                  "lit_png": png_bytes(lit, level=level)}
         t3 = time.perf_counter()
         result["timings"] = {"map_ms": (t1 - t0) * 1e3, "lit_ms": (t2 - t1) * 1e3,
                              "png_ms": (t3 - t2) * 1e3, "size": list(packed.shape[1::-1])}

@@ -1,5 +1,6 @@
-"""heightnorm studio over HTTP: settings in, PNG out (equal to the library's), the security checks
-with their statuses, Save equal to the CLI's file, no overwrite without a confirm, and the command."""
+"""heightnorm studio over HTTP: settings in, PNG out (equal to the library's), the security
+checks with their statuses, Save equal to the CLI's file, no overwrite without a confirm, and the
+command line."""
 
 import base64
 import http.client
@@ -20,8 +21,14 @@ import pytest
 import heightnorm as hn
 from heightnorm.cli import build_parser, main
 from heightnorm.studio.api import LIT_SIZES, Studio, downscale, png_bytes
-from heightnorm.studio.options import (command_argv, command_line, default_settings, describe,
-                                       library_options, parse_settings)
+from heightnorm.studio.options import (
+    command_argv,
+    command_line,
+    default_settings,
+    describe,
+    library_options,
+    parse_settings,
+)
 from heightnorm.studio.server import StudioServer
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
@@ -109,7 +116,8 @@ def test_render_equals_the_library(server, image_path, tmp_path, settings, quali
     np.testing.assert_array_equal(got, want)  # 64x48 < 512: the draft is the image itself
     lit = decode_png(data_url_bytes(result["lit"]), tmp_path, "lit.png")
     side = LIT_SIZES[quality]
-    want_lit = hn.render_preview(want, albedo=hn.read_image(image_path), shape="sphere",
+    albedo = hn.read_image(image_path)  # 64x48: the draft's albedo is the image, too
+    want_lit = hn.render_preview(want, albedo=albedo, shape="sphere",
                                  size=(side, side), light=(-0.5, 0.5, 1.0),
                                  convention=options["convention"], float_encoding="packed")
     np.testing.assert_array_equal(lit, want_lit)
@@ -332,10 +340,10 @@ def test_token_is_required(server):
 
 def test_host_header_is_checked(server):
     port = server.port
-    for host in ("evil.example:%d" % port, "127.0.0.1.nip.io:%d" % port, "127.0.0.1:1",
+    for host in (f"evil.example:{port}", f"127.0.0.1.nip.io:{port}", "127.0.0.1:1",
                  "localhost"):
         assert call(server, "GET", "/api/options", headers={"Host": host})[0] == 421, host
-    for host in ("127.0.0.1:%d" % port, "localhost:%d" % port, "LOCALHOST:%d" % port):
+    for host in (f"127.0.0.1:{port}", f"localhost:{port}", f"LOCALHOST:{port}"):
         assert call(server, "GET", "/api/options", headers={"Host": host})[0] == 200, host
     with socket.create_connection(("127.0.0.1", port), timeout=30) as raw:  # no Host at all
         raw.sendall(f"GET /api/options?token={server.token} HTTP/1.0\r\n\r\n".encode())
@@ -467,3 +475,17 @@ def test_cli_bad_image_is_one_line(tmp_path, capsys):
     assert main(["studio", str(bad), "--no-browser"]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("heightnorm: error: ") and str(bad) in err and "\n" not in err
+
+
+def test_page_files_ship_as_package_data():
+    import fnmatch
+    from pathlib import Path
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    config = tomllib.loads(Path(ROOT, "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "heightnorm.studio" in config["packages"]
+    patterns = config["package-data"]["heightnorm.studio"]
+    static = Path(ROOT, "heightnorm", "studio", "static")
+    for path in static.iterdir():
+        name = path.relative_to(static.parent).as_posix()
+        assert any(fnmatch.fnmatch(name, p) for p in patterns), name
+    assert {p.name for p in static.iterdir()} >= {"index.html", "app.js", "style.css"}

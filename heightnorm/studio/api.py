@@ -191,6 +191,7 @@ class _Image:
     pixels: np.ndarray
     draft: np.ndarray
     draft_scale: float
+    draft_albedo: np.ndarray  # the colour of a draft's lit preview, at its size
 
 
 class Studio:
@@ -245,13 +246,14 @@ class Studio:
         try:
             pixels = read_image(path)
             draft, scale = downscale(pixels, DRAFT_SIDE)
+            albedo, _ = downscale(draft, LIT_SIZES["draft"])
             if pixels.dtype.kind == "f" and not np.isfinite(pixels).all():
                 raise ValueError(f"{path}: contains NaN or infinite values")
         except (OSError, ValueError, TypeError) as exc:
             raise StudioError(self._message(exc)) from None
         with self._state_lock:
             ident = (self._image.ident + 1) if self._image else 1
-            self._image = _Image(ident, path, name, stem_path, pixels, draft, scale)
+            self._image = _Image(ident, path, name, stem_path, pixels, draft, scale, albedo)
             self._maps.clear()
         return self.info()
 
@@ -351,7 +353,7 @@ class Studio:
         image = self._current(ident)
         albedo = None
         if view["albedo"] == "input":
-            albedo = image.draft if quality == "draft" else image.pixels
+            albedo = image.draft_albedo if quality == "draft" else image.pixels
         side = LIT_SIZES[quality]
         lit = render_preview(packed, albedo=albedo, shape=view["shape"], size=(side, side),
                              light=view["light"], yaw=view["yaw"], pitch=view["pitch"],

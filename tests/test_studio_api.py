@@ -148,6 +148,25 @@ def test_draft_scales_pixel_settings(tmp_path):
         studio.close()
 
 
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32, np.float16])
+@pytest.mark.parametrize("factor", [2, 3, 17])
+def test_downscale_is_the_box_mean(dtype, factor):
+    rng = np.random.default_rng(factor)
+    shape = (factor * 5 + 1, factor * 7 + factor - 1, 3)  # remainders are cropped
+    if np.dtype(dtype).kind == "u":
+        image = rng.integers(0, np.iinfo(dtype).max + 1, shape, dtype=dtype)
+    else:
+        image = rng.random(shape).astype(dtype)
+    got, scale = downscale(image, -(-max(shape) // factor))
+    assert scale == 1 / factor and got.dtype == dtype
+    blocks = image[:5 * factor, :7 * factor].astype(np.float64)
+    want = blocks.reshape(5, factor, 7, factor, 3).mean(axis=(1, 3))
+    if np.dtype(dtype).kind == "u":
+        np.testing.assert_array_equal(got, np.floor(want + 0.5))
+    else:
+        np.testing.assert_allclose(got, want, rtol=2e-3 if dtype == np.float16 else 1e-6)
+
+
 def test_png_encoder_round_trips(tmp_path):
     rng = np.random.default_rng(1)
     for shape in ((5, 7), (9, 4, 3), (1, 1, 1)):

@@ -44,7 +44,8 @@ DISPLAY_SIDE = 1024
 #: quality -> side of the square lit preview (a draft is rendered small: rendering is the
 #: largest part of an update, see docs/studio.md).
 LIT_SIZES = {"draft": 256, "full": 512}
-#: quality -> zlib level of the PNGs sent to the page (0: stored, no compression time).
+#: zlib level of the PNGs sent to the page: 0 (stored) for the normal map, whose noise hardly
+#: compresses (level 1 took 0.34 s for 1024^2), 1 for the smooth lit preview of a full result.
 PNG_LEVELS = {"draft": 0, "full": 1}
 QUALITIES = tuple(LIT_SIZES)
 ALBEDOS = ("input", "white")
@@ -95,12 +96,26 @@ def downscale(image: np.ndarray, longest: int) -> tuple[np.ndarray, float]:
     if factor <= 1:
         return image, 1.0
     h, w = height // factor, width // factor
-    blocks = image[:h * factor, :w * factor].astype(np.float32)
-    mean = blocks.reshape(h, factor, w, factor, -1).mean(axis=(1, 3))
+    blocks = image[:h * factor, :w * factor]
+    count = factor * factor
+    # sums of strided slices: rows, then columns (2-3x faster than reshape(...).sum(axis))
     if image.dtype.kind == "u":
-        mean = np.floor(mean + 0.5).astype(image.dtype)
+        top = np.iinfo(image.dtype).max * count + count // 2
+        wide = np.uint16 if top <= np.iinfo(np.uint16).max else \
+            np.uint32 if top <= np.iinfo(np.uint32).max else np.uint64
     else:
-        mean = mean.astype(image.dtype)
+        wide = np.float32
+    rows = np.zeros((h, w * factor, image.shape[2]), wide)
+    for i in range(factor):
+        rows += blocks[i::factor]
+    sums = np.zeros((h, w, image.shape[2]), wide)
+    for j in range(factor):
+        sums += rows[:, j::factor]
+    if image.dtype.kind == "u":  # round half up: floor(mean + 1/2), in integers
+        sums += count // 2
+        mean = (sums // count).astype(image.dtype)
+    else:
+        mean = (sums / np.float32(count)).astype(image.dtype)
     return np.ascontiguousarray(mean), 1.0 / factor
 
 
@@ -192,6 +207,7 @@ class _Image:
     draft: np.ndarray
     draft_scale: float
     draft_albedo: np.ndarray  # the colour of a draft's lit preview, at its size
+    shown_albedo: np.ndarray  # the colour of a full result's lit preview, <= DISPLAY_SIDE
 
 
 class Studio:
@@ -232,6 +248,7 @@ class Studio:
         self._image: _Image | None = None
         self._uploads = 0
         self._maps: dict[str, tuple] = {}
+        self._shown: tuple | None = None
 
     # -- images -------------------------------------------------------------------------------
 
@@ -247,13 +264,15 @@ class Studio:
             pixels = read_image(path)
             draft, scale = downscale(pixels, DRAFT_SIDE)
             albedo, _ = downscale(draft, LIT_SIZES["draft"])
+            shown_albedo, _ = downscale(pixels, DISPLAY_SIDE)
             if pixels.dtype.kind == "f" and not np.isfinite(pixels).all():
                 raise ValueError(f"{path}: contains NaN or infinite values")
         except (OSError, ValueError, TypeError) as exc:
             raise StudioError(self._message(exc)) from None
         with self._state_lock:
             ident = (self._image.ident + 1) if self._image else 1
-            self._image = _Image(ident, path, name, stem_path, pixels, draft, scale, albedo)
+            self._image = _Image(ident, path, name, stem_path, pixels, draft, scale, albedo,
+                                 shown_albedo)
             self._maps.clear()
         return self.info()
 
@@ -351,21 +370,29 @@ class Studio:
         packed = self.normal_map(settings, quality=quality, ident=ident)
         t1 = time.perf_counter()
         image = self._current(ident)
+        # what the page shows of a full result: the map at most DISPLAY_SIDE pixels, lit with
+        # the albedo at that size (a 512 px sphere cannot show more texels; sampling a larger
+        # texture without mipmaps would only alias, and cost seconds at 4096^2)
+        if quality == "draft":
+            shown = packed
+        elif self._shown is not None and self._shown[0] is packed:
+            shown = self._shown[1]  # only the light or the view changed
+        else:
+            shown = downscale(packed, DISPLAY_SIDE)[0]
+            self._shown = (packed, shown)
         albedo = None
         if view["albedo"] == "input":
-            albedo = image.draft_albedo if quality == "draft" else image.pixels
+            albedo = image.draft_albedo if quality == "draft" else image.shown_albedo
         side = LIT_SIZES[quality]
-        lit = render_preview(packed, albedo=albedo, shape=view["shape"], size=(side, side),
+        lit = render_preview(shown, albedo=albedo, shape=view["shape"], size=(side, side),
                              light=view["light"], yaw=view["yaw"], pitch=view["pitch"],
                              convention=parse_settings(settings)["convention"],
                              float_encoding="packed",
                              albedo_srgb=albedo is None or albedo.dtype.kind == "u",
                              device=self.device)
         t2 = time.perf_counter()
-        shown = packed if quality == "draft" else downscale(packed, DISPLAY_SIDE)[0]
-        level = PNG_LEVELS[quality]
-        result = {"normal_png": png_bytes(shown, level=level),
-                  "lit_png": png_bytes(lit, level=level)}
+        result = {"normal_png": png_bytes(shown, level=0),
+                  "lit_png": png_bytes(lit, level=PNG_LEVELS[quality])}
         t3 = time.perf_counter()
         result["timings"] = {"map_ms": (t1 - t0) * 1e3, "lit_ms": (t2 - t1) * 1e3,
                              "png_ms": (t3 - t2) * 1e3, "size": list(packed.shape[1::-1])}

@@ -76,8 +76,9 @@ def timed(work, runs: int) -> list[float]:
     return times
 
 
-def slider(client: Client, seconds: float) -> tuple[float, int]:
-    """Events at 60 Hz, latest wins, one request in flight: (updates per second, dropped)."""
+def slider(client: Client, seconds: float) -> tuple[float, int, int]:
+    """Events at 60 Hz, latest wins, one request in flight: (updates per second, dropped,
+    sent)."""
     pending = {"value": None, "sent": 0}
     lock = threading.Condition()
     stop = time.perf_counter() + seconds
@@ -107,7 +108,7 @@ def slider(client: Client, seconds: float) -> tuple[float, int]:
         done += 1
     elapsed = time.perf_counter() - t0
     thread.join()
-    return done / elapsed, pending["sent"] - done
+    return done / elapsed, pending["sent"] - done, pending["sent"]
 
 
 def stats(times: list[float]) -> str:
@@ -136,7 +137,7 @@ def main() -> None:
     print(f"lit preview: draft {LIT_SIZES['draft']}^2, full {LIT_SIZES['full']}^2 (sphere, "
           f"the image as albedo); times in ms (median, p90 of {args.runs})")
     print(f"{'image':>10} {'library':>15} {'draft':>15} {'ratio':>6} {'full':>15} "
-          f"{'slider upd/s':>12} {'dropped':>7}")
+          f"{'slider upd/s':>12} {'dropped/sent':>12}")
     folder = tempfile.mkdtemp()
     for size in sizes:
         image = photo_like(size, rng)
@@ -168,10 +169,10 @@ def main() -> None:
                 draft_t += timed(lambda _k, k=k, c=client: c.render(3.0 + 0.01 * k, "draft"), 1)
             full_runs = max(3, args.runs // 3) if size >= 2048 else args.runs
             full_t = timed(lambda k, c=client: c.render(5.0 + 0.01 * k, "full"), full_runs)
-            rate, dropped = slider(client, args.seconds)
+            rate, dropped, sent = slider(client, args.seconds)
             ratio = statistics.median(draft_t) / statistics.median(lib_t)
             print(f"{size:>5}^2 px {stats(lib_t)} {stats(draft_t)} {ratio:6.2f} "
-                  f"{stats(full_t)} {rate:12.1f} {dropped:7d}", flush=True)
+                  f"{stats(full_t)} {rate:12.1f} {dropped:4d}/{sent:<4d}", flush=True)
         finally:
             client.connection.close()
             server.shutdown()

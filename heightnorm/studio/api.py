@@ -8,8 +8,10 @@ CLI's defaults for everything the page does not set: the files are byte for byte
 While a slider moves the page asks for a *draft*: the map of a copy of the image box-averaged
 to at most :data:`DRAFT_SIDE` pixels on its longest side, with the pixel-based settings
 (strength, blur and flatten sigmas) scaled by the same factor so that it looks like the
-full-size map; the detail bands are fixed pixel scales and are not scaled. The *full* result is
-computed from the image itself once the slider stops.
+full-size map; the detail bands are fixed pixel scales and are not scaled. Its lit preview is
+:data:`LIT_SIZES` ``["draft"]`` pixels square, with the albedo at that size. The *full* result is
+the map of the image itself, computed once the slider stops; the page is sent it (and its lit
+preview is rendered from it) at most :data:`DISPLAY_SIDE` pixels on its longest side.
 """
 
 from __future__ import annotations

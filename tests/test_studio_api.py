@@ -508,3 +508,13 @@ def test_page_files_ship_as_package_data():
         name = path.relative_to(static.parent).as_posix()
         assert any(fnmatch.fnmatch(name, p) for p in patterns), name
     assert {p.name for p in static.iterdir()} >= {"index.html", "app.js", "style.css"}
+
+
+def test_view_defaults_match_the_cli_preview_options():
+    from heightnorm.preview.render import DEFAULT_LIGHT, SHAPES
+    from heightnorm.studio.api import DEFAULT_VIEW
+    from heightnorm.studio.options import normal_parser
+    actions = {a.dest: a for a in normal_parser()._actions}
+    assert DEFAULT_VIEW["shape"] == actions["preview_shape"].default  # heightnorm normal --preview
+    assert tuple(actions["preview_shape"].choices) == SHAPES
+    assert tuple(DEFAULT_VIEW["light"]) == DEFAULT_LIGHT  # --preview-light's default

@@ -518,3 +518,12 @@ def test_view_defaults_match_the_cli_preview_options():
     assert DEFAULT_VIEW["shape"] == actions["preview_shape"].default  # heightnorm normal --preview
     assert tuple(actions["preview_shape"].choices) == SHAPES
     assert tuple(DEFAULT_VIEW["light"]) == DEFAULT_LIGHT  # --preview-light's default
+
+
+def test_page_works_offline():
+    from pathlib import Path
+    static = Path(ROOT, "heightnorm", "studio", "static")
+    for path in static.iterdir():
+        text = path.read_text()
+        assert "http://" not in text and "https://" not in text, path.name  # no CDN, no fonts
+        assert "//cdn" not in text and "@import" not in text, path.name

@@ -6,7 +6,7 @@
 const TOKEN = document.body.dataset.token;
 const $ = (id) => document.getElementById(id);
 const state = { controls: [], image: null, view: null, maxUpload: 0, commandSeq: 0,
-                commandShown: 0, renders: [] };
+                commandShown: 0, renders: [], renderFailed: false };
 
 function url(path, params = {}) {
   const query = new URLSearchParams({ token: TOKEN, ...params });
@@ -211,10 +211,12 @@ async function pump() {
         `lit ${t.lit_ms.toFixed(0)} ms, round trip ${ms.toFixed(0)} ms, ` +
         `${state.renders.length} updates/s`;
       document.body.dataset.renders = String(Number(document.body.dataset.renders || 0) + 1);
-      message("");
+      if (state.renderFailed) message("");  // clear only a render's own error, not Save's news
+      state.renderFailed = false;
     }
   } catch (err) {
     message(err.message);
+    state.renderFailed = true;
   } finally {
     renderQueue.busy = false;
     pump();

@@ -11,11 +11,15 @@ For each image size (a smooth random height plus noise, 8-bit RGB, as a photo wo
   latest-wins loop (one request in flight, the newest settings wait, older ones are dropped):
   the updates per second the user sees.
 
+With ``--browser`` (Debian's chromium + chromium-driver, selenium), the same slider runs in the
+real page in headless Chromium: a 60 Hz ``input`` event on the strength slider for SECONDS, and
+the updates the page shows per second (its own loop: requests, JSON, PNG decoding).
+
 The baseline, timed in the same run, is the bare library call a draft makes (``normal_map`` of
 the draft copy + ``render_preview`` at 256, the albedo at 256), so ``draft / library`` is what
 the server, PNG encoding and HTTP add.
 
-    python benchmarks/bench_studio.py [--sizes 512,1024,2048,4096] [--runs 15] [--device SPEC]
+    python benchmarks/bench_studio.py [--sizes 512,1024,2048,4096] [--runs 15] [--browser]
 """
 
 from __future__ import annotations
@@ -111,6 +115,47 @@ def slider(client: Client, seconds: float) -> tuple[float, int, int]:
     return done / elapsed, pending["sent"] - done, pending["sent"]
 
 
+_PAGE_SLIDER = """
+const [seconds, done] = arguments;
+const slider = document.getElementById("c-strength");
+const count = () => Number(document.body.dataset.renders || 0);
+const start = count();
+let k = 0;
+const t0 = performance.now();
+const timer = setInterval(() => {
+  slider.value = 4 + (k++ % 80) * 0.05;
+  slider.dispatchEvent(new Event("input", { bubbles: true }));
+  if (performance.now() - t0 > seconds * 1000) {
+    clearInterval(timer);
+    done([count() - start, (performance.now() - t0) / 1000, k]);
+  }
+}, 1000 / 60);
+"""
+
+
+def page_slider(server: StudioServer, seconds: float):
+    """Updates per second the real page shows while its slider moves (headless Chromium)."""
+    import shutil
+
+    from selenium import webdriver
+    from selenium.webdriver.support.ui import WebDriverWait
+    options = webdriver.ChromeOptions()
+    options.binary_location = shutil.which("chromium")
+    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,900"):
+        options.add_argument(argument)
+    browser = webdriver.Chrome(options=options, service=webdriver.ChromeService(
+        executable_path=shutil.which("chromedriver")))
+    try:
+        browser.get(server.url)
+        WebDriverWait(browser, 120).until(lambda d: d.execute_script(
+            "return Number(document.body.dataset.renders || 0)") >= 1)
+        browser.set_script_timeout(seconds + 60)
+        renders, elapsed, events = browser.execute_async_script(_PAGE_SLIDER, seconds)
+        return renders / elapsed, events
+    finally:
+        browser.quit()
+
+
 def stats(times: list[float]) -> str:
     times = sorted(times)
     p90 = times[min(len(times) - 1, int(round(0.9 * (len(times) - 1))))]
@@ -123,6 +168,8 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=15)
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--device", default=None)
+    ap.add_argument("--browser", action="store_true",
+                    help="also move the slider in the real page (headless Chromium)")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     rng = np.random.default_rng(0)
@@ -137,7 +184,8 @@ def main() -> None:
     print(f"lit preview: draft {LIT_SIZES['draft']}^2, full {LIT_SIZES['full']}^2 (sphere, "
           f"the image as albedo); times in ms (median, p90 of {args.runs})")
     print(f"{'image':>10} {'library':>15} {'draft':>15} {'ratio':>6} {'full':>15} "
-          f"{'slider upd/s':>12} {'dropped/sent':>12}")
+          f"{'slider upd/s':>12} {'dropped/sent':>12}"
+          + (f" {'page upd/s':>10}" if args.browser else ""))
     folder = tempfile.mkdtemp()
     for size in sizes:
         image = photo_like(size, rng)
@@ -171,8 +219,12 @@ def main() -> None:
             full_t = timed(lambda k, c=client: c.render(5.0 + 0.01 * k, "full"), full_runs)
             rate, dropped, sent = slider(client, args.seconds)
             ratio = statistics.median(draft_t) / statistics.median(lib_t)
+            page = ""
+            if args.browser:
+                page_rate, _ = page_slider(server, args.seconds)
+                page = f" {page_rate:10.1f}"
             print(f"{size:>5}^2 px {stats(lib_t)} {stats(draft_t)} {ratio:6.2f} "
-                  f"{stats(full_t)} {rate:12.1f} {dropped:4d}/{sent:<4d}", flush=True)
+                  f"{stats(full_t)} {rate:12.1f} {dropped:4d}/{sent:<4d}{page}", flush=True)
         finally:
             client.connection.close()
             server.shutdown()

@@ -141,6 +141,11 @@ def test_draft_scales_pixel_settings(tmp_path):
         assert small[0, 0, 0] == int(np.floor(block + 0.5))
         want = hn.normal_map(small, strength=6 * scale, blur=3 * scale, flatten=30 * scale)
         np.testing.assert_array_equal(got, want)
+        # sent to the page at most 256 px (the lit preview is made from the 343 px map)
+        sent = studio.render({"strength": 6, "blur": 3, "flatten": 30}, quality="draft")
+        shown = decode_png(sent["normal_png"], tmp_path)
+        np.testing.assert_array_equal(shown, downscale(want, 256)[0])
+        assert shown.shape == (33, 171, 3)
         full = studio.normal_map({"strength": 6, "blur": 3, "flatten": 30}, quality="full")
         np.testing.assert_array_equal(full, hn.normal_map(image, strength=6, blur=3,
                                                           flatten=30))

@@ -36,13 +36,17 @@ from ..maps.normals import normal_map
 from ..preview.render import DEFAULT_LIGHT, SHAPES, render_preview
 from .options import command_line, library_options, parse_settings
 
-__all__ = ["DRAFT_SIDE", "DISPLAY_SIDE", "LIT_SIZES", "QUALITIES", "Studio", "StudioError",
-           "downscale", "png_bytes", "safe_name"]
+__all__ = ["DISPLAY_SIDE", "DRAFT_DISPLAY_SIDE", "DRAFT_SIDE", "LIT_SIZES", "QUALITIES",
+           "Studio", "StudioError", "downscale", "png_bytes", "safe_name"]
 
 #: Longest side of the draft image computed while a slider moves.
 DRAFT_SIDE = 512
 #: Longest side of the normal map as the page shows it (Save / Download are full size).
 DISPLAY_SIDE = 1024
+#: ... and of a draft's map as sent to the page (the panel is 280 px wide; the draft map is
+#: computed, and lights the preview, at up to DRAFT_SIDE): a quarter of the bytes to send,
+#: base64-decode and decode as PNG in the browser for each update.
+DRAFT_DISPLAY_SIDE = 256
 #: quality -> side of the square lit preview (a draft is rendered small: rendering is the
 #: largest part of an update, see docs/studio.md).
 LIT_SIZES = {"draft": 256, "full": 512}
@@ -393,6 +397,8 @@ class Studio:
                              albedo_srgb=albedo is None or albedo.dtype.kind == "u",
                              device=self.device)
         t2 = time.perf_counter()
+        if quality == "draft":
+            shown = downscale(packed, DRAFT_DISPLAY_SIDE)[0]
         result = {"normal_png": png_bytes(shown, level=0),
                   "lit_png": png_bytes(lit, level=PNG_LEVELS[quality])}
         t3 = time.perf_counter()

@@ -26,6 +26,7 @@ import importlib.resources
 import json
 import secrets
 import socket
+import sys
 import threading
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -129,6 +130,14 @@ class StudioServer(ThreadingHTTPServer):
         self.renders = LatestWins(studio.compute_lock)
         self._files = {path: _static(name) for path, (name, _) in STATIC.items()}
         self._files["/"] = self._files["/"].replace(b"__TOKEN__", self.token.encode())
+
+    def handle_error(self, request, client_address):
+        """A browser that closed its connection mid-answer is normal (a reload, a closed tab);
+        anything else is one line on stderr, not socketserver's traceback."""
+        exc = sys.exc_info()[1]
+        if isinstance(exc, ConnectionError):
+            return
+        print(f"heightnorm studio: error answering a request: {exc!r}", file=sys.stderr)
 
     def page_file(self, path: str) -> tuple[bytes, str] | None:
         if path not in STATIC:

@@ -5,8 +5,8 @@
 
 const TOKEN = document.body.dataset.token;
 const $ = (id) => document.getElementById(id);
-const state = { controls: [], image: null, view: null, maxUpload: 0, commandSeq: 0,
-                commandShown: 0, renders: [], renderFailed: false };
+const state = { controls: [], image: null, view: null, maxUpload: 0, renders: [],
+                renderFailed: false };
 
 function url(path, params = {}) {
   const query = new URLSearchParams({ token: TOKEN, ...params });
@@ -234,16 +234,22 @@ function settingsChanged(final) {
   }
 }
 
+// The command line: also one request in flight, the latest settings next (a slider sends
+// 60 events a second; each would otherwise be a request).
+const commandQueue = { busy: false, again: false };
+
 async function updateCommand() {
-  const seq = ++state.commandSeq;
+  if (commandQueue.busy) { commandQueue.again = true; return; }
+  commandQueue.busy = true;
   try {
     const result = await apiJSON("/api/command", { settings: settings() });
-    if (seq < state.commandShown) return;
-    state.commandShown = seq;
     $("command").textContent = result.command;
     $("output").textContent = result.output ? `Save writes ${result.output}` : "";
   } catch (err) {
     message(err.message);
+  } finally {
+    commandQueue.busy = false;
+    if (commandQueue.again) { commandQueue.again = false; updateCommand(); }
   }
 }
 

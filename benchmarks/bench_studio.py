@@ -138,12 +138,13 @@ def page_slider(server: StudioServer, seconds: float):
     import shutil
 
     from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service as ChromeService
     from selenium.webdriver.support.ui import WebDriverWait
     options = webdriver.ChromeOptions()
     options.binary_location = shutil.which("chromium")
     for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,900"):
         options.add_argument(argument)
-    browser = webdriver.Chrome(options=options, service=webdriver.ChromeService(
+    browser = webdriver.Chrome(options=options, service=ChromeService(
         executable_path=shutil.which("chromedriver")))
     try:
         browser.get(server.url)

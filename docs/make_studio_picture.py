@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 from selenium import webdriver
+from selenium.webdriver.chrome.service import Service as ChromeService
 from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
@@ -53,7 +54,7 @@ def main() -> int:
                      f"--window-size={SIZE[0]},{SIZE[1]}", "--force-device-scale-factor=1"):
         options.add_argument(argument)
     browser = webdriver.Chrome(options=options,
-                               service=webdriver.ChromeService(executable_path=driver_path))
+                               service=ChromeService(executable_path=driver_path))
     try:
         browser.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", {
             "width": SIZE[0], "height": SIZE[1], "deviceScaleFactor": 1, "mobile": False})

@@ -23,6 +23,7 @@ CHROMEDRIVER = shutil.which("chromedriver")
 try:
     import selenium  # noqa: F401
     from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service as ChromeService
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support.ui import WebDriverWait
@@ -47,7 +48,7 @@ def start_browser(width=1500, height=1000):
                      "--disable-dev-shm-usage", f"--window-size={width},{height}",
                      "--no-first-run", "--disable-extensions"):
         options.add_argument(argument)
-    service = webdriver.ChromeService(executable_path=CHROMEDRIVER)
+    service = ChromeService(executable_path=CHROMEDRIVER)
     return webdriver.Chrome(options=options, service=service)
 
 

@@ -218,7 +218,11 @@ class _Handler(BaseHTTPRequestHandler):
             self.close_connection = True
             self._fail(HTTPStatus.LENGTH_REQUIRED, "Content-Length required")
             return None
-        if length < 0 or length > limit:
+        if length < 0:
+            self.close_connection = True
+            self._fail(HTTPStatus.BAD_REQUEST, f"Content-Length {length} is negative")
+            return None
+        if length > limit:
             self.close_connection = True
             self._fail(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
                        f"{length} bytes is over the limit of {limit} bytes"

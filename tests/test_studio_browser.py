@@ -24,6 +24,7 @@ try:
     import selenium  # noqa: F401
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service as ChromeService
+    from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support.ui import WebDriverWait
@@ -149,6 +150,37 @@ def _alert(driver):
         return driver.switch_to.alert
     except Exception:
         return None
+
+
+def test_dragging_moves_the_light_and_an_upload_replaces_the_image(browser, studio_page,
+                                                                   tmp_path):
+    server, _ = studio_page
+    browser.get(server.url)
+    _wait(browser, lambda d: _renders(d) >= 1)
+    lit = browser.find_element(By.ID, "lit-view")
+    before, count = lit.get_attribute("src"), _renders(browser)
+    ActionChains(browser).move_to_element_with_offset(lit, 100, -100).click_and_hold() \
+        .move_by_offset(20, -10).release().perform()
+    _wait(browser, lambda d: _renders(d) > count and lit.get_attribute("src") != before)
+    light = browser.execute_script("return state.view.light")
+    assert light[0] > 0.5 and light[1] > 0.5  # toward the upper right
+    # the command line is about the map: the light does not change it
+    assert browser.find_element(By.ID, "command").text.endswith("pebbles.png")
+
+    image = np.random.default_rng(2).integers(0, 65536, (40, 24), dtype=np.uint16)
+    upload = tmp_path / "up" / "tall height.png"
+    upload.parent.mkdir()
+    hn.write_image(upload, image)
+    browser.find_element(By.ID, "file").send_keys(str(upload))
+    info = browser.find_element(By.ID, "image-info")
+    _wait(browser, lambda d: info.text.startswith("tall height.png: 24x40, 1 channel, uint16"))
+    command = browser.find_element(By.ID, "command")
+    _wait(browser, lambda d: command.text == "heightnorm normal 'tall height.png'")
+    view = browser.find_element(By.ID, "normal-view")
+    want = hn.normal_map(image)
+    _wait(browser, lambda d: view.get_attribute("data-quality") == "full"
+          and _png(d, "normal-view", tmp_path).shape == want.shape
+          and np.array_equal(_png(d, "normal-view", tmp_path), want))
 
 
 def test_page_shows_a_bad_upload_as_one_line(browser, studio_page, tmp_path):

@@ -124,6 +124,22 @@ def test_render_equals_the_library(server, image_path, tmp_path, settings, quali
     assert result["command"] == command_line(str(image_path), parse_settings(settings))
 
 
+@pytest.mark.parametrize("quality", ["full", "draft"])
+def test_height_view_is_filter_height(server, image_path, tmp_path, quality):
+    from heightnorm.studio.api import stretch_to_grey
+    settings = {"blur": 1.5, "flatten": 8, "source": "max", "invert_height": True}
+    status, _, body = call(server, "POST", "/api/render", {
+        "settings": settings, "quality": quality, "view": {"input": "height"}})
+    assert status == 200, body
+    got = decode_png(data_url_bytes(json.loads(body)["height"]), tmp_path)[..., 0]
+    height = hn.height_from_image(hn.read_image(image_path), source="max", invert=True)
+    want = stretch_to_grey(hn.filter_height(height, blur=1.5, flatten=8))
+    np.testing.assert_array_equal(got, want)
+    assert want.min() == 0 and want.max() == 255
+    status, _, body = call(server, "POST", "/api/render", {"view": {"input": "depth"}})
+    assert status == 400 and "input must be one of image, height" in json.loads(body)["error"]
+
+
 def test_draft_scales_pixel_settings(tmp_path):
     rng = np.random.default_rng(3)
     image = rng.integers(0, 65536, (200, 1030, 1), dtype=np.uint16)  # factor 3 to <= 512

@@ -27,7 +27,7 @@ try:
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
-    from selenium.webdriver.support.ui import WebDriverWait
+    from selenium.webdriver.support.ui import Select, WebDriverWait
     HAVE_SELENIUM = True
 except ImportError:
     HAVE_SELENIUM = False
@@ -166,6 +166,14 @@ def test_dragging_moves_the_light_and_an_upload_replaces_the_image(browser, stud
     assert light[0] > 0.5 and light[1] > 0.5  # toward the upper right
     # the command line is about the map: the light does not change it
     assert browser.find_element(By.ID, "command").text.endswith("pebbles.png")
+    # the input panel can show the height the normals differentiate (filter_height)
+    Select(browser.find_element(By.ID, "view-input")).select_by_value("height")
+    shown = browser.find_element(By.ID, "input-view")
+    _wait(browser, lambda d: shown.get_attribute("src").startswith("data:image/png"))
+    from heightnorm.studio.api import stretch_to_grey
+    height = hn.height_from_image(hn.read_image(studio_page[1]))
+    np.testing.assert_array_equal(_png(browser, "input-view", tmp_path)[..., 0],
+                                  stretch_to_grey(hn.filter_height(height)))
 
     image = np.random.default_rng(2).integers(0, 65536, (40, 24), dtype=np.uint16)
     upload = tmp_path / "up" / "tall height.png"

@@ -32,6 +32,8 @@ import numpy as np
 
 from ..batch.files import DEFAULT_MAX_MEMORY, convert_file, default_output_path
 from ..formats.images import PNG_COMPRESSION, image_extension_ok, read_image
+from ..maps.detail import filter_height
+from ..maps.height import height_from_image
 from ..maps.normals import normal_map
 from ..preview.render import DEFAULT_LIGHT, SHAPES, render_preview
 from .options import command_line, library_options, parse_settings
@@ -55,8 +57,11 @@ LIT_SIZES = {"draft": 256, "full": 512}
 PNG_LEVELS = {"draft": 0, "full": 1}
 QUALITIES = tuple(LIT_SIZES)
 ALBEDOS = ("input", "white")
+#: What the input panel shows: the image, or the height the normals differentiate (after the
+#: detail steps, :func:`heightnorm.filter_height`), stretched to the full grey range.
+INPUT_VIEWS = ("image", "height")
 DEFAULT_VIEW = {"shape": "sphere", "albedo": "input", "light": list(DEFAULT_LIGHT),
-                "yaw": 0.0, "pitch": 0.0}
+                "yaw": 0.0, "pitch": 0.0, "input": "image"}
 #: Settings measured in pixels, scaled with the draft image.
 _PIXEL_SETTINGS = ("strength", "blur", "flatten")
 
@@ -125,6 +130,24 @@ def downscale(image: np.ndarray, longest: int) -> tuple[np.ndarray, float]:
     return np.ascontiguousarray(mean), 1.0 / factor
 
 
+def stretch_to_grey(height: np.ndarray) -> np.ndarray:
+    """A float height (H, W[, 1]) as 8-bit grey, its minimum black and maximum white (mid-grey
+    if it is flat).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from heightnorm.studio.api import stretch_to_grey
+    >>> stretch_to_grey(np.array([[-1.0, 0.0, 3.0]], np.float32)).tolist()
+    [[0, 64, 255]]
+    """
+    low, high = float(height.min()), float(height.max())
+    if not high > low:
+        return np.full(height.shape, 128, np.uint8)
+    scale = np.float32(255.0 / (high - low))
+    return ((height - np.float32(low)) * scale + np.float32(0.5)).astype(np.uint8)
+
+
 def _to_display(image: np.ndarray) -> np.ndarray:
     """Any image (H, W, C) as 8-bit grey or RGB for the browser (alpha dropped)."""
     if image.shape[2] < 3:
@@ -184,6 +207,9 @@ def parse_view(values: dict | None) -> dict:
     view = dict(DEFAULT_VIEW, **values)
     if view["shape"] not in SHAPES:
         raise StudioError(f"shape must be one of {', '.join(SHAPES)}, not {view['shape']!r}")
+    if view["input"] not in INPUT_VIEWS:
+        raise StudioError(f"input must be one of {', '.join(INPUT_VIEWS)}, not "
+                          f"{view['input']!r}")
     if view["albedo"] not in ALBEDOS:
         raise StudioError(f"albedo must be one of {', '.join(ALBEDOS)}, not {view['albedo']!r}")
     light = view["light"]
@@ -368,6 +394,28 @@ class Studio:
         self._maps[quality] = (key, packed)
         return packed
 
+    def height(self, settings: dict, *, quality: str = "full", ident=None) -> np.ndarray:
+        """The height the normals differentiate, float32 (H, W): :func:`height_from_image`
+        then :func:`heightnorm.filter_height` with the detail settings (of the draft copy, with
+        the sigmas scaled, for a draft). ``filter_height``'s dequantize works in 8-bit levels."""
+        settings = parse_settings(settings)
+        image = self._current(ident)
+        options = library_options(settings)
+        pixels = image.pixels
+        if quality == "draft" and image.draft_scale != 1.0:
+            pixels = image.draft
+            for name in ("blur", "flatten"):
+                if options.get(name) is not None:
+                    options[name] *= image.draft_scale
+        try:
+            height = height_from_image(pixels, source=options["source"], srgb=options["srgb"],
+                                       invert=options["invert"], device=self.device)
+            return filter_height(height, blur=options["blur"], detail=options["detail"],
+                                 flatten=options["flatten"], dequantize=options["dequantize"],
+                                 edge=options["edge"], device=self.device)
+        except (ValueError, TypeError, OSError) as exc:
+            raise StudioError(f"{image.name}: {self._message(exc)}") from None
+
     def render(self, settings: dict, view: dict | None = None, *, quality: str = "draft",
                ident=None) -> dict:
         """The normal map and the lit preview as PNG bytes, with timings in milliseconds."""
@@ -401,6 +449,11 @@ class Studio:
             shown = downscale(packed, DRAFT_DISPLAY_SIDE)[0]
         result = {"normal_png": png_bytes(shown, level=0),
                   "lit_png": png_bytes(lit, level=PNG_LEVELS[quality])}
+        if view["input"] == "height":
+            height = self.height(settings, quality=quality, ident=ident)
+            side = DRAFT_DISPLAY_SIDE if quality == "draft" else DISPLAY_SIDE
+            result["height_png"] = png_bytes(stretch_to_grey(downscale(height[..., None],
+                                                                       side)[0]), level=0)
         t3 = time.perf_counter()
         result["timings"] = {"map_ms": (t1 - t0) * 1e3, "lit_ms": (t2 - t1) * 1e3,
                              "png_ms": (t3 - t2) * 1e3, "size": list(packed.shape[1::-1])}

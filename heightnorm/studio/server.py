@@ -34,7 +34,7 @@ from urllib.parse import parse_qs, quote, urlsplit
 
 from .. import __version__
 from ..preview.render import SHAPES
-from .api import ALBEDOS, DEFAULT_VIEW, DRAFT_SIDE, LIT_SIZES, Studio, StudioError
+from .api import ALBEDOS, DEFAULT_VIEW, DRAFT_SIDE, INPUT_VIEWS, LIT_SIZES, Studio, StudioError
 from .options import describe, parse_settings
 
 __all__ = ["DEFAULT_MAX_UPLOAD", "LatestWins", "StudioServer"]
@@ -301,7 +301,8 @@ class _Handler(BaseHTTPRequestHandler):
     def _options(self) -> dict:
         studio = self.server.studio
         return {"version": __version__, "controls": describe(), "view": DEFAULT_VIEW,
-                "shapes": list(SHAPES), "albedos": list(ALBEDOS), "image": studio.info(),
+                "shapes": list(SHAPES), "albedos": list(ALBEDOS),
+                "input_views": list(INPUT_VIEWS), "image": studio.info(),
                 "max_upload": self.server.max_upload, "draft_side": DRAFT_SIDE,
                 "lit_sizes": LIT_SIZES, "save_folder": str(studio.save_folder())}
 
@@ -336,11 +337,13 @@ class _Handler(BaseHTTPRequestHandler):
         except Superseded:
             self._json(HTTPStatus.OK, {"superseded": True})
             return
-        self._json(HTTPStatus.OK, {
-            "quality": quality, "timings": result["timings"],
-            "command": studio.command(settings),
-            "normal": "data:image/png;base64," + base64.b64encode(result["normal_png"]).decode(),
-            "lit": "data:image/png;base64," + base64.b64encode(result["lit_png"]).decode()})
+        answer = {"quality": quality, "timings": result["timings"],
+                  "command": studio.command(settings)}
+        for name in ("normal", "lit", "height"):
+            if f"{name}_png" in result:
+                answer[name] = "data:image/png;base64," + \
+                    base64.b64encode(result[f"{name}_png"]).decode()
+        self._json(HTTPStatus.OK, answer)
 
     def _command(self):
         obj, _ = self._request()

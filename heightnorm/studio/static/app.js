@@ -181,7 +181,8 @@ const renderQueue = { busy: false, pending: null, fullTimer: null };
 
 function viewSettings() {
   return { ...state.view, yaw: Number($("view-yaw").value), pitch: Number($("view-pitch").value),
-           shape: $("view-shape").value, albedo: $("view-albedo").value };
+           shape: $("view-shape").value, albedo: $("view-albedo").value,
+           input: $("view-input").value };
 }
 
 function requestRender(quality) {
@@ -202,6 +203,7 @@ async function pump() {
       const ms = performance.now() - t0;
       $("normal-view").src = result.normal;
       $("lit-view").src = result.lit;
+      if (result.height) $("input-view").src = result.height;  // the height after the details
       $("map-quality").textContent = job.quality === "draft" ? "(draft)" : "";
       $("normal-view").dataset.quality = job.quality;
       const now = performance.now();
@@ -285,9 +287,14 @@ function setupLight() {
     $(id).addEventListener("input", () => requestRender("draft"));
     $(id).addEventListener("change", () => requestRender("full"));
   }
-  for (const id of ["view-shape", "view-albedo"]) {
+  for (const id of ["view-shape", "view-albedo", "view-input"]) {
     $(id).addEventListener("change", () => requestRender("full"));
   }
+  $("view-input").addEventListener("change", () => {
+    if ($("view-input").value === "image" && state.image) {
+      $("input-view").src = url("/api/input.png", { id: state.image.id });
+    }
+  });
 }
 
 // -- images ------------------------------------------------------------------------------------
@@ -402,7 +409,8 @@ async function start() {
   state.maxUpload = options.max_upload;
   buildControls(options.controls);
   for (const [id, values, current] of [["view-shape", options.shapes, state.view.shape],
-                                       ["view-albedo", options.albedos, state.view.albedo]]) {
+                                       ["view-albedo", options.albedos, state.view.albedo],
+                                       ["view-input", options.input_views, state.view.input]]) {
     for (const value of values) {
       const option = document.createElement("option");
       option.value = option.textContent = value;

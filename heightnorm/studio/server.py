@@ -111,7 +111,9 @@ class StudioServer(ThreadingHTTPServer):
     """
 
     daemon_threads = True
-    allow_reuse_address = False
+    # restart on the same --port at once (Linux: no second listener); Windows' SO_REUSEADDR
+    # would let another program take the port, so not there
+    allow_reuse_address = sys.platform != "win32"
 
     def __init__(self, studio: Studio, *, host: str = "127.0.0.1", port: int = 0,
                  max_upload: int = DEFAULT_MAX_UPLOAD, token: str | None = None):

@@ -1,0 +1,115 @@
+"""Is a normal map OpenGL (Y+) or DirectX (Y-)? The curl-sign test, at several scales.
+
+A normal map made from a height is a gradient field: with ``p = -n_x / n_z`` and
+``q = n_y / n_z`` read as OpenGL, ``dp/drow = dq/dcolumn`` (the curl is zero). Flipping green
+negates ``q``, so the sign of the correlation between the two mixed derivatives tells the
+conventions apart. It detects parity only: a map with x flipped looks like a DirectX map, and
+one with both flipped is an OpenGL map of the inverted height. Surfaces with no mixed
+derivative (``h = f(x) + g(y)``: planks, stripes) and normal maps that are not gradients of
+anything (noise) give no signal.
+
+The correlation is measured on the map and on 2x2-averaged copies (8-bit rounding noise
+dominates the mixed derivatives at full resolution on gentle maps); pixels where both mixed
+derivatives are zero (flat areas, exact stripes) are left out. The scale with the most
+significant correlation (largest ``|r| sqrt(n)``) decides; below :data:`MIN_Z_SCORE` or
+:data:`MIN_CORRELATION` there is no signal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .convert import decode_normals
+
+__all__ = ["ConventionGuess", "detect_convention"]
+
+#: A correlation this many standard errors from zero counts as a signal...
+MIN_Z_SCORE = 6.0
+#: ... if it is also at least this strong.
+MIN_CORRELATION = 0.1
+#: Coarsest level: stop halving below this many pixels on the short side.
+_MIN_SIDE = 8
+_LEVELS = 5
+
+
+class ConventionGuess(NamedTuple):
+    """Result of :func:`detect_convention`."""
+
+    #: "opengl", "directx", or None when the map carries no signal.
+    convention: str | None
+    #: Strength of the signal in [0, 1]: the absolute correlation between the mixed
+    #: derivatives at the deciding scale (near 0 when ``convention`` is None).
+    confidence: float
+
+
+def _halve(v: np.ndarray) -> np.ndarray:
+    h, w = (v.shape[0] // 2) * 2, (v.shape[1] // 2) * 2
+    v = v[:h, :w]
+    return 0.25 * (v[0::2, 0::2] + v[1::2, 0::2] + v[0::2, 1::2] + v[1::2, 1::2])
+
+
+def _mixed_correlation(p: np.ndarray, q: np.ndarray) -> tuple[float, int]:
+    """corr(dp/drow, dq/dcolumn) over pixels where either is non-zero, and their count."""
+    a = 0.5 * (p[2:, 1:-1] - p[:-2, 1:-1])
+    b = 0.5 * (q[1:-1, 2:] - q[1:-1, :-2])
+    keep = (np.abs(a) + np.abs(b)) > 1e-12
+    a, b = a[keep], b[keep]
+    n = a.size
+    if n < 16:
+        return 0.0, n
+    saa, sbb = float(np.dot(a, a)), float(np.dot(b, b))
+    if saa == 0 or sbb == 0:
+        return 0.0, n
+    return float(np.dot(a, b)) / math.sqrt(saa * sbb), n
+
+
+def detect_convention(normal_map, *, float_encoding: str = "unit") -> ConventionGuess:
+    """Guess whether a normal map is OpenGL (Y+) or DirectX (Y-) from its curl.
+
+    Parameters
+    ----------
+    normal_map : ndarray
+        (H, W, 2|3|4) uint8/uint16 packed map, or float unit vectors (packed [0, 1] floats
+        with ``float_encoding="packed"``); at least 8x8.
+    float_encoding : {"unit", "packed"}
+        How float arrays are read.
+
+    Returns
+    -------
+    ConventionGuess
+        ``(convention, confidence)``: "opengl", "directx" or None (no signal), and the signal's
+        strength in [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> y, x = np.mgrid[0:64, 0:64] * (2 * np.pi / 64)
+    >>> n = heightnorm.normal_map((0.5 + 0.2 * np.sin(x + y) * np.sin(2 * x)).astype(np.float32))
+    >>> heightnorm.detect_convention(n).convention
+    'opengl'
+    >>> heightnorm.detect_convention(heightnorm.flip_green(n)).convention
+    'directx'
+    """
+    v = decode_normals(normal_map, float_encoding=float_encoding, name="normal_map")
+    if min(v.shape[:2]) < _MIN_SIDE:
+        raise ValueError(f"normal_map must be at least {_MIN_SIDE}x{_MIN_SIDE} pixels, not "
+                         f"{v.shape[1]}x{v.shape[0]}")
+    nz = np.maximum(v[..., 2].astype(np.float64), 1e-3)
+    p = -v[..., 0] / nz
+    q = v[..., 1] / nz
+    best_z, best_r = 0.0, 0.0
+    for _ in range(_LEVELS):
+        r, n = _mixed_correlation(p, q)
+        z = r * math.sqrt(max(n - 2, 0))
+        if abs(z) > abs(best_z):
+            best_z, best_r = z, r
+        if min(p.shape) // 2 < _MIN_SIDE:
+            break
+        p, q = _halve(p), _halve(q)
+    confidence = float(min(1.0, abs(best_r)))
+    if abs(best_z) < MIN_Z_SCORE or confidence < MIN_CORRELATION:
+        return ConventionGuess(None, confidence)
+    return ConventionGuess("opengl" if best_r > 0 else "directx", confidence)

@@ -1,0 +1,445 @@
+"""Normal map -> height: the least-squares inverse of :func:`heightnorm.height_to_normal`.
+
+The model is exactly the forward one (``kernels/maps/normals.cl``): each filter is separable,
+a smoothing ``s`` across and an antisymmetric derivative ``d`` along, times a normaliser, and
+reads beyond the border follow the edge mode (``edge_index`` in ``kernels/common.h``). The
+slopes are recovered from the normals as ``dx = n_x / (n_z kx)``, ``dy = n_y / (n_z ky)`` with
+the forward gains ``kx``, ``ky`` (strength, convention, inversions), and the height minimises
+
+    |Dx h - dx|^2 + |Dy h - dy|^2 + lambda (|Lxx h|^2 + |Lyy h|^2)
+
+with ``Dx``, ``Dy`` the forward filters and ``Lxx``, ``Lyy`` second differences (a curvature
+penalty, ~omega^4, so it acts only near the filters' zeros at Nyquist and leaves the large
+shapes alone). The solve is diagonal:
+
+- ``wrap``: in the DFT, with the filter's own transfer function ``Dx = i D(wx) S(wy)``;
+- ``mirror`` (whole-sample symmetric extension): DCT-I of h, DST-I of the slopes along them;
+- ``clamp`` with radius-1 filters (identical to half-sample symmetric): DCT-II / DST-II;
+- ``clamp`` with 5x5 filters, and any weighted problem: preconditioned conjugate gradients on
+  the normal equations with the exact operators (the diagonal solve as preconditioner).
+
+Frequencies where the model has no response (DC; every filter's Nyquist row and column) are
+set to zero: the result has zero mean and no content there.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from ..options import EDGES, check_choice
+from .convert import FLOAT_ENCODINGS, decode_normals, is_quantised
+from .normals import CONVENTIONS, DEFAULT_STRENGTH, FILTERS
+
+__all__ = ["FILTER_TAPS", "QUANTISED_REGULARIZATION", "normal_to_height", "slopes_from_normals"]
+
+#: Filter -> (smoothing taps, full and symmetric; derivative taps d1..dr of
+#: ``sum_j d_j (h[n + j] - h[n - j])``; normaliser), as in kernels/maps/normals.cl.
+FILTER_TAPS = {
+    "central": ((1.0,), (1.0,), 0.5),
+    "sobel3": ((1.0, 2.0, 1.0), (1.0,), 1 / 8),
+    "scharr3": ((3.0, 10.0, 3.0), (1.0,), 1 / 32),
+    "prewitt3": ((1.0, 1.0, 1.0), (1.0,), 1 / 6),
+    "sobel5": ((1.0, 4.0, 6.0, 4.0, 1.0), (2.0, 1.0), 1 / 128),
+    "prewitt5": ((1.0, 1.0, 1.0, 1.0, 1.0), (1.0, 2.0), 1 / 50),
+}
+#: Default curvature weight lambda for quantised maps, per level of the input: 8-bit maps'
+#: rounding noise (+-0.5 level, 1/255 of a slope unit at strength 1) divided by a response that
+#: vanishes at Nyquist would explode; this damps only the top of the spectrum (see
+#: benchmarks/RESULTS.md, "toolkit"). 16-bit maps get it scaled by the squared level ratio.
+QUANTISED_REGULARIZATION = {np.dtype(np.uint8): 1e-2, np.dtype(np.uint16): 1e-2 / 257.0**2}
+#: Model responses below this fraction of the largest are treated as zeros (no content).
+_ZERO_RESPONSE = 1e-9
+#: Smallest n_z taken as is; flatter normals (a 90-degree slope) are clamped to this.
+_MIN_NZ = 1e-3
+_CG_ITERATIONS = 300
+_CG_TOLERANCE = 1e-7
+#: The preconditioner's response floor, as a fraction of its peak.
+_PRECONDITIONER_FLOOR = 1e-2
+
+
+def _workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+# --- the 1-D pieces ------------------------------------------------------------------------
+
+def _smooth_response(filt: str, w: np.ndarray) -> np.ndarray:
+    s = FILTER_TAPS[filt][0]
+    r = len(s) // 2
+    out = np.full(w.shape, s[r], np.float64)
+    for j in range(1, r + 1):
+        out += 2.0 * s[r + j] * np.cos(j * w)
+    return out
+
+
+def _derivative_response(filt: str, w: np.ndarray) -> np.ndarray:
+    """Real D(w) with the derivative's transfer function ``i D(w)`` (normaliser folded in)."""
+    _, d, norm = FILTER_TAPS[filt]
+    out = np.zeros(w.shape, np.float64)
+    for j, dj in enumerate(d, start=1):
+        out += 2.0 * dj * np.sin(j * w)
+    return out * norm
+
+
+def _curvature_response(w: np.ndarray) -> np.ndarray:
+    """|second difference|^2 = 16 sin^4(w / 2)."""
+    return 16.0 * np.sin(w / 2.0) ** 4
+
+
+def _spectral_solve(num_x: np.ndarray, num_y: np.ndarray, wy: np.ndarray, wx: np.ndarray,
+                    filt: str, lam: float) -> np.ndarray:
+    """(Dr(wx) S(wy) X + S(wx) Dr(wy) Y) / (|Dx|^2 + |Dy|^2 + lam R), zero where no response.
+
+    ``num_x``, ``num_y`` are the slopes' transforms (real or complex, shaped (len(wy), len(wx))).
+    """
+    sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
+    dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
+    ax = (dx * sy).astype(np.float32)
+    ay = (sx * dy).astype(np.float32)
+    den = ax.astype(np.float64) ** 2 + ay.astype(np.float64) ** 2
+    response = den.copy()
+    if lam:
+        den += lam * (_curvature_response(wx)[None, :] + _curvature_response(wy)[:, None])
+    zero = response <= _ZERO_RESPONSE * response.max() if response.size else response
+    inv = np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, den)).astype(np.float32)
+    out = num_x * ax
+    out += num_y * ay
+    out *= inv
+    return out
+
+
+# --- fast solvers, one per edge ------------------------------------------------------------
+
+def _solve_wrap(p: np.ndarray, q: np.ndarray, filt: str, lam: float) -> np.ndarray:
+    import scipy.fft as sfft
+    h, w = p.shape
+    workers = _workers()
+    pf = sfft.rfft2(p, workers=workers)
+    qf = sfft.rfft2(q, workers=workers)
+    wy = 2 * np.pi * np.fft.fftfreq(h)
+    wx = 2 * np.pi * np.fft.rfftfreq(w)
+    # conj(i A) = -i A: H = -i (ax P + ay Q) / den
+    hf = _spectral_solve(pf, qf, wy, wx, filt, lam)
+    hf *= np.complex64(-1j)
+    return sfft.irfft2(hf, s=(h, w), workers=workers).astype(np.float32, copy=False)
+
+
+def _odd_transform(sfft, v: np.ndarray, axis: int, kind: int, workers: int) -> np.ndarray:
+    """The odd extension's DFT / (-i) on the even extension's frequency grid along ``axis``."""
+    n = v.shape[axis]
+    out = np.zeros(v.shape, np.float32)
+    if kind == 1:  # whole-sample: frequencies pi k / (n - 1), k = 0..n-1; ends are 0
+        if n > 2:
+            inner = np.take(v, np.arange(1, n - 1), axis=axis)
+            t = sfft.dst(inner, type=1, axis=axis, workers=workers)
+            index = [slice(None)] * v.ndim
+            index[axis] = slice(1, n - 1)
+            out[tuple(index)] = t
+    else:  # half-sample: frequencies pi k / n, k = 0..n-1; DST-II index k - 1 is frequency k
+        t = sfft.dst(v, type=2, axis=axis, workers=workers)
+        index = [slice(None)] * v.ndim
+        index[axis] = slice(1, n)
+        src = [slice(None)] * v.ndim
+        src[axis] = slice(0, n - 1)
+        out[tuple(index)] = t[tuple(src)]
+    return out
+
+
+def _solve_symmetric(p: np.ndarray, q: np.ndarray, filt: str, lam: float, kind: int
+                     ) -> np.ndarray:
+    """mirror (kind 1: DCT-I) or half-sample symmetric (kind 2: DCT-II, clamp at radius 1)."""
+    import scipy.fft as sfft
+    h, w = p.shape
+    workers = _workers()
+    px = _odd_transform(sfft, p, 1, kind, workers)
+    pt = sfft.dct(px, type=kind, axis=0, workers=workers)
+    qy = _odd_transform(sfft, q, 0, kind, workers)
+    qt = sfft.dct(qy, type=kind, axis=1, workers=workers)
+    if kind == 1:
+        wy = np.pi * np.arange(h) / max(h - 1, 1)
+        wx = np.pi * np.arange(w) / max(w - 1, 1)
+    else:
+        wy = np.pi * np.arange(h) / h
+        wx = np.pi * np.arange(w) / w
+    # conj(Dx) P = (-i Dr S)(-i Pt) = -Dr S Pt
+    ht = _spectral_solve(pt, qt, wy, wx, filt, lam)
+    ht *= np.float32(-1.0)
+    out = sfft.idctn(ht, type=kind, workers=workers)
+    return out.astype(np.float32, copy=False)
+
+
+def _solve_fast(p, q, filt, edge, lam):
+    if edge == "wrap":
+        return _solve_wrap(p, q, filt, lam)
+    if edge == "mirror":
+        return _solve_symmetric(p, q, filt, lam, 1)
+    return _solve_symmetric(p, q, filt, lam, 2)  # exact for radius 1, a preconditioner else
+
+
+# --- exact operators (float64) for conjugate gradients --------------------------------------
+
+def _filter_taps(filt: str) -> tuple[np.ndarray, np.ndarray]:
+    s, d, norm = FILTER_TAPS[filt]
+    r = max(len(s) // 2, len(d))
+    smooth = np.zeros(2 * r + 1)
+    smooth[r - len(s) // 2:r + len(s) // 2 + 1] = s
+    deriv = np.zeros(2 * r + 1)
+    for j, dj in enumerate(d, start=1):
+        deriv[r + j], deriv[r - j] = dj * norm, -dj * norm
+    return smooth, deriv
+
+
+def _edge_indices(n: int, offset: int, edge: str) -> np.ndarray:
+    """``edge_index(i + offset, n, edge)`` of kernels/common.h for i = 0..n-1."""
+    i = np.arange(n) + offset
+    if edge == "wrap":
+        return i % n
+    if edge == "clamp":
+        return np.clip(i, 0, n - 1)
+    period = 2 * (n - 1)
+    if period == 0:
+        return np.zeros(n, np.int64)
+    r = i % period
+    return np.where(r >= n, period - r, r)
+
+
+def _matrix_1d(n: int, taps: np.ndarray, edge: str):
+    """The (n, n) sparse matrix of ``out[i] = sum_j taps[j] v[edge(i + j - r)]``."""
+    import scipy.sparse as sp
+    r = len(taps) // 2
+    rows, cols, vals = [], [], []
+    for j, t in enumerate(taps):
+        if t:
+            rows.append(np.arange(n))
+            cols.append(_edge_indices(n, j - r, edge))
+            vals.append(np.full(n, t))
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(n, n))
+
+
+def forward_slopes(height: np.ndarray, *, filter: str = "sobel3", edge: str = "wrap"
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """float64 (dx, dy) of the forward filter on ``height``: the model this module inverts.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ramp = np.tile(np.arange(6.0), (6, 1))
+    >>> float(forward_slopes(ramp, edge="clamp")[0][2, 2])
+    1.0
+    """
+    smooth, deriv = _filter_taps(filter)
+    h = np.asarray(height, np.float64)
+    rows, cols = h.shape
+    sy, sx = _matrix_1d(rows, smooth, edge), _matrix_1d(cols, smooth, edge)
+    dy, dx = _matrix_1d(rows, deriv, edge), _matrix_1d(cols, deriv, edge)
+    return sy @ (dx @ h.T).T, dy @ (sx @ h.T).T
+
+
+def _solve_cg(p, q, filt, edge, lam, weights) -> np.ndarray:
+    """Conjugate gradients on the normal equations with the exact sparse operators, the
+    diagonal solve of the nearest symmetric-extension problem as preconditioner."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+    h, w = p.shape
+    smooth, deriv = _filter_taps(filt)
+    dx_op = sp.kron(_matrix_1d(h, smooth, edge), _matrix_1d(w, deriv, edge), format="csr")
+    dy_op = sp.kron(_matrix_1d(h, deriv, edge), _matrix_1d(w, smooth, edge), format="csr")
+    wv = None if weights is None else weights.ravel()
+    second = np.array([1.0, -2.0, 1.0])
+    terms = []
+    if lam:
+        terms = [sp.kron(sp.identity(h), _matrix_1d(w, second, edge), format="csr"),
+                 sp.kron(_matrix_1d(h, second, edge), sp.identity(w), format="csr")]
+
+    def normal(x):
+        a, b = dx_op @ x, dy_op @ x
+        if wv is not None:
+            a, b = a * wv, b * wv
+        out = dx_op.T @ a + dy_op.T @ b
+        for t in terms:
+            out += lam * (t.T @ (t @ x))
+        return out - out.mean()
+
+    pv, qv = p.ravel(), q.ravel()
+    if wv is not None:
+        pv, qv = pv * wv, qv * wv
+    rhs = dx_op.T @ pv + dy_op.T @ qv
+    rhs -= rhs.mean()
+    scale = 1.0 if weights is None else max(float(weights.mean()), 1e-6)
+    symbol = _normal_symbol(filt, edge, h, w, lam) / scale
+    kind = 0 if edge == "wrap" else (1 if edge == "mirror" else 2)
+
+    def precondition(r):
+        out = _apply_symbol(r.reshape(h, w), symbol, kind).ravel()
+        return out - out.mean()
+
+    n = h * w
+    a_op = spl.LinearOperator((n, n), matvec=normal, dtype=np.float64)
+    m_op = spl.LinearOperator((n, n), matvec=precondition, dtype=np.float64)
+    x, _ = spl.cg(a_op, rhs, M=m_op, rtol=_CG_TOLERANCE, maxiter=_CG_ITERATIONS)
+    x = x.reshape(h, w)
+    return (x - x.mean()).astype(np.float32)
+
+
+def _apply_symbol(r: np.ndarray, symbol: np.ndarray, kind: int) -> np.ndarray:
+    import scipy.fft as sfft
+    if kind == 0:
+        return sfft.irfft2(sfft.rfft2(r) * symbol, s=r.shape)
+    return sfft.idctn(sfft.dctn(r, type=kind) * symbol, type=kind)
+
+
+def _normal_symbol(filt: str, edge: str, h: int, w: int, lam: float) -> np.ndarray:
+    """1 / (|Dx|^2 + |Dy|^2 + lam R) of the diagonal model, floored so it stays bounded."""
+    if edge == "wrap":
+        wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+    elif edge == "mirror":
+        wy, wx = np.pi * np.arange(h) / max(h - 1, 1), np.pi * np.arange(w) / max(w - 1, 1)
+    else:
+        wy, wx = np.pi * np.arange(h) / h, np.pi * np.arange(w) / w
+    sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
+    dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
+    den = (dx * sy) ** 2 + (sx * dy) ** 2
+    den = den + lam * (_curvature_response(wx)[None, :] + _curvature_response(wy)[:, None])
+    den = np.maximum(den, _PRECONDITIONER_FLOOR * den.max())
+    out = 1.0 / den
+    out[0, 0] = 0.0
+    return out
+
+
+# --- the public function -------------------------------------------------------------------
+
+def _gains(strength, convention, invert_x, invert_y) -> tuple[float, float]:
+    if isinstance(strength, bool) or not isinstance(strength, (int, float, np.number)):
+        raise TypeError(f"strength must be a real number, not {type(strength).__name__}")
+    strength = float(strength)
+    if not math.isfinite(strength) or strength == 0 or abs(strength) > 1e6:
+        raise ValueError(f"strength must be a finite non-zero number with |strength| <= 1e6, "
+                         f"not {strength!r}")
+    check_choice("convention", convention, CONVENTIONS)
+    kx = -strength * (-1.0 if invert_x else 1.0)
+    ky = strength * (1.0 if convention == "opengl" else -1.0) * (-1.0 if invert_y else 1.0)
+    return kx, ky
+
+
+def slopes_from_normals(normals, *, strength: float = DEFAULT_STRENGTH,
+                        convention: str = "opengl", invert_x: bool = False,
+                        invert_y: bool = False, float_encoding: str = "unit"
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Height slopes (dh/dcolumn, dh/drow) per pixel that ``height_to_normal`` would have made
+    these normals from: ``n_x / (n_z kx)``, ``n_y / (n_z ky)`` (n_z clamped to 1e-3).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> n = np.array([[[-0.6, 0.0, 0.8]]], np.float32)
+    >>> [float(v[0, 0]) for v in slopes_from_normals(n, strength=1)]
+    [0.75, 0.0]
+    """
+    kx, ky = _gains(strength, convention, invert_x, invert_y)
+    v = decode_normals(normals, float_encoding=float_encoding)
+    nz = np.maximum(v[..., 2], np.float32(_MIN_NZ))
+    inv = np.float32(1.0) / nz
+    p = v[..., 0] * inv
+    p *= np.float32(1.0 / kx)
+    q = v[..., 1] * inv
+    q *= np.float32(1.0 / ky)
+    return p, q
+
+
+def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
+                     edge: str = "wrap", convention: str = "opengl", invert_x: bool = False,
+                     invert_y: bool = False, float_encoding: str = "unit",
+                     regularization: float | None = None, remove_slope_bias: bool = False,
+                     weights=None) -> np.ndarray:
+    """Integrate a normal map into a height map: the least-squares inverse of
+    :func:`heightnorm.height_to_normal` with the same options.
+
+    ``normal_to_height(height_to_normal(h, **o), **o)`` equals ``h - h.mean()`` to float32
+    accuracy for heights without content on the filter's null frequencies (DC, and the Nyquist
+    row and column where every filter's response is zero).
+
+    Parameters
+    ----------
+    normals : ndarray
+        (H, W, 3|4) uint8/uint16 packed map, (H, W, 2) two-channel packed map (z rebuilt), or
+        float (H, W, 3): unit vectors, or packed [0, 1] values with ``float_encoding="packed"``.
+    strength, filter, edge, convention, invert_x, invert_y
+        The options the map was made with (see :func:`heightnorm.height_to_normal`). For maps
+        from other tools try ``filter="central"`` and the tool's gain as ``strength``.
+    float_encoding : {"unit", "packed"}
+        How float arrays are read.
+    regularization : float, optional
+        Curvature weight lambda (see the module notes): damps the top of the spectrum, where
+        the filters' response vanishes and quantisation noise would be amplified. Default:
+        0 for float inputs (exact inverse), ``QUANTISED_REGULARIZATION`` for 8/16-bit maps.
+    remove_slope_bias : bool
+        Subtract the mean slope first: a map whose flat is 127 instead of 128 otherwise
+        integrates to a ramp with ``clamp`` or ``mirror`` (``wrap`` ignores a constant slope).
+    weights : ndarray, optional
+        (H, W) non-negative weight per pixel (0: unreliable, ignored); solved by conjugate
+        gradients.
+
+    Returns
+    -------
+    ndarray
+        float32 (H, W) height with zero mean, in the units ``height_to_normal`` takes.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> y, x = np.mgrid[0:32, 0:32] * (2 * np.pi / 32)
+    >>> h = (0.1 * np.sin(x) * np.cos(2 * y)).astype(np.float32)
+    >>> back = heightnorm.normal_to_height(heightnorm.height_to_normal(h))
+    >>> bool(np.abs(back - h).max() < 1e-5)
+    True
+    """
+    check_choice("filter", filter, tuple(FILTERS))
+    check_choice("edge", edge, tuple(EDGES))
+    check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
+    p, q = slopes_from_normals(normals, strength=strength, convention=convention,
+                               invert_x=invert_x, invert_y=invert_y,
+                               float_encoding=float_encoding)
+    shape = p.shape
+    if regularization is None:
+        lam = QUANTISED_REGULARIZATION.get(normals.dtype, 0.0)
+    else:
+        if isinstance(regularization, bool) or not isinstance(regularization,
+                                                             (int, float, np.number)) \
+                or not math.isfinite(regularization) or regularization < 0:
+            raise ValueError(f"regularization must be a finite number >= 0 or None, not "
+                             f"{regularization!r}")
+        lam = float(regularization)
+    if weights is not None:
+        if not isinstance(weights, np.ndarray) or weights.shape != shape:
+            raise ValueError(f"weights must be an (H, W) array of shape {shape}, not "
+                             f"{getattr(weights, 'shape', type(weights).__name__)}")
+        weights = weights.astype(np.float64)
+        if not np.isfinite(weights).all() or (weights < 0).any() or not weights.any():
+            raise ValueError("weights must be finite, >= 0 and not all zero")
+    if remove_slope_bias:
+        if weights is None:
+            p -= p.mean(dtype=np.float64)
+            q -= q.mean(dtype=np.float64)
+        else:
+            p -= np.float32(np.average(p, weights=weights))
+            q -= np.float32(np.average(q, weights=weights))
+    radius = FILTERS[filter]
+    exact_fast = edge != "clamp" or radius == 1
+    if weights is None and exact_fast:
+        height = _solve_fast(p, q, filter, edge, lam)
+    else:
+        if min(shape) <= 2 * radius:
+            raise ValueError(f"normals of shape {shape} are too small for filter={filter!r} "
+                             f"with edge={edge!r} or weights (at least {2 * radius + 1} pixels "
+                             f"each way)")
+        height = _solve_cg(p.astype(np.float64), q.astype(np.float64), filter, edge, lam,
+                           weights)
+    height -= height.mean(dtype=np.float64)
+    return height.astype(np.float32, copy=False)
+
+
+

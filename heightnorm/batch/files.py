@@ -218,7 +218,7 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
                  filter: str = "sobel3", edge: str = "wrap", convention: str = "opengl",
                  invert_x: bool = False, invert_y: bool = False, blur: float = 0.0,
                  detail=None, flatten: float | None = None, dequantize: bool = False,
-                 device=None) -> str:
+                 device=None, metadata: dict | None = None) -> str:
     """Read an image file, make its normal map and write it (atomically).
 
     Images whose working set would exceed ``max_memory`` bytes (or any image when ``tile_rows``
@@ -250,6 +250,8 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
         See :func:`heightnorm.normal_map`.
     blur, detail, flatten, dequantize
         Detail controls on the height, see :func:`heightnorm.normal_map`.
+    metadata : dict, optional
+        Attributes for the output file (:func:`heightnorm.formats.metadata.settings_metadata`).
 
     Returns
     -------
@@ -298,7 +300,7 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
         writer_args = dict(height=height, width=width,
                            channels=job.output_channels(reader.channels),
                            dtype=check_bits(bits)[1], bits=bits, overwrite=overwrite,
-                           png_compression=png_compression)
+                           png_compression=png_compression, metadata=metadata)
         if whole:
             packed = job.convert(reader.read_all(), name)
             stop_requested()

@@ -22,6 +22,7 @@ from ..batch.files import ALPHA_MODES, DEFAULT_MAX_MEMORY
 from ..maps.height import SOURCES
 from ..formats.images import PNG_COMPRESSION, WRITE_BITS
 from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
+from .settings import add_like_argument, apply_like, normal_metadata
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -32,7 +33,8 @@ USER_ERRORS = (ValueError, TypeError, OSError, HeightnormError)
 
 #: Subcommands that live in modules of their own (see :mod:`heightnorm.cli.common`):
 #: command name -> module name under ``heightnorm.cli``, in the order ``--help`` lists them.
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {"height": "height", "blend": "blend", "convert": "convert",
+                             "check": "check"}
 
 
 def _command_module(name: str):
@@ -355,6 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true",
                    help="print nothing but errors (no paths, progress bar or summary)")
     _add_normal_options(p)
+    add_like_argument(p)
     _add_normal_preview_options(p)
 
     _add_preview_parser(sub)
@@ -391,6 +394,7 @@ def _progress(total: int, quiet: bool):
 def _cmd_normal(args, parser) -> int:
     from ..batch.files import convert_batch, default_output_path, expand_inputs
 
+    apply_like(args, parser, getattr(args, "command_line", None))
     inputs, problems = expand_inputs(args.inputs, suffix=args.suffix)
     if args.output is not None and (len(inputs) != 1 or problems or args.out_dir):
         parser.error("-o/--output takes exactly one INPUT file and no --out-dir; use "
@@ -438,7 +442,8 @@ def _cmd_normal(args, parser) -> int:
                    tile_rows=args.tile_rows, source=args.source, srgb=args.srgb,
                    invert=args.invert_height, strength=args.strength, filter=args.filter,
                    edge=args.edge, convention=args.convention, invert_x=args.invert_x,
-                   invert_y=args.invert_y, device=args.device, **detail_options(args))
+                   invert_y=args.invert_y, device=args.device, **detail_options(args),
+                   metadata=normal_metadata(args))
     preview = _normal_preview_hook(args, parser)
     if preview is not None and pairs:
         try:
@@ -677,7 +682,9 @@ def entry_point() -> NoReturn:
 def main(argv=None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(_attach_negative_vectors(sys.argv[1:] if argv is None else argv))
+    argv = _attach_negative_vectors(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
+    args.command_line = argv  # for --like (heightnorm.cli.settings.apply_like)
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE

@@ -279,7 +279,7 @@ class ImageWriter:
 
     def __init__(self, path, *, height: int, width: int, channels: int, dtype,
                  bits: int | None = None, srgb: bool = False, overwrite: bool = False,
-                 png_compression: int = PNG_COMPRESSION):
+                 png_compression: int = PNG_COMPRESSION, metadata: dict | None = None):
         path = os.fspath(path)
         self.path = path
         dtype = np.dtype(dtype)
@@ -296,6 +296,8 @@ class ImageWriter:
         spec = oiio.ImageSpec(width, height, channels, fmt)
         spec.attribute("oiio:ColorSpace", "sRGB" if srgb else "Raw")
         spec.attribute("oiio:UnassociatedAlpha", 1)
+        for key, value in (metadata or {}).items():  # see heightnorm.formats.metadata
+            spec.attribute(key, value)
         if ext == ".png":
             spec.attribute("png:compressionLevel", png_compression)
             if png_compression <= PNG_FAST_FILTER_MAX_LEVEL:
@@ -364,7 +366,8 @@ class ImageWriter:
 
 
 def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
-                overwrite: bool = False, png_compression: int = PNG_COMPRESSION) -> None:
+                overwrite: bool = False, png_compression: int = PNG_COMPRESSION,
+                metadata: dict | None = None) -> None:
     """Write an (H, W, C) array to an image file, atomically.
 
     The pixels go to a temporary file in the same folder, which is renamed over ``path`` only
@@ -389,6 +392,8 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
         zlib level 0-9 for PNG (default 1: fast). Levels up to 3 use libpng's "up" row filter
         only (several times faster than its adaptive choice of filter, a few % larger). For
         TIFF, levels up to 3 pick LZW (fast) and higher ones ZIP (smaller, ~4x slower).
+    metadata : dict, optional
+        String attributes for the file (see :mod:`heightnorm.formats.metadata`).
 
     Examples
     --------
@@ -410,7 +415,7 @@ def write_image(path, array, *, bits: int | None = None, srgb: bool = False,
     height, width, channels = array.shape
     with ImageWriter(path, height=height, width=width, channels=channels, dtype=array.dtype,
                      bits=bits, srgb=srgb, overwrite=overwrite,
-                     png_compression=png_compression) as writer:
+                     png_compression=png_compression, metadata=metadata) as writer:
         writer.write_rows(0, array)
 
 

@@ -46,7 +46,7 @@ def add_parser(subparsers) -> None:
                    help="the map's green (y) was negated")
     p.add_argument("--regularization", type=float, default=None, metavar="LAMBDA",
                    help="curvature weight against quantisation noise (default: 0 for float "
-                        "maps, 0.01 for 8-bit)")
+                        "maps, 0.01 for 8-bit, 3e-4 for 16-bit)")
     p.add_argument("--remove-slope-bias", action="store_true",
                    help="subtract the mean slope (maps whose flat is 127, not 128)")
     p.add_argument("--bits", type=int, choices=(16, 32), default=16,

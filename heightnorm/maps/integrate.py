@@ -45,11 +45,12 @@ FILTER_TAPS = {
     "sobel5": ((1.0, 4.0, 6.0, 4.0, 1.0), (2.0, 1.0), 1 / 128),
     "prewitt5": ((1.0, 1.0, 1.0, 1.0, 1.0), (1.0, 2.0), 1 / 50),
 }
-#: Default curvature weight lambda for quantised maps, per level of the input: 8-bit maps'
-#: rounding noise (+-0.5 level, 1/255 of a slope unit at strength 1) divided by a response that
-#: vanishes at Nyquist would explode; this damps only the top of the spectrum (see
-#: benchmarks/RESULTS.md, "toolkit"). 16-bit maps get it scaled by the squared level ratio.
-QUANTISED_REGULARIZATION = {np.dtype(np.uint8): 1e-2, np.dtype(np.uint16): 1e-2 / 257.0**2}
+#: Default curvature weight lambda for quantised maps: 8-bit maps' rounding noise (+-0.5 level)
+#: divided by a response that vanishes at Nyquist would explode; the weight damps only the top
+#: of the spectrum. Chosen from a sweep over strengths 2-32 and all edges (RMS error of a
+#: smooth 256^2 surface; benchmarks/RESULTS.md, "Toolkit"): 8-bit is best at 1e-2..3e-2,
+#: 16-bit at 1e-4..1e-3.
+QUANTISED_REGULARIZATION = {np.dtype(np.uint8): 1e-2, np.dtype(np.uint16): 3e-4}
 #: Model responses below this fraction of the largest are treated as zeros (no content).
 _ZERO_RESPONSE = 1e-9
 #: Smallest n_z taken as is; flatter normals (a 90-degree slope) are clamped to this.
@@ -375,7 +376,7 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
     regularization : float, optional
         Curvature weight lambda (see the module notes): damps the top of the spectrum, where
         the filters' response vanishes and quantisation noise would be amplified. Default:
-        0 for float inputs (exact inverse), ``QUANTISED_REGULARIZATION`` for 8/16-bit maps.
+        0 for float inputs (exact inverse), 0.01 for 8-bit and 3e-4 for 16-bit maps.
     remove_slope_bias : bool
         Subtract the mean slope first: a map whose flat is 127 instead of 128 otherwise
         integrates to a ramp with ``clamp`` or ``mirror`` (``wrap`` ignores a constant slope).

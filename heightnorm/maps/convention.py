@@ -11,8 +11,8 @@ anything (noise) give no signal.
 The correlation is measured on the map and on 2x2-averaged copies (8-bit rounding noise
 dominates the mixed derivatives at full resolution on gentle maps); pixels where both mixed
 derivatives are zero (flat areas, exact stripes) are left out. The scale with the most
-significant correlation (largest ``|r| sqrt(n)``) decides; below :data:`MIN_Z_SCORE` or
-:data:`MIN_CORRELATION` there is no signal.
+significant correlation (largest ``z = |r| sqrt(n)``) decides; below :data:`MIN_Z_SCORE` or
+:data:`MIN_CORRELATION` there is no signal. The confidence is ``|r| min(1, z / MIN_Z_SCORE)``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ __all__ = ["ConventionGuess", "detect_convention"]
 #: A correlation this many standard errors from zero counts as a signal...
 MIN_Z_SCORE = 6.0
 #: ... if it is also at least this strong.
-MIN_CORRELATION = 0.1
+MIN_CORRELATION = 0.2
 #: Coarsest level: stop halving below this many pixels on the short side.
 _MIN_SIDE = 8
 _LEVELS = 5
@@ -109,7 +109,8 @@ def detect_convention(normal_map, *, float_encoding: str = "unit") -> Convention
         if min(p.shape) // 2 < _MIN_SIDE:
             break
         p, q = _halve(p), _halve(q)
-    confidence = float(min(1.0, abs(best_r)))
+    # an insignificant correlation (few samples at a coarse scale) is no signal: scale it down
+    confidence = float(min(1.0, abs(best_r) * min(1.0, abs(best_z) / MIN_Z_SCORE)))
     if abs(best_z) < MIN_Z_SCORE or confidence < MIN_CORRELATION:
         return ConventionGuess(None, confidence)
     return ConventionGuess("opengl" if best_r > 0 else "directx", confidence)

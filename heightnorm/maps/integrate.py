@@ -24,13 +24,14 @@ set to zero: the result has zero mean and no content there.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
 import numpy as np
 
 from ..options import EDGES, check_choice
-from .convert import FLOAT_ENCODINGS, decode_normals, is_quantised
+from .convert import FLOAT_ENCODINGS, decode_normals
 from .normals import CONVENTIONS, DEFAULT_STRENGTH, FILTERS
 
 __all__ = ["FILTER_TAPS", "QUANTISED_REGULARIZATION", "normal_to_height", "slopes_from_normals"]
@@ -90,26 +91,50 @@ def _curvature_response(w: np.ndarray) -> np.ndarray:
     return 16.0 * np.sin(w / 2.0) ** 4
 
 
-def _spectral_solve(num_x: np.ndarray, num_y: np.ndarray, wy: np.ndarray, wx: np.ndarray,
-                    filt: str, lam: float) -> np.ndarray:
-    """(Dr(wx) S(wy) X + S(wx) Dr(wy) Y) / (|Dx|^2 + |Dy|^2 + lam R), zero where no response.
+@functools.lru_cache(maxsize=8)
+def _solve_coefficients(grid: tuple, shape: tuple[int, int], filt: str, lam: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """(cx, cy) with H = cx X + cy Y for the slopes' transforms X, Y on ``grid``.
 
-    ``num_x``, ``num_y`` are the slopes' transforms (real or complex, shaped (len(wy), len(wx))).
+    With the model's real responses ``Ax = Dr(wx) S(wy)``, ``Ay = S(wx) Dr(wy)`` (the
+    derivative's transfer function is ``i Dr``), ``c = -i A / (Ax^2 + Ay^2 + lam R)`` on the DFT
+    grid (complex64; conj(i A) = -i A) and ``c = -A / (...)`` on the DCT grids (float32; the odd
+    extensions' transforms are -i times the DST, and (-i)(-i) = -1); zero where the model has
+    no response (below ``_ZERO_RESPONSE`` of its peak). Cached: one size is often solved again.
     """
+    h, w = shape
+    if grid == "dft":
+        wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+    elif grid == "dct1":
+        wy, wx = np.pi * np.arange(h) / max(h - 1, 1), np.pi * np.arange(w) / max(w - 1, 1)
+    else:
+        wy, wx = np.pi * np.arange(h) / h, np.pi * np.arange(w) / w
     sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
     dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
-    ax = (dx * sy).astype(np.float32)
-    ay = (sx * dy).astype(np.float32)
-    den = ax.astype(np.float64) ** 2 + ay.astype(np.float64) ** 2
-    response = den.copy()
+    ax, ay = dx * sy, sx * dy
+    response = ax ** 2 + ay ** 2
+    den = response.copy()
     if lam:
         den += lam * (_curvature_response(wx)[None, :] + _curvature_response(wy)[:, None])
-    zero = response <= _ZERO_RESPONSE * response.max() if response.size else response
-    inv = np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, den)).astype(np.float32)
-    out = num_x * ax
-    out += num_y * ay
-    out *= inv
-    return out
+    zero = response <= _ZERO_RESPONSE * response.max()
+    inv = np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, den))
+    if grid == "dft":
+        cx, cy = (-1j * ax * inv).astype(np.complex64), (-1j * ay * inv).astype(np.complex64)
+    else:
+        cx, cy = (-ax * inv).astype(np.float32), (-ay * inv).astype(np.float32)
+    cx.setflags(write=False)
+    cy.setflags(write=False)
+    return cx, cy
+
+
+def _spectral_solve(num_x: np.ndarray, num_y: np.ndarray, grid: str, shape: tuple[int, int],
+                    filt: str, lam: float) -> np.ndarray:
+    """cx X + cy Y (see :func:`_solve_coefficients`), computed in place in ``num_x``."""
+    cx, cy = _solve_coefficients(grid, tuple(shape), filt, float(lam))
+    num_x *= cx
+    num_y *= cy
+    num_x += num_y
+    return num_x
 
 
 # --- fast solvers, one per edge ------------------------------------------------------------
@@ -120,11 +145,7 @@ def _solve_wrap(p: np.ndarray, q: np.ndarray, filt: str, lam: float) -> np.ndarr
     workers = _workers()
     pf = sfft.rfft2(p, workers=workers)
     qf = sfft.rfft2(q, workers=workers)
-    wy = 2 * np.pi * np.fft.fftfreq(h)
-    wx = 2 * np.pi * np.fft.rfftfreq(w)
-    # conj(i A) = -i A: H = -i (ax P + ay Q) / den
-    hf = _spectral_solve(pf, qf, wy, wx, filt, lam)
-    hf *= np.complex64(-1j)
+    hf = _spectral_solve(pf, qf, "dft", (h, w), filt, lam)
     return sfft.irfft2(hf, s=(h, w), workers=workers).astype(np.float32, copy=False)
 
 
@@ -159,15 +180,7 @@ def _solve_symmetric(p: np.ndarray, q: np.ndarray, filt: str, lam: float, kind: 
     pt = sfft.dct(px, type=kind, axis=0, workers=workers)
     qy = _odd_transform(sfft, q, 0, kind, workers)
     qt = sfft.dct(qy, type=kind, axis=1, workers=workers)
-    if kind == 1:
-        wy = np.pi * np.arange(h) / max(h - 1, 1)
-        wx = np.pi * np.arange(w) / max(w - 1, 1)
-    else:
-        wy = np.pi * np.arange(h) / h
-        wx = np.pi * np.arange(w) / w
-    # conj(Dx) P = (-i Dr S)(-i Pt) = -Dr S Pt
-    ht = _spectral_solve(pt, qt, wy, wx, filt, lam)
-    ht *= np.float32(-1.0)
+    ht = _spectral_solve(pt, qt, "dct1" if kind == 1 else "dct2", (h, w), filt, lam)
     out = sfft.idctn(ht, type=kind, workers=workers)
     return out.astype(np.float32, copy=False)
 

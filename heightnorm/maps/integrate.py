@@ -31,7 +31,7 @@ import os
 import numpy as np
 
 from ..options import EDGES, check_choice
-from .convert import FLOAT_ENCODINGS, decode_normals
+from .convert import FLOAT_ENCODINGS, check_normal_array
 from .normals import CONVENTIONS, DEFAULT_STRENGTH, FILTERS
 
 __all__ = ["FILTER_TAPS", "QUANTISED_REGULARIZATION", "normal_to_height", "slopes_from_normals"]
@@ -339,12 +339,17 @@ def _gains(strength, convention, invert_x, invert_y) -> tuple[float, float]:
     return kx, ky
 
 
+_SOURCE_TYPES = {np.dtype(np.uint8): "uchar", np.dtype(np.uint16): "ushort",
+                 np.dtype(np.float32): "float"}
+
+
 def slopes_from_normals(normals, *, strength: float = DEFAULT_STRENGTH,
                         convention: str = "opengl", invert_x: bool = False,
-                        invert_y: bool = False, float_encoding: str = "unit"
+                        invert_y: bool = False, float_encoding: str = "unit", device=None
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Height slopes (dh/dcolumn, dh/drow) per pixel that ``height_to_normal`` would have made
-    these normals from: ``n_x / (n_z kx)``, ``n_y / (n_z ky)`` (n_z clamped to 1e-3).
+    these normals from: ``n_x / (n_z kx)``, ``n_y / (n_z ky)`` (n_z clamped to 1e-3), on the
+    device (kernels/maps/slopes.cl).
 
     Examples
     --------
@@ -353,14 +358,36 @@ def slopes_from_normals(normals, *, strength: float = DEFAULT_STRENGTH,
     >>> [float(v[0, 0]) for v in slopes_from_normals(n, strength=1)]
     [0.75, 0.0]
     """
+    import pyopencl as cl
+
+    from ..cl.runtime import get_runtime, host_empty
     kx, ky = _gains(strength, convention, invert_x, invert_y)
-    v = decode_normals(normals, float_encoding=float_encoding)
-    nz = np.maximum(v[..., 2], np.float32(_MIN_NZ))
-    inv = np.float32(1.0) / nz
-    p = v[..., 0] * inv
-    p *= np.float32(1.0 / kx)
-    q = v[..., 1] * inv
-    q *= np.float32(1.0 / ky)
+    normals = check_normal_array(normals)
+    check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
+    if normals.dtype.kind == "f" and normals.dtype != np.float32:
+        normals = normals.astype(np.float32)
+    normals = np.ascontiguousarray(normals)
+    height, width, channels = normals.shape
+    count = height * width
+    if count >= 2**31:
+        raise ValueError("normals has more than 2**31 - 1 pixels")
+    if normals.dtype.kind == "u":
+        scale, offset = 2.0 / np.iinfo(normals.dtype).max, -1.0
+    elif float_encoding == "packed":
+        scale, offset = 2.0, -1.0
+    else:
+        scale, offset = 1.0, 0.0
+    rt = get_runtime(device)
+    p, q = host_empty((height, width), np.float32), host_empty((height, width), np.float32)
+    kernel = rt.kernel("maps/slopes", "normal_slopes",
+                       (f"HN_SOURCE_T={_SOURCE_TYPES[normals.dtype]}",))
+    src, dst_p, dst_q = rt.input_buffer(normals), rt.output_buffer(p), rt.output_buffer(q)
+    kernel.set_args(src, dst_p, dst_q, np.int32(count), np.int32(channels), np.float32(scale),
+                    np.float32(offset), np.float32(1.0 / kx), np.float32(1.0 / ky),
+                    np.float32(_MIN_NZ))
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (count,), None)
+    rt.read_into(p, dst_p, wait_for=[event])
+    rt.read_into(q, dst_q, wait_for=[event])
     return p, q
 
 
@@ -368,7 +395,7 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
                      edge: str = "wrap", convention: str = "opengl", invert_x: bool = False,
                      invert_y: bool = False, float_encoding: str = "unit",
                      regularization: float | None = None, remove_slope_bias: bool = False,
-                     weights=None) -> np.ndarray:
+                     weights=None, device=None) -> np.ndarray:
     """Integrate a normal map into a height map: the least-squares inverse of
     :func:`heightnorm.height_to_normal` with the same options.
 
@@ -396,6 +423,8 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
     weights : ndarray, optional
         (H, W) non-negative weight per pixel (0: unreliable, ignored); solved by conjugate
         gradients.
+    device : pyopencl.Device or str, optional
+        OpenCL device for decoding the map into slopes (the solve runs on the host).
 
     Returns
     -------
@@ -416,7 +445,7 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
     check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
     p, q = slopes_from_normals(normals, strength=strength, convention=convention,
                                invert_x=invert_x, invert_y=invert_y,
-                               float_encoding=float_encoding)
+                               float_encoding=float_encoding, device=device)
     shape = p.shape
     if regularization is None:
         lam = QUANTISED_REGULARIZATION.get(normals.dtype, 0.0)

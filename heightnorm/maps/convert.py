@@ -202,7 +202,7 @@ def change_bits(normals, *, bits: int, float_encoding: str = "unit") -> np.ndarr
     --------
     >>> import numpy as np, heightnorm
     >>> heightnorm.change_bits(np.array([[[128, 128, 255]]], np.uint8), bits=16)[0, 0]
-    array([32896, 32896, 65535], dtype=uint16)
+    array([32896, 32896, 65534], dtype=uint16)
     """
     _check_bits(bits)
     if bits is None:

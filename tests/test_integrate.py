@@ -40,6 +40,14 @@ def angle_degrees(a, b):
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=2), np.sum(a * b, axis=2)))
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (2, 3), (1, 9)])
+def test_tiny_maps(shape):
+    h = (np.random.default_rng(2).random(shape) * 0.1).astype(np.float32)
+    for filt in ("central", "sobel5"):
+        back = hn.normal_to_height(hn.height_to_normal(h, filter=filt), filter=filt)
+        assert back.shape == shape and np.isfinite(back).all()
+
+
 def test_model_is_the_forward_filter():
     h = np.random.default_rng(1).random((11, 13))
     for filt in FILTERS:
@@ -175,5 +183,9 @@ def test_errors_name_the_argument():
         hn.normal_to_height(n, weights=np.ones((4, 4)))
     with pytest.raises(ValueError, match="regularization"):
         hn.normal_to_height(n, regularization=-1)
+    with pytest.raises(ValueError, match="too small for edge='mirror'"):
+        hn.normal_to_height(np.zeros((1, 8, 3), np.uint8), edge="mirror")
+    with pytest.raises(ValueError, match="too small for filter='sobel5'"):
+        hn.normal_to_height(np.zeros((4, 8, 3), np.uint8), edge="clamp", filter="sobel5")
     with pytest.raises(ValueError, match="float_encoding"):
         hn.normal_to_height(n.astype(np.float32), float_encoding="srgb")

@@ -471,6 +471,9 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
             p -= np.float32(np.average(p, weights=weights))
             q -= np.float32(np.average(q, weights=weights))
     radius = FILTERS[filter]
+    if edge == "mirror" and min(shape) < 2:
+        raise ValueError(f"normals of shape {shape} are too small for edge='mirror' (at least "
+                         f"2 pixels each way)")
     exact_fast = edge != "clamp" or radius == 1
     if weights is None and exact_fast:
         height = _solve_fast(p, q, filter, edge, lam)

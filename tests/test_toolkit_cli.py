@@ -147,3 +147,19 @@ def test_bad_inputs_one_line_nothing_written(tmp_path, capsys):
     assert main(["height", str(grey)]) == 1
     assert "grey.png" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["grey.png"]
+
+
+def test_float_maps_are_read_as_packed_or_unit(height_file, tmp_path, capsys):
+    packed = tmp_path / "n32.exr"
+    assert main(["normal", str(height_file), "-o", str(packed), "--bits", "32"]) == 0
+    unit = tmp_path / "unit.exr"
+    hn.write_image(unit, hn.unpack_normals(hn.read_image(packed)))  # no settings, has < 0
+    capsys.readouterr()
+    assert main(["check", str(packed), str(unit)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert all(": opengl" in line and "; unit length" in line for line in lines), lines
+    assert main(["height", str(packed), "-q"]) == 0
+    assert main(["height", str(unit), "-q"]) == 0
+    a = hn.read_image(tmp_path / "n32_height.png")
+    b = hn.read_image(tmp_path / "unit_height.png")
+    assert np.abs(a.astype(np.int64) - b).max() <= 2

@@ -22,7 +22,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .convert import decode_normals
+from .convert import check_normal_array
+from .integrate import slopes_from_normals
 
 __all__ = ["ConventionGuess", "detect_convention"]
 
@@ -66,7 +67,8 @@ def _mixed_correlation(p: np.ndarray, q: np.ndarray) -> tuple[float, int]:
     return float(np.dot(a, b)) / math.sqrt(saa * sbb), n
 
 
-def detect_convention(normal_map, *, float_encoding: str = "unit") -> ConventionGuess:
+def detect_convention(normal_map, *, float_encoding: str = "unit",
+                      device=None) -> ConventionGuess:
     """Guess whether a normal map is OpenGL (Y+) or DirectX (Y-) from its curl.
 
     Parameters
@@ -76,6 +78,8 @@ def detect_convention(normal_map, *, float_encoding: str = "unit") -> Convention
         with ``float_encoding="packed"``); at least 8x8.
     float_encoding : {"unit", "packed"}
         How float arrays are read.
+    device : pyopencl.Device or str, optional
+        OpenCL device for decoding the map into slopes.
 
     Returns
     -------
@@ -93,13 +97,14 @@ def detect_convention(normal_map, *, float_encoding: str = "unit") -> Convention
     >>> heightnorm.detect_convention(heightnorm.flip_green(n)).convention
     'directx'
     """
-    v = decode_normals(normal_map, float_encoding=float_encoding, name="normal_map")
-    if min(v.shape[:2]) < _MIN_SIDE:
+    normal_map = check_normal_array(normal_map, "normal_map")
+    if min(normal_map.shape[:2]) < _MIN_SIDE:
         raise ValueError(f"normal_map must be at least {_MIN_SIDE}x{_MIN_SIDE} pixels, not "
-                         f"{v.shape[1]}x{v.shape[0]}")
-    nz = np.maximum(v[..., 2].astype(np.float64), 1e-3)
-    p = -v[..., 0] / nz
-    q = v[..., 1] / nz
+                         f"{normal_map.shape[1]}x{normal_map.shape[0]}")
+    # strength 1, OpenGL: p = -n_x / n_z, q = n_y / n_z (on the device)
+    p, q = slopes_from_normals(normal_map, strength=1.0, float_encoding=float_encoding,
+                               device=device)
+    p, q = p.astype(np.float64), q.astype(np.float64)
     best_z, best_r = 0.0, 0.0
     for _ in range(_LEVELS):
         r, n = _mixed_correlation(p, q)

@@ -19,14 +19,32 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pyopencl as cl
 
 from ..cl.runtime import get_runtime, host_empty
 from ..options import check_choice
-from .convert import check_normal_array, decode_normals, encode_like
+from .convert import FLOAT_ENCODINGS, check_normal_array, encode_like
 
 __all__ = ["BLEND_METHODS", "blend_normals"]
 
 BLEND_METHODS = ("rnm", "whiteout", "udn", "pd", "linear")
+_SOURCE_TYPES = {np.dtype(np.uint8): "uchar", np.dtype(np.uint16): "ushort",
+                 np.dtype(np.float32): "float"}
+
+
+def _device_array(normals: np.ndarray) -> np.ndarray:
+    if normals.dtype.kind == "f" and normals.dtype != np.float32:
+        normals = normals.astype(np.float32)
+    return np.ascontiguousarray(normals)
+
+
+def _decoding(normals: np.ndarray, float_encoding: str) -> tuple:
+    """(scale, offset) of v * scale + offset for the kernel."""
+    if normals.dtype.kind == "u":
+        return np.float32(2.0 / np.iinfo(normals.dtype).max), np.float32(-1.0)
+    if float_encoding == "packed":
+        return np.float32(2.0), np.float32(-1.0)
+    return np.float32(1.0), np.float32(0.0)
 
 
 def blend_normals(base, detail, *, method: str = "rnm", detail_strength: float = 1.0,
@@ -75,18 +93,21 @@ def blend_normals(base, detail, *, method: str = "rnm", detail_strength: float =
         raise ValueError(f"base and detail must have the same height and width, not "
                          f"{base.shape[1]}x{base.shape[0]} and "
                          f"{detail.shape[1]}x{detail.shape[0]}")
-    b = np.ascontiguousarray(decode_normals(base, float_encoding=float_encoding, name="base"))
-    d = np.ascontiguousarray(decode_normals(detail, float_encoding=float_encoding,
-                                            name="detail"))
+    check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
+    b, d = _device_array(base), _device_array(detail)
     count = b.shape[0] * b.shape[1]
     if count >= 2**31:
         raise ValueError("base has more than 2**31 - 1 pixels")
     rt = get_runtime(device)
-    out = host_empty(b.shape, np.float32)
-    kernel = rt.kernel("maps/blend", "blend_normals", (f"HN_BLEND_{method}",))
+    out = host_empty(b.shape[:2] + (3,), np.float32)
+    kernel = rt.kernel("maps/blend", "blend_normals",
+                       (f"HN_BLEND_{method}", f"HN_BASE_T={_SOURCE_TYPES[b.dtype]}",
+                        f"HN_DETAIL_T={_SOURCE_TYPES[d.dtype]}"))
     src_b, src_d, dst = rt.input_buffer(b), rt.input_buffer(d), rt.output_buffer(out)
-    kernel.set_args(src_b, src_d, dst, np.int32(count), np.float32(detail_strength))
-    import pyopencl as cl
+    kernel.set_args(src_b, src_d, dst, np.int32(count),
+                    np.int32(b.shape[2]), *_decoding(b, float_encoding),
+                    np.int32(d.shape[2]), *_decoding(d, float_encoding),
+                    np.float32(detail_strength))
     event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (count,), None)
     rt.read_into(out, dst, wait_for=[event])
     return encode_like(out, base, float_encoding=float_encoding)

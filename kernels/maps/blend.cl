@@ -1,7 +1,9 @@
 /* Blending a detail normal map over a base map (Barre-Brisebois and Hill, "Blending in Detail",
- * 2012), one pixel per work-item. Inputs are interleaved xyz floats (decoded 2p - 1, not
- * necessarily unit length), the output unit xyz floats. The method is a build-time choice:
- * one of HN_BLEND_rnm, HN_BLEND_whiteout, HN_BLEND_udn, HN_BLEND_pd, HN_BLEND_linear.
+ * 2012), one pixel per work-item. Inputs are stored maps as they are: HN_BASE_T / HN_DETAIL_T
+ * (uchar, ushort or float) with 2 to 4 interleaved channels, decoded as v * scale + offset
+ * (2 / max and -1 for packed maps, 1 and 0 for unit floats; two-channel maps get
+ * z = sqrt(max(0, 1 - x^2 - y^2))). The output is unit xyz floats. The method is a build-time
+ * choice: one of HN_BLEND_rnm, HN_BLEND_whiteout, HN_BLEND_udn, HN_BLEND_pd, HN_BLEND_linear.
  *
  * detail_strength scales the detail's slopes (x / z, y / z): the detail becomes
  * normalize(t * x, t * y, z) before blending (t = 1: as stored, 0: flat).
@@ -16,14 +18,28 @@ inline float inv_len3(float x, float y, float z)
     return l2 > 0.0f ? 1.0f / HN_SQRT1(l2) : 0.0f;
 }
 
-__kernel void blend_normals(__global const float *base, __global const float *detail,
-                            __global float *out, int count, float detail_strength)
+#define DECODE(src, c, o, scale, offset, x, y, z)                                            \
+    {                                                                                           \
+        x = (float)(src)[o] * (scale) + (offset);                                               \
+        y = (float)(src)[(o) + 1] * (scale) + (offset);                                         \
+        float rest_ = (1.0f - x * x) - y * y;                                                   \
+        float rebuilt_ = HN_SQRT1(rest_ > 0.0f ? rest_ : 0.0f);                                 \
+        z = (c) > 2 ? (float)(src)[(o) + ((c) > 2 ? 2 : 0)] * (scale) + (offset) : rebuilt_;    \
+    }
+
+__kernel void blend_normals(__global const HN_BASE_T *base, __global const HN_DETAIL_T *detail,
+                            __global float *out, int count, int base_channels,
+                            float base_scale, float base_offset, int detail_channels,
+                            float detail_scale, float detail_offset, float detail_strength)
 {
     int i = get_global_id(0);
     size_t o = 3 * (size_t)i;
-    float bx = base[o], by = base[o + 1], bz = base[o + 2];
-    float dx = detail[o] * detail_strength, dy = detail[o + 1] * detail_strength;
-    float dz = detail[o + 2];
+    float bx, by, bz, dx, dy, dz;
+    DECODE(base, base_channels, (size_t)i * base_channels, base_scale, base_offset, bx, by, bz)
+    DECODE(detail, detail_channels, (size_t)i * detail_channels, detail_scale, detail_offset,
+           dx, dy, dz)
+    dx *= detail_strength;
+    dy *= detail_strength;
     /* unit inputs; a zero vector counts as flat */
     float ib = inv_len3(bx, by, bz);
     bz = ib > 0.0f ? bz * ib : 1.0f;
@@ -61,8 +77,10 @@ __kernel void blend_normals(__global const float *base, __global const float *de
 #error "define one of HN_BLEND_rnm, HN_BLEND_whiteout, HN_BLEND_udn, HN_BLEND_pd, HN_BLEND_linear"
 #endif
     float ir = inv_len3(rx, ry, rz);
-    int ok = ir > 0.0f && i < count;
-    out[o] = ok ? rx * ir : 0.0f;
-    out[o + 1] = ok ? ry * ir : 0.0f;
-    out[o + 2] = ok ? rz * ir : 1.0f;
+    int ok = ir > 0.0f;
+    if (i < count) {
+        out[o] = ok ? rx * ir : 0.0f;
+        out[o + 1] = ok ? ry * ir : 0.0f;
+        out[o + 2] = ok ? rz * ir : 1.0f;
+    }
 }

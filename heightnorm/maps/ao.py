@@ -1,0 +1,196 @@
+"""Ambient occlusion and cavity of a height field (kernels/maps/ao.cl), on the device.
+
+Definition. Heights ``h`` are in the units of :func:`heightnorm.height_to_normal`: the surface is
+``z = strength * h`` pixels high over the pixel grid, the same relief the normal map made with
+that strength shows. The ambient occlusion of a pixel is the cosine-weighted fraction of the
+hemisphere around its surface normal that the height field does not block within ``radius``
+pixels (horizontal distance):
+
+    ao = (1 / pi) * integral over the hemisphere of V(w) * max(0, n . w) dw,
+
+1 where nothing occludes (a flat or tilted plane), 0 at the bottom of an infinitely deep hole.
+In each of ``directions`` equally spaced azimuths ``phi`` the horizon is the highest elevation
+``e(phi)`` of the surface seen within the radius (and never below the tangent plane); over a flat
+base this is ``ao = (1 / 2 pi) * integral of cos^2 e(phi) dphi``, so the centre of a cylindrical
+pit of radius R and depth D reads ``R^2 / (R^2 + D^2)``. For a tilted normal every half slice
+adds the exact cosine-weighted integral between the zenith and its horizon (Jimenez et al.'s
+"ground-truth AO" slice integral, which is linear in the normal).
+
+Algorithm: line sweeps (Timonen 2013): for each direction, one work-item per image line keeps the
+convex hull of the heights behind it, so each pixel's horizon costs O(1) amortised whatever the
+radius: O(pixels x directions). Samples on a line are linear interpolations across it and give
+their occlusion to the two pixels they lie between. Points that a farther point (beyond the
+radius) hid are not brought back, so a horizon can read slightly lower than a brute-force search
+would (the tests compare with a float64 ray-marching reference).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyopencl as cl
+
+from ..cl.runtime import get_runtime, host_empty
+from ..options import EDGES, check_choice
+from .normals import DEFAULT_STRENGTH, _prepare_height
+
+__all__ = ["DEFAULT_AO_DIRECTIONS", "DEFAULT_AO_RADIUS", "DEFAULT_CAVITY_RADIUS", "MAX_AO_RADIUS",
+           "ambient_occlusion", "cavity"]
+
+#: Default reach of the occlusion search, pixels.
+DEFAULT_AO_RADIUS = 64.0
+#: Default number of azimuths (equally spaced over 360 degrees, the first along +x).
+DEFAULT_AO_DIRECTIONS = 16
+#: Default reach of :func:`cavity`, pixels: only crevices a few pixels wide darken.
+DEFAULT_CAVITY_RADIUS = 4.0
+#: Largest accepted radius (the hull ring buffer holds radius + 2 points per work-item).
+MAX_AO_RADIUS = 1024.0
+#: Largest accepted number of directions.
+MAX_AO_DIRECTIONS = 1024
+#: Work-items (lines) per work-group of the sweep kernel.
+SWEEP_GROUP = 32
+
+
+def check_real(name: str, value, *, low: float, high: float) -> float:
+    """``value`` as a float in [low, high], else a TypeError/ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"{name} must be a real number, not {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number) or not low <= number <= high:
+        raise ValueError(f"{name} must be a finite number from {low:g} to {high:g}, "
+                         f"not {value!r}")
+    return number
+
+
+def check_strength(strength) -> float:
+    return check_real("strength", strength, low=-1e6, high=1e6)
+
+
+def _check_directions(directions) -> int:
+    if isinstance(directions, bool) or not isinstance(directions, (int, np.integer)) \
+            or not 1 <= directions <= MAX_AO_DIRECTIONS:
+        raise ValueError(f"directions must be an integer from 1 to {MAX_AO_DIRECTIONS}, "
+                         f"not {directions!r}")
+    return int(directions)
+
+
+def _hull_size(radius_steps: int) -> int:
+    size = 4
+    while size < radius_steps + 2:
+        size *= 2
+    return size
+
+
+def sweep_directions(directions: int) -> list[tuple[float, float]]:
+    """The unit directions (x right, y down) of the sweeps: ``2 pi k / directions``."""
+    out = []
+    for k in range(directions):
+        angle = 2 * math.pi * k / directions
+        # Exact zeros along the axes (cos(pi / 2) is 6e-17, not 0).
+        out.append(tuple(0.0 if abs(c) < 1e-12 else c for c in (math.cos(angle),
+                                                               math.sin(angle))))
+    return out
+
+
+def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
+                      radius: float = DEFAULT_AO_RADIUS, directions: int = DEFAULT_AO_DIRECTIONS,
+                      edge: str = "wrap", device=None) -> np.ndarray:
+    """Horizon-based ambient occlusion of a height field, 1 where nothing occludes.
+
+    Parameters
+    ----------
+    height : ndarray
+        (H, W) float array of heights (finite), the units of :func:`height_to_normal`; apply
+        :func:`heightnorm.filter_height` first for the detail controls.
+    strength : float
+        Heights are ``strength * height`` pixels tall (default 8, as the normal map's).
+        Negative inverts the relief.
+    radius : float
+        Occluders count within this horizontal distance in pixels, 1 to 1024 (default 64).
+    directions : int
+        Azimuths sampled, equally spaced over 360 degrees, 1 to 1024 (default 16).
+    edge : {"wrap", "clamp", "mirror"}
+        Heights beyond the border, as for the normals (wrap: the texture tiles).
+    device : pyopencl.Device or str, optional
+        OpenCL device.
+
+    Returns
+    -------
+    ndarray
+        float32 (H, W) in [0, 1]: the cosine-weighted unblocked fraction of the hemisphere
+        around the surface normal (see :mod:`heightnorm.maps.ao` for the exact definition).
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> float(heightnorm.ambient_occlusion(np.zeros((16, 16), np.float32)).min())
+    1.0
+    """
+    scale = check_strength(strength)
+    radius = check_real("radius", radius, low=1.0, high=MAX_AO_RADIUS)
+    directions = _check_directions(directions)
+    check_choice("edge", edge, tuple(EDGES))
+    h = _prepare_height(height)
+    if not np.isfinite(h).all():
+        raise ValueError("height contains NaN or infinite values")
+    rows, cols = h.shape
+    rt = get_runtime(device)
+    out = host_empty((rows, cols), np.float32)
+    src = rt.input_buffer(h)
+    dst = rt.output_buffer(out)
+    acc = rt.scratch_buffer(rows * cols * 4)
+    events = [cl.enqueue_fill_buffer(rt.queue, acc, np.float32(0), 0, rows * cols * 4)]
+    hull = _hull_size(int(math.floor(radius)))
+    sweep = rt.kernel("maps/ao", "ao_sweep", (f"HULL_SIZE={hull}",))
+    for ux, uy in sweep_directions(directions):
+        x_major = abs(ux) >= abs(uy)
+        major, minor = (ux, uy) if x_major else (uy, ux)
+        na, nb = (cols, rows) if x_major else (rows, cols)
+        strides = (1, cols) if x_major else (cols, 1)
+        minor_step = minor / abs(major)
+        step_length = 1.0 / abs(major)
+        radius_steps = max(1, int(math.floor(radius / step_length + 1e-9)))
+        # Lines passing minor position `line` at the first major index cover every pixel
+        # they come within one pixel of; these are all the lines that reach the image.
+        drift = int(math.ceil(abs(minor_step) * (na - 1) - 1e-9))
+        first = -1 - drift if minor_step > 0 else -1
+        last = nb if minor_step > 0 else nb + drift
+        count = last - first + 1
+        for parity in (0, 1):
+            lines = (count - parity + 1) // 2
+            if lines <= 0:
+                continue
+            sweep.set_args(src, acc, np.int32(na), np.int32(nb), np.int32(strides[0]),
+                           np.int32(strides[1]), np.int32(EDGES[edge]), np.float32(scale),
+                           np.int32(1 if major > 0 else -1), np.float32(minor_step),
+                           np.float32(step_length), np.int32(radius_steps),
+                           np.int32(first + parity), np.int32(count - parity))
+            group = SWEEP_GROUP
+            events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-lines // group) * group,),
+                                                 (group,), wait_for=events)]
+    finish = rt.kernel("maps/ao", "ao_finish", (f"HULL_SIZE={hull}",))
+    finish.set_args(src, acc, dst, np.int32(cols), np.int32(rows), np.int32(EDGES[edge]),
+                    np.float32(scale), np.float32(2.0 / directions))
+    events = [cl.enqueue_nd_range_kernel(rt.queue, finish, (cols, rows), None,
+                                         wait_for=events)]
+    rt.read_into(out, dst, wait_for=events)
+    return out
+
+
+def cavity(height, *, strength: float = DEFAULT_STRENGTH, radius: float = DEFAULT_CAVITY_RADIUS,
+           directions: int = DEFAULT_AO_DIRECTIONS, edge: str = "wrap",
+           device=None) -> np.ndarray:
+    """Cavity: ambient occlusion over a short radius, dark only in small crevices.
+
+    What baking tools call cavity (short-ray AO): :func:`ambient_occlusion` with ``radius``
+    default 4 pixels. Same parameters and result range (1 = open).
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> float(heightnorm.cavity(np.zeros((8, 8), np.float32)).max())
+    1.0
+    """
+    return ambient_occlusion(height, strength=strength, radius=radius, directions=directions,
+                             edge=edge, device=device)

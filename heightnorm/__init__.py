@@ -19,6 +19,7 @@ from .maps.normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_
 from .maps.pack import pack_normals, unpack_normals
 from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 from .cl.runtime import list_devices
+from .maps.ao import ambient_occlusion, cavity
 
 __version__ = "0.1.0"
 
@@ -28,4 +29,5 @@ __all__ = [
     "__version__", "blur_height", "compute_tangents", "filter_height", "height_from_image",
     "height_to_normal", "list_devices", "normal_map", "normal_map_with_preview", "pack_normals",
     "read_image", "render_preview", "render_preview_frames", "unpack_normals", "write_image",
+    "ambient_occlusion", "cavity",
 ]

@@ -1,0 +1,171 @@
+"""ambient_occlusion and cavity against analytic values and a float64 Monte Carlo ray marcher."""
+
+import math
+
+import numpy as np
+import pytest
+
+import heightnorm
+from heightnorm.maps.ao import sweep_directions
+
+
+def fourier_surface(size: int, amplitude: float, seed: int = 0) -> np.ndarray:
+    """A smooth periodic surface (float64 heights in pixels) of a few low frequencies."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[:size, :size] * (2 * np.pi / size)
+    z = np.zeros((size, size))
+    for _ in range(6):
+        fx, fy = rng.integers(-3, 4, size=2)
+        z += rng.normal() * np.cos(fx * x + fy * y + rng.uniform(0, 2 * np.pi))
+    return amplitude * z / np.abs(z).max()
+
+
+def bilinear_wrap(z: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    rows, cols = z.shape
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = x - x0, y - y0
+    x0 = x0.astype(np.int64) % cols
+    y0 = y0.astype(np.int64) % rows
+    x1, y1 = (x0 + 1) % cols, (y0 + 1) % rows
+    top = z[y0, x0] * (1 - fx) + z[y0, x1] * fx
+    bottom = z[y1, x0] * (1 - fx) + z[y1, x1] * fx
+    return top * (1 - fy) + bottom * fy
+
+
+def monte_carlo_ao(z: np.ndarray, radius: float, rays_per_side: int = 24,
+                   step: float = 0.5, seed: int = 1) -> np.ndarray:
+    """float64 reference: stratified cosine-weighted rays about the central-difference normal,
+    marched over the bilinear height field (wrap) out to ``radius`` pixels horizontally."""
+    rows, cols = z.shape
+    gx = (np.roll(z, -1, 1) - np.roll(z, 1, 1)) / 2
+    gy = (np.roll(z, -1, 0) - np.roll(z, 1, 0)) / 2
+    n = np.stack([-gx, -gy, np.ones_like(z)], -1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    helper = np.where(np.abs(n[..., :1]) < 0.9, [1.0, 0, 0], [0, 1.0, 0])
+    t = np.cross(helper, n)
+    t /= np.linalg.norm(t, axis=-1, keepdims=True)
+    b = np.cross(n, t)
+    rng = np.random.default_rng(seed)
+    k = rays_per_side
+    u1 = (np.arange(k)[:, None] + rng.random((k, k))) / k
+    u2 = (np.arange(k)[None, :] + rng.random((k, k))) / k
+    r, phi = np.sqrt(u1).ravel(), 2 * np.pi * u2.ravel()
+    local = np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1 - r * r)], -1)  # (M, 3)
+    w = (local[None, None, :, 0, None] * t[:, :, None] + local[None, None, :, 1, None]
+         * b[:, :, None] + local[None, None, :, 2, None] * n[:, :, None])  # (H, W, M, 3)
+    horizontal = np.hypot(w[..., 0], w[..., 1])
+    safe = np.maximum(horizontal, 1e-12)
+    ux, uy, tan_elev = w[..., 0] / safe, w[..., 1] / safe, w[..., 2] / safe
+    py, px = np.mgrid[:rows, :cols].astype(np.float64)
+    blocked = np.zeros(w.shape[:3], bool)
+    for d in np.arange(step, radius + 1e-9, step):
+        surface = bilinear_wrap(z, px[..., None] + d * ux, py[..., None] + d * uy)
+        blocked |= surface > z[..., None] + d * tan_elev
+    return 1.0 - blocked.mean(axis=-1)
+
+
+def test_flat_is_exactly_one():
+    for edge in ("wrap", "clamp", "mirror"):
+        ao = heightnorm.ambient_occlusion(np.full((37, 53), 0.3, np.float32), edge=edge)
+        assert ao.dtype == np.float32 and ao.shape == (37, 53)
+        assert (ao == 1.0).all()
+
+
+def test_tilted_plane_is_unoccluded():
+    ramp = np.tile(np.arange(64, dtype=np.float32) * 0.05, (48, 1))
+    ao = heightnorm.ambient_occlusion(ramp, strength=8, edge="clamp", directions=32)
+    assert np.abs(ao[8:-8, 8:-8] - 1).max() < 2e-3
+
+
+@pytest.mark.parametrize("radius_px, depth_px", [(20, 10), (16, 24)])
+def test_cylindrical_pit_centre(radius_px, depth_px):
+    n = 96
+    y, x = np.mgrid[:n, :n] - n // 2
+    strength = 4.0
+    h = np.where(np.hypot(x, y) < radius_px, -depth_px / strength, 0.0).astype(np.float32)
+    ao = heightnorm.ambient_occlusion(h, strength=strength, radius=48, directions=32)
+    expected = radius_px**2 / (radius_px**2 + depth_px**2)
+    # The rim is sampled at whole-pixel steps just beyond R: the horizon distance is R..R+1.
+    low = radius_px**2 / (radius_px**2 + depth_px**2)
+    high = (radius_px + 1) ** 2 / ((radius_px + 1) ** 2 + depth_px**2)
+    assert low - 1e-3 <= ao[n // 2, n // 2] <= high + 1e-3
+    assert abs(ao[n // 2, n // 2] - expected) < 0.03
+    # Outside the pit on the flat rim plateau far from it: unoccluded.
+    assert ao[2, 2] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_radius_limits_the_pit_wall():
+    """A pit wider than the radius: its centre sees no wall at all."""
+    n = 96
+    y, x = np.mgrid[:n, :n] - n // 2
+    h = np.where(np.hypot(x, y) < 30, -1.0, 0.0).astype(np.float32)
+    ao = heightnorm.ambient_occlusion(h, strength=8, radius=20)
+    assert ao[n // 2, n // 2] == 1.0
+
+
+def test_matches_monte_carlo_reference():
+    z = fourier_surface(32, amplitude=5.0)
+    strength = 2.0
+    radius = 10.0
+    reference = monte_carlo_ao(z, radius)
+    errors = []
+    for directions in (4, 16, 64):
+        ao = heightnorm.ambient_occlusion((z / strength).astype(np.float32), strength=strength,
+                                          radius=radius, directions=directions)
+        errors.append(np.abs(ao - reference).mean())
+    assert errors[1] < 0.02 and errors[2] < 0.02, errors
+    assert errors[2] <= errors[0], errors
+    assert reference.min() < 0.8  # the surface really occludes
+
+
+def test_strength_scales_relief_and_sign():
+    z = fourier_surface(32, amplitude=1.0, seed=3).astype(np.float32)
+    a = heightnorm.ambient_occlusion(z, strength=4.0, radius=10)
+    b = heightnorm.ambient_occlusion(z * 2, strength=2.0, radius=10)
+    np.testing.assert_allclose(a, b, atol=2e-5)
+    inverted = heightnorm.ambient_occlusion(-z, strength=4.0, radius=10)
+    np.testing.assert_allclose(heightnorm.ambient_occlusion(z, strength=-4.0, radius=10),
+                               inverted, atol=2e-5)
+
+
+def test_wrap_sees_across_the_border():
+    """A wall just across the left border shades the first columns only with wrap."""
+    h = np.zeros((32, 64), np.float32)
+    h[:, 56:] = 1.0
+    wrap = heightnorm.ambient_occlusion(h, strength=8, radius=16, edge="wrap")
+    clamp = heightnorm.ambient_occlusion(h, strength=8, radius=16, edge="clamp")
+    assert wrap[16, 2] < 0.9 and clamp[16, 2] == 1.0
+
+
+def test_cavity_is_short_radius_ao():
+    z = fourier_surface(48, amplitude=8.0, seed=5).astype(np.float32)
+    np.testing.assert_array_equal(
+        heightnorm.cavity(z, strength=1.0),
+        heightnorm.ambient_occlusion(z, strength=1.0, radius=4.0))
+    assert (heightnorm.cavity(z, strength=1.0) >= heightnorm.ambient_occlusion(
+        z, strength=1.0, radius=24.0) - 1e-6).all()
+
+
+def test_directions_are_evenly_spaced():
+    dirs = sweep_directions(8)
+    assert dirs[0] == (1.0, 0.0) and dirs[2] == (0.0, 1.0)
+    assert all(math.isclose(math.hypot(*d), 1.0) for d in dirs)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(radius=0.5), "radius"), (dict(radius=float("nan")), "radius"),
+    (dict(directions=0), "directions"), (dict(directions=2.5), "directions"),
+    (dict(edge="repeat"), "edge"), (dict(strength="8"), "strength"),
+])
+def test_bad_options_name_the_argument(kwargs, message):
+    with pytest.raises((ValueError, TypeError), match=message):
+        heightnorm.ambient_occlusion(np.zeros((8, 8), np.float32), **kwargs)
+
+
+def test_bad_heights():
+    with pytest.raises(TypeError, match="height"):
+        heightnorm.ambient_occlusion(np.zeros((8, 8), np.uint8))
+    bad = np.zeros((8, 8), np.float32)
+    bad[3, 3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        heightnorm.ambient_occlusion(bad)

@@ -20,6 +20,7 @@ from .maps.pack import pack_normals, unpack_normals
 from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 from .cl.runtime import list_devices
 from .maps.ao import ambient_occlusion, cavity
+from .maps.curvature import concavity, convexity, curvature
 
 __version__ = "0.1.0"
 
@@ -29,5 +30,5 @@ __all__ = [
     "__version__", "blur_height", "compute_tangents", "filter_height", "height_from_image",
     "height_to_normal", "list_devices", "normal_map", "normal_map_with_preview", "pack_normals",
     "read_image", "render_preview", "render_preview_frames", "unpack_normals", "write_image",
-    "ambient_occlusion", "cavity",
+    "ambient_occlusion", "cavity", "concavity", "convexity", "curvature",
 ]

@@ -21,6 +21,7 @@ from .preview.render import SHAPES, normal_map_with_preview, render_preview, ren
 from .cl.runtime import list_devices
 from .maps.ao import ambient_occlusion, cavity
 from .maps.curvature import concavity, convexity, curvature
+from .formats.gltf import write_gltf
 
 __version__ = "0.1.0"
 
@@ -31,4 +32,5 @@ __all__ = [
     "height_to_normal", "list_devices", "normal_map", "normal_map_with_preview", "pack_normals",
     "read_image", "render_preview", "render_preview_frames", "unpack_normals", "write_image",
     "ambient_occlusion", "cavity", "concavity", "convexity", "curvature",
+    "write_gltf",
 ]

@@ -223,7 +223,8 @@ class _Scene:
     """Prepared textures and mesh buffers on one device, rendered with any light."""
 
     def __init__(self, rt: Runtime, settings: PreviewSettings, normal: _Texture | None,
-                 albedo: _Texture | None, albedo_srgb: bool, mesh: Mesh, wait_for=None):
+                 albedo: _Texture | None, albedo_srgb: bool, mesh: Mesh, wait_for=None,
+                 occlusion: np.ndarray | None = None):
         self.rt = rt
         self.settings = settings
         self.mesh = mesh
@@ -232,6 +233,7 @@ class _Scene:
         self.normal = self._normal(normal, settings, wait_for)
         self.flat = self._flat_normal()
         self.albedo = self._albedo(albedo, albedo_srgb)
+        self.occlusion = self._occlusion(occlusion)
         self.mesh_buffers = [self._input(a) for a in (mesh.positions, mesh.normals,
                                                           mesh.tangents, mesh.uvs,
                                                           mesh.triangles)]
@@ -277,6 +279,14 @@ class _Scene:
                                                       None))
         return dst, w, h
 
+    def _occlusion(self, occlusion):
+        """(ao, ao, ao, 0) per texel for sample_wrap; a 1x1 texture of 1 when None."""
+        if occlusion is None:
+            return self._input(np.array([1.0, 1.0, 1.0, 0.0], np.float32)), 1, 1
+        texels = np.zeros(occlusion.shape + (4,), np.float32)
+        texels[..., :3] = occlusion[..., None]
+        return self._input(texels), occlusion.shape[1], occlusion.shape[0]
+
     def scene_array(self, light) -> np.ndarray:
         s = self.settings
         world = s.world_matrix()
@@ -309,6 +319,8 @@ class _Scene:
         kernel.set_args(dst, np.int32(width), np.int32(height), scene,
                         normal[0], np.int32(normal[1]), np.int32(normal[2]),
                         self.albedo[0], np.int32(self.albedo[1]), np.int32(self.albedo[2]),
+                        self.occlusion[0], np.int32(self.occlusion[1]),
+                        np.int32(self.occlusion[2]),
                         *self.mesh_buffers, np.int32(self.mesh.rings),
                         np.int32(self.mesh.segments))
         groups = (width + _LANES - 1) // _LANES
@@ -370,7 +382,7 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
                    ambient: float = DEFAULT_AMBIENT, specular: float = DEFAULT_SPECULAR,
                    shininess: float = DEFAULT_SHININESS, background=DEFAULT_BACKGROUND,
                    compare: bool = False, float_encoding: str = "unit", albedo_srgb: bool = True,
-                   device=None) -> np.ndarray:
+                   occlusion=None, device=None) -> np.ndarray:
     """Render a normal map on a lit, normal-mapped quad, sphere or cube.
 
     Each pixel's ray is intersected with the mesh's triangles; the hit triangle's vertex
@@ -439,6 +451,10 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
     albedo_srgb : bool
         The albedo is sRGB-encoded (default, as colour textures are) and is decoded to linear
         before filtering and shading; False takes its values as linear.
+    occlusion : ndarray, optional
+        Ambient occlusion (H, W) in [0, 1] (float, or uint8/uint16 scaled to [0, 1]), as
+        :func:`heightnorm.ambient_occlusion` returns; it multiplies the ambient and diffuse
+        terms (sampled bilinearly over the same UVs; any size). Default: none (1).
     device : pyopencl.Device or str, optional
         OpenCL device (see :func:`heightnorm.cl.runtime.resolve_device`).
 
@@ -464,8 +480,19 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
         raise TypeError(f"compare must be True or False, not {compare!r}")
     settings, normal, tex, mesh = _prepare(normal_map, albedo, albedo_srgb, float_encoding,
                                            options)
-    scene = _Scene(get_runtime(device), settings, normal, tex, albedo_srgb, mesh)
+    scene = _Scene(get_runtime(device), settings, normal, tex, albedo_srgb, mesh,
+                   occlusion=_occlusion_array(occlusion))
     return scene.render([settings.light], compare=bool(compare))[0]
+
+
+def _occlusion_array(occlusion) -> np.ndarray | None:
+    """An AO image as float32 (H, W) in [0, 1], validated; None stays None."""
+    if occlusion is None:
+        return None
+    array = _image_array("occlusion", occlusion, (1,))[..., 0]
+    if array.dtype.kind == "u":
+        return array.astype(np.float32) / np.float32(np.iinfo(array.dtype).max)
+    return np.clip(array, 0.0, 1.0)
 
 
 def render_preview_frames(normal_map, *, frames: int = 24, compare: bool = False,

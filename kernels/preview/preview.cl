@@ -24,7 +24,7 @@
  * N is re-normalised, T = normalize(T - dot(T, N) N), B = w * cross(N, T), and the world normal
  * is normalize(TBN * normalize(sample)). Shading, in linear light, with L the unit direction to
  * the light and V the unit direction to the eye, H = normalize(L + V):
- *   rgb = albedo * (ambient + (1 - ambient) * max(dot(n, L), 0))
+ *   rgb = albedo * ao * (ambient + (1 - ambient) * max(dot(n, L), 0))
  *       + specular * max(dot(n, H), 0)^shininess   (only where dot(n, L) > 0)
  * clamped to [0, 1], sRGB-encoded and rounded to 8 bits; misses get the background colour.
  *
@@ -377,6 +377,7 @@ PV_INLINE vi ray_triangle(v3 o, v3 d, v3 p0, v3 p1, v3 p2, vf *t, vf *b1, vf *b2
     __global uchar *out, int width, int height, __constant const float *scene,                 \
         __global const float *normal_tex, int normal_w, int normal_h,                           \
         __global const float *albedo_tex, int albedo_w, int albedo_h,                           \
+        __global const float *occlusion_tex, int occlusion_w, int occlusion_h,                  \
         __global const float *positions, __global const float *normals,                         \
         __global const float *tangents, __global const float *uvs,                              \
         __global const int *triangles, int rings, int segments
@@ -405,7 +406,8 @@ PV_INLINE void shade_and_store(__global uchar *out, int width, int px0, int py,
                                __constant const float *scene, vi hit, vi tri, vf b1, vf b2,
                                v3 dir, __global const float *normal_tex, int normal_w,
                                int normal_h, __global const float *albedo_tex, int albedo_w,
-                               int albedo_h, __global const float *normals,
+                               int albedo_h, __global const float *occlusion_tex,
+                               int occlusion_w, int occlusion_h, __global const float *normals,
                                __global const float *tangents, __global const float *uvs,
                                __global const int *triangles)
 {
@@ -456,6 +458,9 @@ PV_INLINE void shade_and_store(__global uchar *out, int width, int px0, int py,
     vf spec = scene[SC_SPECULAR] * pv_pow01v(ndh, (vf)(scene[SC_SHININESS]));
     spec = lit ? spec : (vf)(0.0f);
     v3 albedo = sample_wrap(albedo_tex, albedo_w, albedo_h, u, v);
+    /* Ambient occlusion (1 = open; a 1x1 texture of 1 when none is given) darkens the
+     * ambient and diffuse light. */
+    diffuse = diffuse * sample_wrap(occlusion_tex, occlusion_w, occlusion_h, u, v).x;
     vi r = VI_FROM_VF(srgb_encodev(albedo.x * diffuse + spec) * 255.0f + 0.5f);
     vi g = VI_FROM_VF(srgb_encodev(albedo.y * diffuse + spec) * 255.0f + 0.5f);
     vi b = VI_FROM_VF(srgb_encodev(albedo.z * diffuse + spec) * 255.0f + 0.5f);
@@ -475,8 +480,8 @@ PV_INLINE void shade_and_store(__global uchar *out, int width, int px0, int py,
 
 #define SHADE                                                                                   \
     shade_and_store(out, width, px0, py, scene, hit, tri, b1, b2, dir, normal_tex, normal_w,   \
-                    normal_h, albedo_tex, albedo_w, albedo_h, normals, tangents, uvs,          \
-                    triangles)
+                    normal_h, albedo_tex, albedo_w, albedo_h, occlusion_tex, occlusion_w,      \
+                    occlusion_h, normals, tangents, uvs, triangles)
 
 /* ---- shapes ------------------------------------------------------------------------------- */
 

@@ -22,7 +22,7 @@ MAP_NAMES = ("normal", "height", "ao", "curvature", "convexity", "concavity", "c
 DEFAULT_MAPS = ("normal", "height", "ao", "curvature")
 #: Default K of ``<stem>_curvature.png = 0.5 + K * curvature`` (curvature in 1/pixels): the
 #: image saturates where |curvature| >= 0.5 / K, a radius of curvature of 2K pixels or less.
-DEFAULT_CURVATURE_SCALE = 4.0
+DEFAULT_CURVATURE_SCALE = 1.0
 
 
 def map_list(text: str) -> tuple[str, ...]:

@@ -149,3 +149,19 @@ def test_help_lists_the_maps(capsys):
     text = capsys.readouterr().out
     for word in ("--ao-radius", "--curvature-scale", "--gltf", "cavity", "16-bit"):
         assert word in text
+
+
+def test_preview_command_takes_the_ao(texture, tmp_path):
+    assert main(["maps", str(texture), "--maps", "normal,ao", "-q"]) == 0
+    folder = texture.parent
+    plain, shaded = tmp_path / "plain.png", tmp_path / "shaded.png"
+    assert main(["preview", str(folder / "rock_normal.png"), "-o", str(plain), "--size",
+                 "64", "-q"]) == 0
+    assert main(["preview", str(folder / "rock_normal.png"), "--ao", str(folder / "rock_ao.png"),
+                 "-o", str(shaded), "--size", "64", "-q"]) == 0
+    want = hn.render_preview(hn.read_image(folder / "rock_normal.png"), size=(64, 64),
+                             float_encoding="packed",
+                             occlusion=hn.read_image(folder / "rock_ao.png")[..., 0])
+    np.testing.assert_array_equal(hn.read_image(shaded), want)
+    a, b = hn.read_image(plain).astype(int), hn.read_image(shaded).astype(int)
+    assert (b <= a).all() and (b < a).any()  # occlusion only darkens

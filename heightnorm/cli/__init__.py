@@ -184,6 +184,9 @@ def _add_preview_parser(sub) -> None:
     p.add_argument("--albedo", metavar="IMAGE",
                    help="colour texture multiplied into the shading (integer images are "
                         "sRGB-decoded, float images taken as linear)")
+    p.add_argument("--ao", metavar="IMAGE",
+                   help="ambient-occlusion map (grey, 1 = open, e.g. from 'heightnorm maps') "
+                        "multiplied into the ambient and diffuse light")
     p.add_argument("--shape", choices=SHAPES, default="quad",
                    help="mesh: a camera-facing quad, a UV sphere or a cube "
                         "(default: %(default)s)")
@@ -574,20 +577,21 @@ def _cmd_preview(args) -> int:
     if args.fps < 0.1 or args.fps > 100:
         raise ValueError(f"--fps: must be in [0.1, 100], not {args.fps:g}")
     for target in targets:
-        for other in (source, args.albedo):
+        for other in (source, args.albedo, args.ao):
             if other is not None:
                 check_output_path(other, target, overwrite=args.overwrite)
     normal_map = read_image(source)
     if normal_map.shape[2] == 1:
         raise ValueError(f"{source}: a normal map needs 2 to 4 channels, this image has 1")
     albedo = read_image(args.albedo) if args.albedo is not None else None
-    for name, image in ((source, normal_map), (args.albedo, albedo)):
+    occlusion = read_image(args.ao)[..., 0] if args.ao is not None else None
+    for name, image in ((source, normal_map), (args.albedo, albedo), (args.ao, occlusion)):
         if image is not None and image.dtype.kind == "f" and not np.isfinite(image).all():
             raise ValueError(f"{name}: contains NaN or infinite values")
     images = render_preview_frames(
         normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
         albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
-        device=args.device, **options)
+        occlusion=occlusion, device=args.device, **options)
     if animated_gif:
         write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
     else:

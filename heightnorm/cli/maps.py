@@ -35,8 +35,13 @@ def map_list(text: str) -> tuple[str, ...]:
 
 
 def add_parser(subparsers) -> None:
-    from ..maps.ao import (DEFAULT_AO_DIRECTIONS, DEFAULT_AO_RADIUS, DEFAULT_CAVITY_RADIUS,
-                           MAX_AO_DIRECTIONS, MAX_AO_RADIUS)
+    from ..maps.ao import (
+        DEFAULT_AO_DIRECTIONS,
+        DEFAULT_AO_RADIUS,
+        DEFAULT_CAVITY_RADIUS,
+        MAX_AO_DIRECTIONS,
+        MAX_AO_RADIUS,
+    )
     from ..maps.height import SOURCES
     from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
     p = subparsers.add_parser(

@@ -530,7 +530,8 @@ def render_preview_frames(normal_map, *, frames: int = 24, compare: bool = False
     frames = _check_frames(frames)
     if not isinstance(compare, (bool, np.bool_)):
         raise TypeError(f"compare must be True or False, not {compare!r}")
-    extra = {k: options.pop(k) for k in ("albedo", "albedo_srgb", "float_encoding", "device")
+    extra = {k: options.pop(k) for k in ("albedo", "albedo_srgb", "float_encoding", "device",
+                                         "occlusion")
              if k in options}
     unknown = sorted(set(options) - set(_OPTION_NAMES))
     if unknown:
@@ -540,7 +541,8 @@ def render_preview_frames(normal_map, *, frames: int = 24, compare: bool = False
                                            extra.get("albedo_srgb", True),
                                            extra.get("float_encoding", "unit"), options)
     scene = _Scene(get_runtime(extra.get("device")), settings, normal, tex,
-                   extra.get("albedo_srgb", True), mesh)
+                   extra.get("albedo_srgb", True), mesh,
+                   occlusion=_occlusion_array(extra.get("occlusion")))
     return scene.render(_orbit(settings.light, frames), compare=bool(compare))
 
 

@@ -25,6 +25,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_cli.py
 	$(BIN)/python benchmarks/bench_preview.py
 	$(BIN)/python benchmarks/bench_detail.py
+	$(BIN)/python benchmarks/bench_maps.py --size 2048
 
 clean:
 	rm -rf $(VENV) out build *.egg-info .pytest_cache

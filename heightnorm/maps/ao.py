@@ -48,6 +48,8 @@ DEFAULT_CAVITY_RADIUS = 4.0
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024
+#: Side of the transpose kernel's tiles (TILE in kernels/maps/ao.cl).
+TRANSPOSE_TILE = 16
 #: Work-items (lines) per work-group of the sweep kernel.
 SWEEP_GROUP = 32
 
@@ -139,15 +141,26 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     out = host_empty((rows, cols), np.float32)
     src = rt.input_buffer(h)
     dst = rt.output_buffer(out)
-    acc = rt.scratch_buffer(rows * cols * 4)
-    events = [cl.enqueue_fill_buffer(rt.queue, acc, np.float32(0), 0, rows * cols * 4)]
+    nbytes = rows * cols * 4
     hull = _hull_size(int(math.floor(radius)))
-    sweep = rt.kernel("maps/ao", "ao_sweep", (f"HULL_SIZE={hull}",))
-    for ux, uy in sweep_directions(directions):
+    defines = (f"HULL_SIZE={hull}", f"TILE={TRANSPOSE_TILE}")
+    sweep = rt.kernel("maps/ao", "ao_sweep", defines)
+    transpose = rt.kernel("maps/ao", "transpose", defines)
+    acc = rt.scratch_buffer(nbytes)
+    events = [cl.enqueue_fill_buffer(rt.queue, acc, np.float32(0), 0, nbytes)]
+    plan = sweep_directions(directions)
+    # Directions closer to the columns sweep the transposed image (contiguous lines).
+    columns = any(abs(uy) > abs(ux) for ux, uy in plan)
+    if columns:
+        src_t, acc_t = rt.scratch_buffer(nbytes), rt.scratch_buffer(nbytes)
+        events.append(cl.enqueue_fill_buffer(rt.queue, acc_t, np.float32(0), 0, nbytes))
+        events.append(_transpose(rt, transpose, src, src_t, cols, rows, False, events[:1]))
+    for ux, uy in plan:
         x_major = abs(ux) >= abs(uy)
         major, minor = (ux, uy) if x_major else (uy, ux)
         na, nb = (cols, rows) if x_major else (rows, cols)
-        strides = (1, cols) if x_major else (cols, 1)
+        strides = (1, cols) if x_major else (1, rows)
+        heights, sums = (src, acc) if x_major else (src_t, acc_t)
         minor_step = minor / abs(major)
         step_length = 1.0 / abs(major)
         radius_steps = max(1, int(math.floor(radius / step_length + 1e-9)))
@@ -161,7 +174,7 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
             lines = (count - parity + 1) // 2
             if lines <= 0:
                 continue
-            sweep.set_args(src, acc, np.int32(na), np.int32(nb), np.int32(strides[0]),
+            sweep.set_args(heights, sums, np.int32(na), np.int32(nb), np.int32(strides[0]),
                            np.int32(strides[1]), np.int32(EDGES[edge]), np.float32(scale),
                            np.int32(1 if major > 0 else -1), np.float32(minor_step),
                            np.float32(step_length), np.int32(radius_steps),
@@ -169,13 +182,24 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
             group = SWEEP_GROUP
             events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-lines // group) * group,),
                                                  (group,), wait_for=events)]
-    finish = rt.kernel("maps/ao", "ao_finish", (f"HULL_SIZE={hull}",))
+    if columns:
+        events = [_transpose(rt, transpose, acc_t, acc, rows, cols, True, events)]
+    finish = rt.kernel("maps/ao", "ao_finish", defines)
     finish.set_args(src, acc, dst, np.int32(cols), np.int32(rows), np.int32(EDGES[edge]),
                     np.float32(scale), np.float32(2.0 / directions))
     events = [cl.enqueue_nd_range_kernel(rt.queue, finish, (cols, rows), None,
                                          wait_for=events)]
     rt.read_into(out, dst, wait_for=events)
     return out
+
+
+def _transpose(rt, kernel, src, dst, cols: int, rows: int, add: bool, wait_for):
+    """Enqueue dst = src.T (``add``: dst += src.T) for a (rows, cols) float32 src."""
+    tile = TRANSPOSE_TILE
+    kernel.set_args(src, dst, np.int32(cols), np.int32(rows), np.int32(add))
+    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-cols // tile) * tile,
+                                                         -(-rows // tile) * tile),
+                                      (tile, tile), wait_for=wait_for)
 
 
 def cavity(height, *, strength: float = DEFAULT_STRENGTH, radius: float = DEFAULT_CAVITY_RADIUS,

@@ -155,6 +155,25 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
     }
 }
 
+/* dst (cols x rows) = src (rows x cols) transposed, through TILE x TILE tiles of local memory
+ * (work-groups of TILE x TILE); with `add`, dst += transposed src instead. The sweeps along
+ * the image's columns run on the transposed image, whose lines are contiguous rows: walking a
+ * column of a wide image touches a new page at every step. */
+__kernel void transpose(__global const float *src, __global float *dst, int cols, int rows,
+                        int add)
+{
+    __local float tile[TILE][TILE + 1];
+    int lx = (int)get_local_id(0), ly = (int)get_local_id(1);
+    int x = (int)get_group_id(0) * TILE + lx, y = (int)get_group_id(1) * TILE + ly;
+    tile[ly][lx] = (x < cols && y < rows) ? src[y * cols + x] : 0.0f;
+    barrier(CLK_LOCAL_MEM_FENCE);
+    int tx = (int)get_group_id(1) * TILE + lx, ty = (int)get_group_id(0) * TILE + ly;
+    if (tx < rows && ty < cols) {
+        float v = tile[lx][ly];
+        dst[ty * rows + tx] = add ? dst[ty * rows + tx] + v : v;
+    }
+}
+
 /* ao = n_z * (1 - weight * acc), n_z of the central-difference gradient, clamped to [0, 1]. */
 __kernel void ao_finish(__global const float *h, __global const float *acc, __global float *out,
                         int width, int height, int edge, float scale, float weight)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import heightnorm
+import heightnorm.maps.ao as ao_module
 from heightnorm.maps.ao import sweep_directions
 
 
@@ -169,3 +170,95 @@ def test_bad_heights():
     bad[3, 3] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         heightnorm.ambient_occlusion(bad)
+
+
+def line_sweep_reference(h, scale, radius, direction, edge):
+    """The kernel's sampling with brute-force horizons (float64): lines along ``direction``
+    one pixel apart, heights interpolated across them, the highest slope over every sample
+    within the radius, each sample's occlusion split between its two pixels."""
+    rows, cols = h.shape
+    ux, uy = direction
+    x_major = abs(ux) >= abs(uy)
+    major, minor = (ux, uy) if x_major else (uy, ux)
+    na, nb = (cols, rows) if x_major else (rows, cols)
+    step = np.float32(minor / abs(major))
+    length = 1 / abs(major)
+    steps = max(1, int(math.floor(radius / length + 1e-9)))
+    sign = 1 if major > 0 else -1
+    first = 0 if sign > 0 else na - 1
+
+    def index(i, n):
+        return i % n if edge == "wrap" else min(max(i, 0), n - 1)
+
+    def height(k, line):
+        b = line + float(np.float32(step * np.float32(k)))
+        b0 = math.floor(b)
+        a = index(first + sign * k, na)
+        z0, z1 = ((h[index(b0, nb), a], h[index(b0 + 1, nb), a]) if x_major
+                  else (h[a, index(b0, nb)], h[a, index(b0 + 1, nb)]))
+        return scale * (z0 + (b - b0) * (z1 - z0)), b0, b - b0
+
+    acc = np.zeros((rows, cols))
+    reach = int(abs(step) * na) + 2
+    for line in range(-nb - reach, nb + reach):
+        for k in range(na):
+            z, b0, f = height(k, line)
+            if b0 + 1 < 0 or b0 >= nb:
+                continue
+            g = (height(k - 1, line)[0] - height(k + 1, line)[0]) / (2 * length)
+            s = max([g] + [(height(k - j, line)[0] - z) / (j * length)
+                           for j in range(1, steps + 1)])
+            q = 1 / (1 + s * s)
+            occ = 0.5 * s * s * q + 0.25 * g * (math.pi - 2 * math.atan(s) - 2 * s * q)
+            a = first + sign * k
+            for row, w in ((b0, 1 - f), (b0 + 1, f)):
+                if 0 <= row < nb:
+                    acc[(row, a) if x_major else (a, row)] += occ * w
+    z = scale * h.astype(np.float64)
+    e = np.arange(cols)
+    r = np.arange(rows)
+    if edge == "wrap":
+        zx = (np.roll(z, -1, 1) - np.roll(z, 1, 1)) / 2
+        zy = (np.roll(z, -1, 0) - np.roll(z, 1, 0)) / 2
+    else:
+        zx = (z[:, np.minimum(e + 1, cols - 1)] - z[:, np.maximum(e - 1, 0)]) / 2
+        zy = (z[np.minimum(r + 1, rows - 1)] - z[np.maximum(r - 1, 0)]) / 2
+    return np.clip((1 - 2 * acc) / np.sqrt(1 + zx**2 + zy**2), 0, 1)
+
+
+@pytest.fixture
+def exact_window(monkeypatch):
+    monkeypatch.setattr(ao_module, "EXACT_WINDOW", True)
+
+
+@pytest.mark.parametrize("edge", ["wrap", "clamp"])
+@pytest.mark.parametrize("angle", [0.0, 30.0, 45.0, 110.0, 225.0])
+def test_exact_window_equals_brute_force_line_sweep(exact_window, monkeypatch, edge, angle):
+    z = fourier_surface(20, amplitude=1.0, seed=7)[:, :18].astype(np.float32)
+    direction = (math.cos(math.radians(angle)), math.sin(math.radians(angle)))
+    monkeypatch.setattr(ao_module, "sweep_directions", lambda n: [direction])
+    got = heightnorm.ambient_occlusion(z, strength=6.0, radius=8, directions=1, edge=edge)
+    want = line_sweep_reference(z, 6.0, 8, direction, edge)
+    np.testing.assert_allclose(got, want, atol=2e-5)
+
+
+@pytest.mark.parametrize("edge", ["wrap", "clamp", "mirror"])
+def test_transposed_image_gives_transposed_ao(exact_window, edge):
+    """Directions near the columns sweep a transposed copy; the direction set is symmetric
+    under transposition (16 directions), so AO(h.T) = AO(h).T up to rounding."""
+    z = fourier_surface(48, amplitude=1.0, seed=7)[:40, :].astype(np.float32)  # not square
+    a = heightnorm.ambient_occlusion(z, strength=6.0, radius=12, edge=edge)
+    b = heightnorm.ambient_occlusion(np.ascontiguousarray(z.T), strength=6.0, radius=12,
+                                     edge=edge)
+    np.testing.assert_allclose(b, a.T, atol=1e-5)
+    assert a.min() < 0.9
+
+
+def test_fast_window_stays_close_to_exact(monkeypatch):
+    z = fourier_surface(48, amplitude=1.0, seed=7).astype(np.float32)
+    fast = heightnorm.ambient_occlusion(z, strength=6.0, radius=12)
+    monkeypatch.setattr(ao_module, "EXACT_WINDOW", True)
+    exact = heightnorm.ambient_occlusion(z, strength=6.0, radius=12)
+    error = np.abs(fast - exact)
+    assert error.mean() < 0.025 and error.max() < 0.25  # measured 0.017 and 0.15
+    assert (fast >= exact - 1e-5).all()  # lost occluders only ever make it lighter

@@ -48,6 +48,10 @@ DEFAULT_CAVITY_RADIUS = 4.0
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024
+#: Rebuild a line's hull whenever one of its points leaves the radius, which makes every horizon
+#: exact (AO_EXACT_WINDOW in kernels/maps/ao.cl) but costs ~7x on smooth relief; the default
+#: keeps the points a farther one had hidden lost (see the module notes; tests bound the error).
+EXACT_WINDOW = False
 #: Side of the transpose kernel's tiles (TILE in kernels/maps/ao.cl).
 TRANSPOSE_TILE = 16
 #: Work-items (lines) per work-group of the sweep kernel.
@@ -143,7 +147,8 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     dst = rt.output_buffer(out)
     nbytes = rows * cols * 4
     hull = _hull_size(int(math.floor(radius)))
-    defines = (f"HULL_SIZE={hull}", f"TILE={TRANSPOSE_TILE}")
+    defines = (f"HULL_SIZE={hull}", f"TILE={TRANSPOSE_TILE}") + (
+        ("AO_EXACT_WINDOW",) if EXACT_WINDOW else ())
     sweep = rt.kernel("maps/ao", "ao_sweep", defines)
     transpose = rt.kernel("maps/ao", "transpose", defines)
     acc = rt.scratch_buffer(nbytes)

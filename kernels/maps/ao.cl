@@ -77,8 +77,9 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
     int gid = (int)get_global_id(0);
     int line = line_first + 2 * gid;
     if (2 * gid < line_count) {
-        float hull_z[HULL_SIZE];
+        float hull_z[HULL_SIZE], window_z[HULL_SIZE]; /* hull points; the last samples */
         int hull_k[HULL_SIZE];
+        int hull_hid[HULL_SIZE]; /* 1: served as the base of a pop (a point hidden behind it) */
         int bottom = 0, top = 0; /* entries bottom .. top - 1 */
         int a_first = a_sign > 0 ? 0 : na - 1;
         /* Steps where the line lies within a pixel of the image (widened by one), and the
@@ -110,18 +111,52 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
             float z_next = line_sample(h, a_first + a_sign * (k + 1), line + (int)fl_next,
                                        pos_next - fl_next, na, nb, major_stride, minor_stride,
                                        edge, scale);
-            /* Drop hull points beyond the radius, then those below the segment from the
-             * next-to-last point to this sample. */
-            while (top > bottom && hull_k[bottom & HULL_MASK] < k - radius_steps)
+            /* Drop hull points beyond the radius. Points that the dropped one had hidden may
+             * be on the hull of the remaining window: with AO_EXACT_WINDOW the hull is rebuilt
+             * from the window's samples when a point hidden behind the leaving one exists (~7x
+             * slower on smooth relief), which makes every horizon exact; without, those points
+             * stay lost and a horizon can read low. */
+            int dropped = 0;
+            while (top > bottom && hull_k[bottom & HULL_MASK] < k - radius_steps) {
+                dropped |= hull_hid[bottom & HULL_MASK];
                 bottom++;
+            }
+#ifndef AO_EXACT_WINDOW
+            dropped = 0;
+#endif
+            if (dropped) {
+                bottom = top = 0;
+                int j0 = k - radius_steps > k_start ? k - radius_steps : k_start;
+                for (int j = j0; j < k; j++) {
+                    float zj = window_z[j & HULL_MASK];
+                    while (top - bottom >= 2) {
+                        int t = (top - 1) & HULL_MASK, s = (top - 2) & HULL_MASK;
+                        float lhs = (hull_z[t] - hull_z[s]) * (float)(j - hull_k[s]);
+                        float rhs = (zj - hull_z[s]) * (float)(hull_k[t] - hull_k[s]);
+                        if (lhs <= rhs) {
+                            hull_hid[s] = 1;
+                            top--;
+                        } else {
+                            break;
+                        }
+                    }
+                    hull_z[top & HULL_MASK] = zj;
+                    hull_k[top & HULL_MASK] = j;
+                    hull_hid[top & HULL_MASK] = 0;
+                    top++;
+                }
+            }
+            /* Then drop those below the segment from the next-to-last point to this sample. */
             while (top - bottom >= 2) {
                 int t = (top - 1) & HULL_MASK, s = (top - 2) & HULL_MASK;
                 float lhs = (hull_z[t] - hull_z[s]) * (float)(k - hull_k[s]);
                 float rhs = (z_cur - hull_z[s]) * (float)(hull_k[t] - hull_k[s]);
-                if (lhs <= rhs)
+                if (lhs <= rhs) {
+                    hull_hid[s] = 1;
                     top--;
-                else
+                } else {
                     break;
+                }
             }
             if (k >= k_lo) {
                 float g = (z_prev - z_next) * (0.5f * inv_step); /* slope of the surface toward d */
@@ -145,9 +180,11 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
                 if (b0 + 1 >= 0 && b0 + 1 < nb)
                     acc[a * major_stride + (b0 + 1) * minor_stride] += occ * f;
             }
+            window_z[k & HULL_MASK] = z_cur;
             int slot = top & HULL_MASK;
             hull_z[slot] = z_cur;
             hull_k[slot] = k;
+            hull_hid[slot] = 0;
             top++;
             z_prev = z_cur;
             z_cur = z_next;

@@ -73,9 +73,12 @@ def test_flat_is_exactly_one():
 
 
 def test_tilted_plane_is_unoccluded():
+    """Away from the borders (where the clamped heights turn the plane flat, which does
+    occlude the downhill side) a plane is open."""
     ramp = np.tile(np.arange(64, dtype=np.float32) * 0.05, (48, 1))
-    ao = heightnorm.ambient_occlusion(ramp, strength=8, edge="clamp", directions=32)
-    assert np.abs(ao[8:-8, 8:-8] - 1).max() < 2e-3
+    ao = heightnorm.ambient_occlusion(ramp, strength=8, edge="clamp", radius=8, directions=32)
+    assert np.abs(ao[10:-10, 10:-10] - 1).max() < 2e-3
+    assert ao[24, 2] < 0.99  # the flat floor beyond the left border rises above the plane
 
 
 @pytest.mark.parametrize("radius_px, depth_px", [(20, 10), (16, 24)])
@@ -114,7 +117,7 @@ def test_matches_monte_carlo_reference():
         ao = heightnorm.ambient_occlusion((z / strength).astype(np.float32), strength=strength,
                                           radius=radius, directions=directions)
         errors.append(np.abs(ao - reference).mean())
-    assert errors[1] < 0.02 and errors[2] < 0.02, errors
+    assert errors[1] < 0.015 and errors[2] < 0.015, errors  # issue: 0.02; measured 0.009
     assert errors[2] <= errors[0], errors
     assert reference.min() < 0.8  # the surface really occludes
 
@@ -226,14 +229,9 @@ def line_sweep_reference(h, scale, radius, direction, edge):
     return np.clip((1 - 2 * acc) / np.sqrt(1 + zx**2 + zy**2), 0, 1)
 
 
-@pytest.fixture
-def exact_window(monkeypatch):
-    monkeypatch.setattr(ao_module, "EXACT_WINDOW", True)
-
-
 @pytest.mark.parametrize("edge", ["wrap", "clamp"])
 @pytest.mark.parametrize("angle", [0.0, 30.0, 45.0, 110.0, 225.0])
-def test_exact_window_equals_brute_force_line_sweep(exact_window, monkeypatch, edge, angle):
+def test_equals_brute_force_line_sweep(monkeypatch, edge, angle):
     z = fourier_surface(20, amplitude=1.0, seed=7)[:, :18].astype(np.float32)
     direction = (math.cos(math.radians(angle)), math.sin(math.radians(angle)))
     monkeypatch.setattr(ao_module, "sweep_directions", lambda n: [direction])
@@ -243,7 +241,7 @@ def test_exact_window_equals_brute_force_line_sweep(exact_window, monkeypatch, e
 
 
 @pytest.mark.parametrize("edge", ["wrap", "clamp", "mirror"])
-def test_transposed_image_gives_transposed_ao(exact_window, edge):
+def test_transposed_image_gives_transposed_ao(edge):
     """Directions near the columns sweep a transposed copy; the direction set is symmetric
     under transposition (16 directions), so AO(h.T) = AO(h).T up to rounding."""
     z = fourier_surface(48, amplitude=1.0, seed=7)[:40, :].astype(np.float32)  # not square
@@ -252,13 +250,3 @@ def test_transposed_image_gives_transposed_ao(exact_window, edge):
                                      edge=edge)
     np.testing.assert_allclose(b, a.T, atol=1e-5)
     assert a.min() < 0.9
-
-
-def test_fast_window_stays_close_to_exact(monkeypatch):
-    z = fourier_surface(48, amplitude=1.0, seed=7).astype(np.float32)
-    fast = heightnorm.ambient_occlusion(z, strength=6.0, radius=12)
-    monkeypatch.setattr(ao_module, "EXACT_WINDOW", True)
-    exact = heightnorm.ambient_occlusion(z, strength=6.0, radius=12)
-    error = np.abs(fast - exact)
-    assert error.mean() < 0.025 and error.max() < 0.25  # measured 0.017 and 0.15
-    assert (fast >= exact - 1e-5).all()  # lost occluders only ever make it lighter

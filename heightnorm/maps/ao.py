@@ -16,12 +16,11 @@ pit of radius R and depth D reads ``R^2 / (R^2 + D^2)``. For a tilted normal eve
 adds the exact cosine-weighted integral between the zenith and its horizon (Jimenez et al.'s
 "ground-truth AO" slice integral, which is linear in the normal).
 
-Algorithm: line sweeps (Timonen 2013): for each direction, one work-item per image line keeps the
-convex hull of the heights behind it, so each pixel's horizon costs O(1) amortised whatever the
-radius: O(pixels x directions). Samples on a line are linear interpolations across it and give
-their occlusion to the two pixels they lie between. Points that a farther point (beyond the
-radius) hid are not brought back, so a horizon can read slightly lower than a brute-force search
-would (the tests compare with a float64 ray-marching reference).
+Algorithm: line sweeps (after Timonen 2013): for each direction, one work-item per image line
+keeps convex hulls of the heights behind it, so each sample's exact horizon within the radius
+costs O(log radius): O(pixels x directions x log radius). Samples on a line are linear
+interpolations across it and give their occlusion to the two pixels they lie between (the tests
+compare with a brute-force sweep of the same samples and a float64 ray-marching reference).
 """
 
 from __future__ import annotations
@@ -48,10 +47,6 @@ DEFAULT_CAVITY_RADIUS = 4.0
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024
-#: Rebuild a line's hull whenever one of its points leaves the radius, which makes every horizon
-#: exact (AO_EXACT_WINDOW in kernels/maps/ao.cl) but costs ~7x on smooth relief; the default
-#: keeps the points a farther one had hidden lost (see the module notes; tests bound the error).
-EXACT_WINDOW = False
 #: Side of the transpose kernel's tiles (TILE in kernels/maps/ao.cl).
 TRANSPOSE_TILE = 16
 #: Work-items (lines) per work-group of the sweep kernel.
@@ -147,8 +142,7 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     dst = rt.output_buffer(out)
     nbytes = rows * cols * 4
     hull = _hull_size(int(math.floor(radius)))
-    defines = (f"HULL_SIZE={hull}", f"TILE={TRANSPOSE_TILE}") + (
-        ("AO_EXACT_WINDOW",) if EXACT_WINDOW else ())
+    defines = (f"HULL_SIZE={hull}", f"TILE={TRANSPOSE_TILE}")
     sweep = rt.kernel("maps/ao", "ao_sweep", defines)
     transpose = rt.kernel("maps/ao", "transpose", defines)
     acc = rt.scratch_buffer(nbytes)

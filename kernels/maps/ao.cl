@@ -6,12 +6,11 @@
  * across it. A line advances one pixel per step along its major axis (the axis where |u| is
  * largest) and `minor_step` pixels along the other; its samples are heights interpolated
  * linearly between the two nearest pixels of the minor axis. Along a line, the points already
- * visited lie in the direction d = -u. Each work-item walks one line, keeping the upper convex
- * hull of the visited samples within `radius_steps` steps in a ring buffer (HULL_SIZE entries):
- * the hull's last point is the sample's horizon (the highest elevation seen toward d). Points
- * farther than the radius leave from the bottom of the hull; points an earlier, farther point
- * hid are not restored, so a horizon whose occluder lies beyond the radius can read slightly low
- * (the tests bound the difference from a brute-force reference).
+ * visited lie in the direction d = -u. Each work-item walks one line and finds every sample's
+ * horizon (the highest slope toward d over the samples within `radius_steps` steps) exactly,
+ * from upper convex hulls of blocks of the line (see ao_sweep); HULL_SIZE > radius_steps
+ * bounds the per-line arrays. Directions closer to the columns run on a transposed copy, so
+ * that every line walks along contiguous memory.
  *
  * Per sample, with s = tan(horizon elevation) clamped below by the tangent plane's slope g
  * toward d (central difference along the line), the half-slice occlusion is
@@ -67,8 +66,14 @@ inline float line_sample(__global const float *h, int a, int b0, float f, int na
     return scale * (z0 + f * (z1 - z0));
 }
 
-/* One line per work-item: line index line_first + 2 * gid. The line passes minor position
- * `line` at major index `a_first` (0 or na - 1) and moves `a_sign` per step. */
+/* One line per work-item: line index line_first + 2 * gid; the line passes minor position
+ * `line` at major index a_first (0 or na - 1) and moves `a_sign` per step. Every horizon is
+ * the exact maximum over the samples within the radius. The line is cut into blocks of L = radius_steps steps; the window of step k (the L steps before it) is a
+ * prefix of k's block and a suffix of the block before. The prefix's hull is the incremental
+ * hull restarted at each block (exact: nothing leaves it). For the previous block, a
+ * right-to-left hull build records what each insertion overwrote, so undoing insertions in
+ * reverse gives the hull of each shrinking suffix in O(1); the tangent from k to it is found by
+ * binary search. O(log L) per step. */
 __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb,
                        int major_stride, int minor_stride, int edge, float scale, int a_sign,
                        float minor_step, float step_length, int radius_steps, int line_first,
@@ -77,25 +82,25 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
     int gid = (int)get_global_id(0);
     int line = line_first + 2 * gid;
     if (2 * gid < line_count) {
-        float hull_z[HULL_SIZE], window_z[HULL_SIZE]; /* hull points; the last samples */
-        int hull_k[HULL_SIZE];
-        int hull_hid[HULL_SIZE]; /* 1: served as the base of a pop (a point hidden behind it) */
-        int bottom = 0, top = 0; /* entries bottom .. top - 1 */
+        int L = radius_steps;
+        float block_z[2][HULL_SIZE];        /* raw samples of the current and previous block */
+        float pre_z[HULL_SIZE];             /* prefix hull of the current block */
+        int pre_k[HULL_SIZE];
+        int suf[HULL_SIZE];                 /* suffix hull of the previous block: offsets */
+        int undo_pos[HULL_SIZE], undo_val[HULL_SIZE], undo_top[HULL_SIZE];
+        int pre_top = 0, suf_top = 0, have_prev = 0, cur = 0;
         int a_first = a_sign > 0 ? 0 : na - 1;
-        /* Steps where the line lies within a pixel of the image (widened by one), and the
-         * radius before them to find the first horizons. */
         int k_lo = 0, k_hi = na - 1;
         if (minor_step != 0.0f) {
             float k0 = (-1.0f - (float)line) / minor_step, k1 = ((float)nb - (float)line) / minor_step;
             float lo = k0 < k1 ? k0 : k1, hi = k0 < k1 ? k1 : k0;
-            lo = lo > -2.0f ? lo : -2.0f; /* before converting to int */
+            lo = lo > -2.0f ? lo : -2.0f;
             hi = hi < (float)na + 1.0f ? hi : (float)na + 1.0f;
             int ilo = (int)floor(lo) - 1, ihi = (int)ceil(hi) + 1;
             k_lo = ilo > 0 ? ilo : 0;
             k_hi = ihi < na - 1 ? ihi : na - 1;
         }
         int k_start = k_lo - radius_steps;
-        /* Samples k - 1, k and k + 1 (the neighbours give the slope along the line). */
         float pos = minor_step * (float)(k_start - 1);
         float fl = floor(pos);
         float z_prev = line_sample(h, a_first + a_sign * (k_start - 1), line + (int)fl, pos - fl,
@@ -105,65 +110,79 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
         float z_cur = line_sample(h, a_first + a_sign * k_start, line + (int)fl, pos - fl, na,
                                   nb, major_stride, minor_stride, edge, scale);
         float inv_step = 1.0f / step_length;
+        int offset = 0; /* k - (start of k's block) */
         for (int k = k_start; k <= k_hi; k++) {
             float pos_next = minor_step * (float)(k + 1);
             float fl_next = floor(pos_next);
             float z_next = line_sample(h, a_first + a_sign * (k + 1), line + (int)fl_next,
                                        pos_next - fl_next, na, nb, major_stride, minor_stride,
                                        edge, scale);
-            /* Drop hull points beyond the radius. Points that the dropped one had hidden may
-             * be on the hull of the remaining window: with AO_EXACT_WINDOW the hull is rebuilt
-             * from the window's samples when a point hidden behind the leaving one exists (~7x
-             * slower on smooth relief), which makes every horizon exact; without, those points
-             * stay lost and a horizon can read low. */
-            int dropped = 0;
-            while (top > bottom && hull_k[bottom & HULL_MASK] < k - radius_steps) {
-                dropped |= hull_hid[bottom & HULL_MASK];
-                bottom++;
-            }
-#ifndef AO_EXACT_WINDOW
-            dropped = 0;
-#endif
-            if (dropped) {
-                bottom = top = 0;
-                int j0 = k - radius_steps > k_start ? k - radius_steps : k_start;
-                for (int j = j0; j < k; j++) {
-                    float zj = window_z[j & HULL_MASK];
-                    while (top - bottom >= 2) {
-                        int t = (top - 1) & HULL_MASK, s = (top - 2) & HULL_MASK;
-                        float lhs = (hull_z[t] - hull_z[s]) * (float)(j - hull_k[s]);
-                        float rhs = (zj - hull_z[s]) * (float)(hull_k[t] - hull_k[s]);
-                        if (lhs <= rhs) {
-                            hull_hid[s] = 1;
-                            top--;
-                        } else {
+            if (offset == L) { /* a new block: the finished one becomes the previous block */
+                cur = 1 - cur;
+                have_prev = 1;
+                offset = 0;
+                pre_top = 0;
+                suf_top = 0;
+                for (int o = L - 1; o >= 0; o--) { /* right-to-left upper hull, with undo */
+                    float zo = block_z[1 - cur][o];
+                    int t = suf_top;
+                    while (t >= 2) {
+                        int it = suf[t - 1], is = suf[t - 2];
+                        float lhs = (block_z[1 - cur][it] - zo) * (float)(is - o);
+                        float rhs = (block_z[1 - cur][is] - zo) * (float)(it - o);
+                        if (lhs <= rhs)
+                            t--;
+                        else
                             break;
-                        }
                     }
-                    hull_z[top & HULL_MASK] = zj;
-                    hull_k[top & HULL_MASK] = j;
-                    hull_hid[top & HULL_MASK] = 0;
-                    top++;
+                    undo_pos[o] = t;
+                    undo_val[o] = suf[t];
+                    undo_top[o] = suf_top;
+                    suf[t] = o;
+                    suf_top = t + 1;
                 }
             }
-            /* Then drop those below the segment from the next-to-last point to this sample. */
-            while (top - bottom >= 2) {
-                int t = (top - 1) & HULL_MASK, s = (top - 2) & HULL_MASK;
-                float lhs = (hull_z[t] - hull_z[s]) * (float)(k - hull_k[s]);
-                float rhs = (z_cur - hull_z[s]) * (float)(hull_k[t] - hull_k[s]);
-                if (lhs <= rhs) {
-                    hull_hid[s] = 1;
-                    top--;
-                } else {
+            /* Window: previous-block offsets >= offset, and this block's samples before k. */
+            if (have_prev && offset > 0) { /* drop previous-block offset offset - 1 */
+                int o = offset - 1;
+                suf[undo_pos[o]] = undo_val[o];
+                suf_top = undo_top[o];
+            }
+            while (pre_top >= 2) {
+                int t = pre_top - 1, s = pre_top - 2;
+                float lhs = (pre_z[t] - pre_z[s]) * (float)(k - pre_k[s]);
+                float rhs = (z_cur - pre_z[s]) * (float)(pre_k[t] - pre_k[s]);
+                if (lhs <= rhs)
+                    pre_top--;
+                else
                     break;
-                }
             }
             if (k >= k_lo) {
-                float g = (z_prev - z_next) * (0.5f * inv_step); /* slope of the surface toward d */
+                float g = (z_prev - z_next) * (0.5f * inv_step);
                 float s = g;
-                if (top > bottom) {
-                    int t = (top - 1) & HULL_MASK;
-                    float horizon = (hull_z[t] - z_cur) / ((float)(k - hull_k[t]) * step_length);
+                if (pre_top > 0) {
+                    int t = pre_top - 1;
+                    float horizon = (pre_z[t] - z_cur) / ((float)(k - pre_k[t]) * step_length);
+                    s = horizon > s ? horizon : s;
+                }
+                if (have_prev && suf_top > 0) {
+                    /* suf[0] is the rightmost point; slopes from k rise then fall leftwards. */
+                    int base = k - offset - L; /* step of previous-block offset 0 */
+                    int lo = 0, hi = suf_top - 1;
+                    while (lo < hi) {
+                        int mid = (lo + hi) / 2;
+                        int ja = suf[mid], jb = suf[mid + 1];
+                        float da = (float)(k - base - ja), db = (float)(k - base - jb);
+                        float fa = (block_z[1 - cur][ja] - z_cur) * db;
+                        float fb = (block_z[1 - cur][jb] - z_cur) * da;
+                        if (fb >= fa)
+                            lo = mid + 1;
+                        else
+                            hi = mid;
+                    }
+                    int j = suf[lo];
+                    float horizon = (block_z[1 - cur][j] - z_cur)
+                                    / ((float)(k - base - j) * step_length);
                     s = horizon > s ? horizon : s;
                 }
                 float q = 1.0f / (1.0f + s * s);
@@ -180,12 +199,11 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
                 if (b0 + 1 >= 0 && b0 + 1 < nb)
                     acc[a * major_stride + (b0 + 1) * minor_stride] += occ * f;
             }
-            window_z[k & HULL_MASK] = z_cur;
-            int slot = top & HULL_MASK;
-            hull_z[slot] = z_cur;
-            hull_k[slot] = k;
-            hull_hid[slot] = 0;
-            top++;
+            block_z[cur][offset] = z_cur;
+            pre_z[pre_top] = z_cur;
+            pre_k[pre_top] = k;
+            pre_top++;
+            offset++;
             z_prev = z_cur;
             z_cur = z_next;
         }

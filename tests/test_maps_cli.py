@@ -165,3 +165,13 @@ def test_preview_command_takes_the_ao(texture, tmp_path):
     np.testing.assert_array_equal(hn.read_image(shaded), want)
     a, b = hn.read_image(plain).astype(int), hn.read_image(shaded).astype(int)
     assert (b <= a).all() and (b < a).any()  # occlusion only darkens
+
+
+@pytest.mark.parametrize("maps", ["normal", "ao,cavity", "height,curvature,convexity"])
+def test_progress_stages_match_the_work(texture, maps):
+    from heightnorm.cli import build_parser
+    from heightnorm.cli.maps import compute_set, stages
+    args = build_parser().parse_args(["maps", str(texture), "--maps", maps])
+    calls = []
+    compute_set(hn.read_image(texture), args, step=lambda: calls.append(1))
+    assert len(calls) == stages(args)

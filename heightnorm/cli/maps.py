@@ -149,15 +149,17 @@ def _quantize(values: np.ndarray, bits: int) -> np.ndarray:
                                                               else np.uint16)
 
 
-def compute_set(image: np.ndarray, args) -> dict[str, np.ndarray]:
+def compute_set(image: np.ndarray, args, step=lambda: None) -> dict[str, np.ndarray]:
     """Every map ``args`` asks for (plus what --gltf/--preview need) from one image, as the
-    arrays written to disk (and 'ao_float', the AO as float32)."""
+    arrays written to disk (and 'ao_float', the AO as float32); ``step()`` after each of the
+    :func:`stages`."""
     import heightnorm as hn
     edge, strength = args.edge, args.strength
     height = hn.height_from_image(image, source=args.source, srgb=args.srgb,
                                   invert=args.invert_height, device=args.device)
     height = hn.filter_height(height, blur=args.blur, detail=args.detail, flatten=args.flatten,
                               dequantize=args.dequantize, edge=edge, device=args.device)
+    step()
     wanted = set(args.maps)
     extra = args.gltf or args.preview is not None
     out: dict[str, np.ndarray] = {}
@@ -170,6 +172,7 @@ def compute_set(image: np.ndarray, args) -> dict[str, np.ndarray]:
             out["normal_opengl"] = hn.pack_normals(
                 hn.height_to_normal(height, convention="opengl", **normal_options),
                 bits=args.bits)
+        step()
     if "height" in wanted:
         low, high = float(height.min()), float(height.max())
         if low < 0.0 or high > 1.0:  # detail options can leave [0, 1]: fit it in
@@ -178,11 +181,13 @@ def compute_set(image: np.ndarray, args) -> dict[str, np.ndarray]:
         else:
             fitted = height
         out["height"] = _quantize(fitted, 16)
+        step()
     if "ao" in wanted or extra:
         out["ao_float"] = hn.ambient_occlusion(height, strength=strength, radius=args.ao_radius,
                                                directions=args.ao_directions, edge=edge,
                                                device=args.device)
         out["ao"] = _quantize(out["ao_float"], args.bits)
+        step()
     if wanted & {"curvature", "convexity", "concavity"}:
         k = hn.curvature(height, strength=strength, sigma=args.curvature_sigma, edge=edge,
                          device=args.device)
@@ -190,11 +195,23 @@ def compute_set(image: np.ndarray, args) -> dict[str, np.ndarray]:
         out["curvature"] = _quantize(0.5 + scale * k, args.bits)
         out["convexity"] = _quantize(2 * scale * np.maximum(k, 0), args.bits)
         out["concavity"] = _quantize(2 * scale * np.maximum(-k, 0), args.bits)
+        step()
     if "cavity" in wanted:
         out["cavity"] = _quantize(hn.cavity(height, strength=strength, radius=args.cavity_radius,
                                             directions=args.ao_directions, edge=edge,
                                             device=args.device), args.bits)
+        step()
     return out
+
+
+def stages(args) -> int:
+    """How many times :func:`compute_set` calls ``step``: the height, then each map group."""
+    wanted = set(args.maps)
+    extra = args.gltf or args.preview is not None
+    return 1 + sum(bool(x) for x in ("normal" in wanted or extra, "height" in wanted,
+                                     "ao" in wanted or extra,
+                                     wanted & {"curvature", "convexity", "concavity"},
+                                     "cavity" in wanted))
 
 
 def _check_outputs(name: Path, paths: dict, args) -> None:
@@ -256,11 +273,14 @@ def run(args) -> int:
     done = 0
     owners: dict[str, Path] = {}
     bar = None
-    if not args.quiet and len(inputs) > 1 and sys.stderr.isatty():
+    if not args.quiet and inputs and sys.stderr.isatty():  # maps of large images take a while
         from tqdm import tqdm
-        bar = tqdm(total=len(inputs), unit="file", file=sys.stderr, dynamic_ncols=True)
+        bar = tqdm(total=len(inputs) * stages(args), unit="map", file=sys.stderr,
+                   dynamic_ncols=True)
+    step = (lambda: bar.update(1)) if bar is not None else (lambda: None)
     try:
         for name in inputs:
+            done_before = bar.n if bar is not None else 0
             try:
                 paths = output_paths(name, args)
                 for path in paths.values():
@@ -272,7 +292,7 @@ def run(args) -> int:
                 image = read_image(name)
                 if image.dtype.kind == "f" and not np.isfinite(image).all():
                     raise ValueError(f"{name}: contains NaN or infinite values")
-                maps = compute_set(image, args)
+                maps = compute_set(image, args, step)
                 written = _write_set(name, image, maps, paths, args)
                 for path in paths.values():
                     owners[os.path.abspath(path)] = name
@@ -286,8 +306,8 @@ def run(args) -> int:
                 failed += 1
                 message = str(exc)
                 error(message if str(name) in message else f"{name}: {message}")
-            if bar is not None:
-                bar.update(1)
+            if bar is not None:  # a failed input still counts all its stages
+                bar.update(done_before + stages(args) - bar.n)
     finally:
         if bar is not None:
             bar.close()

@@ -3,7 +3,7 @@
     python docs/make_maps_pictures.py
 
 The set ``heightnorm maps examples/brick.png`` makes with its defaults (strength 8, AO radius 64
-with 16 directions, curvature scale 1) plus the cavity map, as 192-pixel crops side by side
+with 16 directions, curvature scale 1) plus the cavity map, as 160-pixel crops side by side
 (4-pixel white gaps): the photo, the normal map, the height, the AO, the curvature, the cavity,
 and the preview sphere lit from the upper left with the photo as albedo and the AO applied.
 """
@@ -19,7 +19,7 @@ import heightnorm as hn
 HERE = Path(__file__).resolve().parent
 EXAMPLES = HERE.parent / "examples"
 GAP = 4
-CROP = 192
+CROP = 160
 CURVATURE_SCALE = 1.0  # heightnorm maps' default --curvature-scale
 
 

@@ -43,7 +43,7 @@ DEFAULT_AO_RADIUS = 64.0
 DEFAULT_AO_DIRECTIONS = 16
 #: Default reach of :func:`cavity`, pixels: only crevices a few pixels wide darken.
 DEFAULT_CAVITY_RADIUS = 4.0
-#: Largest accepted radius (the hull ring buffer holds radius + 2 points per work-item).
+#: Largest accepted radius (each sweep work-item keeps arrays of radius + 2 points, 9 of them).
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024

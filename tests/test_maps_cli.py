@@ -175,3 +175,23 @@ def test_progress_stages_match_the_work(texture, maps):
     calls = []
     compute_set(hn.read_image(texture), args, step=lambda: calls.append(1))
     assert len(calls) == stages(args)
+
+
+@pytest.mark.parametrize("bits, extra", [(16, []), (8, ["--srgb"])])
+def test_same_height_as_the_normal_command(tmp_path, rng, bits, extra):
+    """With --dequantize (levels of the input, sRGB-encoded domain with --srgb) and the other
+    detail options, the maps' normal map is the one 'heightnorm normal' makes."""
+    from scipy import ndimage
+    base = ndimage.gaussian_filter(rng.random((48, 64)), 3.0, mode="wrap")
+    base = (base - base.min()) / (base.max() - base.min())
+    top = (1 << bits) - 1
+    image = np.round(np.stack([base] * 3, -1) * top).astype(np.uint8 if bits == 8 else np.uint16)
+    path = tmp_path / "photo.png"
+    hn.write_image(path, image)
+    options = ["--dequantize", "--blur", "0.8", "--flatten", "12", "--invert-height", "-s", "100",
+               *extra]
+    assert main(["maps", str(path), "--maps", "normal", "-q", *options]) == 0
+    assert main(["normal", str(path), "-o", str(tmp_path / "n.png"), "-q", *options]) == 0
+    got = hn.read_image(tmp_path / "photo_normal.png").astype(int)
+    want = hn.read_image(tmp_path / "n.png").astype(int)
+    assert np.abs(got - want).max() <= 1  # the fused packing may round a tie the other way

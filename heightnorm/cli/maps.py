@@ -149,16 +149,40 @@ def _quantize(values: np.ndarray, bits: int) -> np.ndarray:
                                                               else np.uint16)
 
 
+def filtered_height(image: np.ndarray, args) -> np.ndarray:
+    """The image's height after the detail options, exactly as ``heightnorm normal`` forms it:
+    dequantize works in levels of the input (1/255, 1/65535; 1/255 for float images) and in the
+    sRGB-encoded domain with --srgb, as :func:`heightnorm.normal_map` does."""
+    import pyopencl as cl
+
+    import heightnorm as hn
+
+    from ..cl.runtime import get_runtime
+    from ..maps.detail import FLOAT_LEVEL, DetailSettings, enqueue_detail
+    height = hn.height_from_image(image, source=args.source, srgb=args.srgb,
+                                  invert=args.invert_height, device=args.device)
+    settings = DetailSettings(args.blur, args.detail, args.flatten, args.dequantize)
+    if not settings.active:
+        return height
+    level = 1.0 / np.iinfo(image.dtype).max if image.dtype.kind == "u" else FLOAT_LEVEL
+    rt = get_runtime(args.device)
+    out = np.empty(height.shape, np.float32)
+    src = rt.input_buffer(height)
+    dst = rt.output_buffer(out)
+    result, events = enqueue_detail(rt, src, height.shape, settings, edge=args.edge,
+                                    level=level, srgb=args.srgb, invert=args.invert_height)
+    copy = cl.enqueue_copy(rt.queue, dst, result, byte_count=out.nbytes, wait_for=events)
+    rt.read_into(out, dst, wait_for=[copy])
+    return out
+
+
 def compute_set(image: np.ndarray, args, step=lambda: None) -> dict[str, np.ndarray]:
     """Every map ``args`` asks for (plus what --gltf/--preview need) from one image, as the
     arrays written to disk (and 'ao_float', the AO as float32); ``step()`` after each of the
     :func:`stages`."""
     import heightnorm as hn
     edge, strength = args.edge, args.strength
-    height = hn.height_from_image(image, source=args.source, srgb=args.srgb,
-                                  invert=args.invert_height, device=args.device)
-    height = hn.filter_height(height, blur=args.blur, detail=args.detail, flatten=args.flatten,
-                              dequantize=args.dequantize, edge=edge, device=args.device)
+    height = filtered_height(image, args)
     step()
     wanted = set(args.maps)
     extra = args.gltf or args.preview is not None

@@ -26,6 +26,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_preview.py
 	$(BIN)/python benchmarks/bench_detail.py
 	$(BIN)/python benchmarks/bench_studio.py
+	$(BIN)/python benchmarks/bench_maps.py --size 2048
 
 clean:
 	rm -rf $(VENV) out build *.egg-info .pytest_cache

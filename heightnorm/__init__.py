@@ -23,6 +23,9 @@ from .maps.blend import BLEND_METHODS, blend_normals
 from .maps.convention import ConventionGuess, detect_convention
 from .maps.convert import change_bits, flip_green, rebuild_z, renormalize
 from .maps.integrate import normal_to_height
+from .maps.ao import ambient_occlusion, cavity
+from .maps.curvature import concavity, convexity, curvature
+from .formats.gltf import write_gltf
 
 __version__ = "0.1.0"
 
@@ -34,4 +37,6 @@ __all__ = [
     "read_image", "render_preview", "render_preview_frames", "unpack_normals", "write_image",
     "BLEND_METHODS", "ConventionGuess", "blend_normals", "change_bits", "detect_convention",
     "flip_green", "normal_to_height", "rebuild_z", "renormalize",
+    "ambient_occlusion", "cavity", "concavity", "convexity", "curvature",
+    "write_gltf",
 ]

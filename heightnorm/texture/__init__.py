@@ -1,0 +1,1 @@
+"""Engine-ready textures: renormalised normal mipmaps, roughness mips, BC4/BC5 compression."""

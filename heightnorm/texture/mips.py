@@ -1,0 +1,198 @@
+"""Mipmaps of normal maps: unit vectors averaged, then renormalised, level by level.
+
+Averaging packed bytes (or sRGB-decoding them) is wrong for a normal map; so is leaving the
+averaged vectors short. Each level here averages the unit normals of the level above with a box
+(2x2, area-weighted for odd sizes) or a Kaiser-windowed sinc filter, wrapping or clamping at the
+edges, and renormalises. The lengths lost by averaging (the base level's normals averaged over
+each texel's footprint) are what :func:`heightnorm.roughness_mips` turns into roughness.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from ..maps.pack import unpack_normals
+from ..options import check_choice
+
+__all__ = ["MIP_EDGES", "MIP_FILTERS", "downsample", "mip_sizes", "normal_mips"]
+
+#: Mip filters: "box" averages each texel's footprint (2x2 for even sizes, area-weighted taps for
+#: odd ones); "kaiser" is a Kaiser-windowed sinc three output texels wide (alpha 4, as NVIDIA
+#: Texture Tools' default Kaiser filter), sharper, with small negative lobes.
+MIP_FILTERS = ("box", "kaiser")
+#: Texels beyond the border for filters wider than the footprint: wrap (tiling maps) or clamp.
+MIP_EDGES = ("wrap", "clamp")
+
+_KAISER_WIDTH = 3.0  # output texels
+_KAISER_ALPHA = 4.0
+
+
+def mip_sizes(height: int, width: int) -> list[tuple[int, int]]:
+    """(height, width) of every level down to 1x1: each halves, rounded down, at least 1.
+
+    Examples
+    --------
+    >>> from heightnorm.texture.mips import mip_sizes
+    >>> mip_sizes(5, 8)
+    [(5, 8), (2, 4), (1, 2), (1, 1)]
+    """
+    sizes = [(int(height), int(width))]
+    while sizes[-1] != (1, 1):
+        h, w = sizes[-1]
+        sizes.append((max(1, h // 2), max(1, w // 2)))
+    return sizes
+
+
+@lru_cache(maxsize=256)
+def _taps(n: int, m: int, filter: str, edge: str) -> tuple[np.ndarray, np.ndarray]:
+    """Input indices and weights (m, T) that make ``m`` output texels from ``n`` input ones."""
+    scale = n / m
+    rows: list[list[tuple[int, float]]] = []
+    for i in range(m):
+        taps: dict[int, float] = {}
+        if filter == "box" or n == m:
+            lo, hi = i * scale, (i + 1) * scale
+            for j in range(int(math.floor(lo)), int(math.ceil(hi))):
+                weight = min(j + 1.0, hi) - max(float(j), lo)
+                if weight > 0:
+                    taps[j] = taps.get(j, 0.0) + weight
+        else:
+            centre = (i + 0.5) * scale
+            reach = _KAISER_WIDTH / 2 * scale
+            for j in range(int(math.floor(centre - reach)), int(math.ceil(centre + reach)) + 1):
+                t = (j + 0.5 - centre) / scale
+                if abs(t) >= _KAISER_WIDTH / 2:
+                    continue
+                window = np.i0(_KAISER_ALPHA * math.sqrt(1 - (2 * t / _KAISER_WIDTH) ** 2))
+                weight = float(np.sinc(t) * window / np.i0(_KAISER_ALPHA))
+                k = j % n if edge == "wrap" else min(max(j, 0), n - 1)
+                taps[k] = taps.get(k, 0.0) + weight
+        total = sum(taps.values())
+        rows.append([(j, w / total) for j, w in sorted(taps.items())])
+    width = max(len(r) for r in rows)
+    index = np.zeros((m, width), np.intp)
+    weight = np.zeros((m, width), np.float64)
+    for i, r in enumerate(rows):
+        for t, (j, w) in enumerate(r):
+            index[i, t], weight[i, t] = j, w
+    return index, weight
+
+
+def _resample_axis(x: np.ndarray, m: int, axis: int, filter: str, edge: str) -> np.ndarray:
+    n = x.shape[axis]
+    if n == m:
+        return x
+    if filter == "box" and n == 2 * m:  # the common case: a plain 2-texel mean
+        if axis == 0:
+            return (x[0::2] + x[1::2]) * 0.5
+        return (x[:, 0::2] + x[:, 1::2]) * 0.5
+    index, weight = _taps(n, m, filter, edge)
+    out = None
+    for t in range(index.shape[1]):
+        if axis == 0:
+            term = x[index[:, t]] * weight[:, t].reshape((m,) + (1,) * (x.ndim - 1))
+        else:
+            term = x[:, index[:, t]] * weight[:, t].reshape((1, m) + (1,) * (x.ndim - 2))
+        out = term if out is None else out + term
+    return out
+
+
+def downsample(x: np.ndarray, size: tuple[int, int], *, filter: str = "box",
+               edge: str = "wrap") -> np.ndarray:
+    """Resample the first two axes of ``x`` to ``size`` (height, width) with a mip filter.
+
+    No renormalisation: for unit vectors, see :func:`normal_mips`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from heightnorm.texture.mips import downsample
+    >>> downsample(np.arange(4.0).reshape(2, 2), (1, 1))
+    array([[1.5]])
+    """
+    check_choice("filter", filter, MIP_FILTERS)
+    check_choice("edge", edge, MIP_EDGES)
+    x = _resample_axis(x, size[1], 1, filter, edge)
+    return _resample_axis(x, size[0], 0, filter, edge)
+
+
+def _normalise(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    length = np.sqrt(np.einsum("...i,...i->...", v, v))
+    safe = np.where(length > 0, length, 1.0)
+    unit = v / safe[..., None]
+    unit[length == 0] = (0.0, 0.0, 1.0)
+    return unit, length
+
+
+def as_unit_normals(normals, name: str = "normals") -> np.ndarray:
+    """float64 (H, W, 3) unit normals from float unit normals or a packed integer map."""
+    if not isinstance(normals, np.ndarray):
+        raise TypeError(f"{name} must be a numpy array, not {type(normals).__name__}")
+    if normals.ndim != 3 or normals.shape[2] not in (2, 3, 4) or 0 in normals.shape:
+        raise ValueError(f"{name} must be an (H, W, 3) array of unit normals (or a packed "
+                         f"(H, W, 2-4) uint8/uint16 map), not shape {normals.shape}")
+    if normals.dtype.kind == "u":
+        return unpack_normals(normals).astype(np.float64)
+    if normals.dtype.kind != "f":
+        raise TypeError(f"{name} must be float unit normals or uint8/uint16 packed, not "
+                        f"{normals.dtype}")
+    if normals.shape[2] != 3:
+        raise ValueError(f"{name}: float normals must be (H, W, 3), not shape {normals.shape}")
+    if not np.isfinite(normals).all():
+        raise ValueError(f"{name} contains NaN or infinite values")
+    return _normalise(normals.astype(np.float64))[0]
+
+
+def normal_mips(normals, *, edge: str = "wrap", filter: str = "box",
+                return_lengths: bool = False):
+    """The full mip chain of a normal map, each level renormalised.
+
+    Parameters
+    ----------
+    normals : ndarray
+        (H, W, 3) float unit normals (renormalised here), or a packed uint8/uint16 map
+        (unpacked with :func:`heightnorm.unpack_normals`).
+    edge : {"wrap", "clamp"}
+        Texels beyond the border, for filters wider than a texel's footprint: "wrap" for
+        tiling maps (default), "clamp" repeats the border. The box filter stays inside.
+    filter : {"box", "kaiser"}
+        "box" (default): the mean over each texel's footprint, 2x2 for even sizes,
+        area-weighted for odd ones. "kaiser": a Kaiser-windowed sinc, sharper.
+    return_lengths : bool
+        Also return, per level, the length of the level-0 unit normals averaged (with the same
+        filter) over each texel's footprint: 1 where they agree, shorter where they spread.
+
+    Returns
+    -------
+    list of ndarray, or (list, list)
+        float32 (h, w, 3) unit normals per level, level 0 the input, each halving (rounded
+        down, at least 1) to 1x1; with ``return_lengths``, also float32 (h, w) lengths in
+        [0, 1] (level 0 all ones).
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm
+    >>> flat = np.zeros((4, 6, 3), np.float32); flat[..., 2] = 1
+    >>> [m.shape for m in heightnorm.normal_mips(flat)]
+    [(4, 6, 3), (2, 3, 3), (1, 1, 3)]
+    >>> float(heightnorm.normal_mips(flat)[-1][0, 0, 2])
+    1.0
+    """
+    check_choice("edge", edge, MIP_EDGES)
+    check_choice("filter", filter, MIP_FILTERS)
+    unit = as_unit_normals(normals)
+    sizes = mip_sizes(*unit.shape[:2])
+    levels = [unit.astype(np.float32)]
+    lengths = [np.ones(unit.shape[:2], np.float32)]
+    mean = unit
+    for size in sizes[1:]:
+        unit = _normalise(downsample(unit, size, filter=filter, edge=edge))[0]
+        levels.append(unit.astype(np.float32))
+        if return_lengths:
+            mean = downsample(mean, size, filter=filter, edge=edge)
+            length = np.sqrt(np.einsum("...i,...i->...", mean, mean))
+            lengths.append(np.clip(length, 0.0, 1.0).astype(np.float32))
+    return (levels, lengths) if return_lengths else levels

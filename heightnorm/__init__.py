@@ -19,6 +19,10 @@ from .maps.normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_
 from .maps.pack import pack_normals, unpack_normals
 from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 from .cl.runtime import list_devices
+from .texture.bc import decode_bc4, decode_bc5, encode_bc4, encode_bc5
+from .texture.mips import normal_mips
+from .texture.roughness import roughness_mips
+from .texture.write import write_roughness_texture, write_texture
 
 __version__ = "0.1.0"
 
@@ -28,4 +32,6 @@ __all__ = [
     "__version__", "blur_height", "compute_tangents", "filter_height", "height_from_image",
     "height_to_normal", "list_devices", "normal_map", "normal_map_with_preview", "pack_normals",
     "read_image", "render_preview", "render_preview_frames", "unpack_normals", "write_image",
+    "decode_bc4", "decode_bc5", "encode_bc4", "encode_bc5", "normal_mips", "roughness_mips",
+    "write_roughness_texture", "write_texture",
 ]

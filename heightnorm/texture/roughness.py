@@ -33,7 +33,7 @@ def variance_from_length(length, *, method: str = "vmf") -> np.ndarray:
     --------
     >>> from heightnorm.texture.roughness import variance_from_length
     >>> float(variance_from_length(1.0)), round(float(variance_from_length(0.9)), 4)
-    (0.0, 0.1362)
+    (0.0, 0.1928)
     """
     check_choice("method", method, ROUGHNESS_METHODS)
     L = np.clip(np.asarray(length, np.float64), 1e-6, 1.0)

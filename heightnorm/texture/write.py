@@ -1,0 +1,181 @@
+"""Write normal maps (and roughness) as engine textures: DDS or KTX2, with full mip chains."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..formats.dds import dds_bytes
+from ..formats.images import _move_into_place, _remove, _temporary_target
+from ..formats.ktx2 import ktx2_bytes
+from ..formats.texformats import TEXTURE_FORMATS
+from ..maps.pack import pack_normals
+from ..options import check_choice
+from .bc import DEFAULT_BC_QUALITY, _encode, _source
+from .mips import MIP_EDGES, MIP_FILTERS, as_unit_normals, normal_mips
+from .roughness import ROUGHNESS_METHODS, roughness_mips
+
+__all__ = ["NORMAL_TEXTURES", "ROUGHNESS_TEXTURES", "TEXTURE_EXTENSIONS", "texture_levels",
+           "write_roughness_texture", "write_texture"]
+
+#: Texture formats for normal maps: BC5 UNORM / SNORM (x, y; engines rebuild z), RG8 / RG16
+#: (the same, uncompressed), RGBA8 (x, y, z, 255).
+NORMAL_TEXTURES = ("bc5", "bc5s", "rg8", "rg16", "rgba8")
+#: Texture formats for one-channel maps (roughness): BC4 UNORM, or R8 uncompressed.
+ROUGHNESS_TEXTURES = ("bc4", "r8")
+#: File extensions -> container.
+TEXTURE_EXTENSIONS = {".dds": "dds", ".ktx2": "ktx2"}
+
+
+def _encode_level(level: np.ndarray, texture: str, quality: str, device) -> bytes:
+    """One level's bytes: float unit normals (h, w, 3) or values (h, w) in [0, 1]."""
+    fmt = TEXTURE_FORMATS[texture]
+    if texture in ("bc5", "bc5s"):
+        array, scale, offset = _source(level, 2, "normals", fmt.signed, "unit")
+        return _encode(array, 2, fmt.signed, scale, offset, device, quality=quality)[0]
+    if texture == "bc4":
+        array, scale, offset = _source(level, 1, "values", False, "value")
+        return _encode(array, 1, False, scale, offset, device, quality=quality)[0]
+    if texture == "r8":
+        return (np.clip(level, 0, 1) * 255 + 0.5).astype(np.uint8).tobytes()
+    packed = pack_normals(level, bits=16 if texture == "rg16" else 8)
+    if texture == "rgba8":
+        alpha = np.full(packed.shape[:2] + (1,), 255, np.uint8)
+        return np.ascontiguousarray(np.concatenate([packed, alpha], axis=2)).tobytes()
+    return np.ascontiguousarray(packed[..., :2]).astype("<u2" if texture == "rg16"
+                                                        else np.uint8).tobytes()
+
+
+def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
+                   mip_filter: str = "box", edge: str = "wrap",
+                   quality: str = DEFAULT_BC_QUALITY, device=None) -> list[bytes]:
+    """The encoded levels of a normal map, base level first (see :func:`write_texture`)."""
+    check_choice("texture", texture, NORMAL_TEXTURES)
+    if not isinstance(mipmaps, bool):
+        raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
+    if mipmaps:
+        levels = normal_mips(normals, edge=edge, filter=mip_filter)
+    else:
+        check_choice("mip_filter", mip_filter, MIP_FILTERS)
+        check_choice("edge", edge, MIP_EDGES)
+        levels = [as_unit_normals(normals).astype(np.float32)]
+    return [_encode_level(level, texture, quality, device) for level in levels]
+
+
+def _container(path: str, container: str | None) -> str:
+    if container is not None:
+        return check_choice("container", container, tuple(TEXTURE_EXTENSIONS.values()))
+    ext = Path(path).suffix.lower()
+    if ext not in TEXTURE_EXTENSIONS:
+        raise ValueError(f"{path}: a texture is written as .dds or .ktx2, not "
+                         f"{ext or 'a file without an extension'}")
+    return TEXTURE_EXTENSIONS[ext]
+
+
+def _write_file(path: str, levels: list[bytes], width: int, height: int, texture: str,
+                container: str, legacy_dds: bool, zstd: bool, overwrite: bool) -> None:
+    fmt = TEXTURE_FORMATS[texture]
+    if container == "dds":
+        if zstd:
+            raise ValueError(f"{path}: zstd supercompression is a KTX2 feature, not DDS")
+        data = dds_bytes(levels, width, height, fmt, legacy=legacy_dds)
+    else:
+        if legacy_dds:
+            raise ValueError(f"{path}: legacy_dds applies to .dds files only")
+        data = ktx2_bytes(levels, width, height, fmt,
+                          supercompression="zstd" if zstd else None)
+    tmp = _temporary_target(path, overwrite)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        _move_into_place(tmp, path, overwrite)
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def write_texture(path, normals, *, texture: str = "bc5", mipmaps: bool = True,
+                  mip_filter: str = "box", edge: str = "wrap", quality: str = DEFAULT_BC_QUALITY,
+                  legacy_dds: bool = False, zstd: bool = False, container: str | None = None,
+                  overwrite: bool = False, device=None) -> None:
+    """Write a normal map as a GPU texture, DDS or KTX2 by the extension, atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output ``.dds`` (DX10 header) or ``.ktx2`` file.
+    normals : ndarray
+        (H, W, 3) float unit normals (best: compressed without rounding to 8 bits), or a packed
+        uint8 / uint16 (H, W, 2-4) map (two channels: z rebuilt).
+    texture : {"bc5", "bc5s", "rg8", "rg16", "rgba8"}
+        BC5 UNORM (default) or SNORM: x in red, y in green, 1 byte per texel; RG8 / RG16
+        uncompressed x, y; RGBA8: x, y, z, 255.
+    mipmaps : bool
+        Write the full chain down to 1x1 (default), each level renormalised
+        (:func:`heightnorm.normal_mips`); False: the base level only.
+    mip_filter : {"box", "kaiser"}
+        Filter of the mip chain.
+    edge : {"wrap", "clamp"}
+        Edge rule of the mip filter ("wrap" for tiling maps).
+    quality : {"fast", "normal", "high"}
+        BC5 encoder effort (see :func:`heightnorm.encode_bc5`).
+    legacy_dds : bool
+        DDS only: the old FourCC header (``ATI2``) instead of DX10.
+    zstd : bool
+        KTX2 only: Zstd supercompression of each level (needs ``zstandard``).
+    container : {"dds", "ktx2"}, optional
+        Override the extension's choice.
+    overwrite : bool
+        Replace an existing file.
+    device : optional
+        OpenCL device for the BC encoder.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm, tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "flat.dds")
+    >>> heightnorm.write_texture(path, np.full((8, 8, 3), (128, 128, 255), np.uint8))
+    >>> os.path.getsize(path)  # 148-byte header; levels 8x8 (4 blocks), 4x4, 2x2, 1x1
+    260
+    """
+    path = os.fspath(path)
+    kind = _container(path, container)
+    check_choice("texture", texture, NORMAL_TEXTURES)
+    unit = as_unit_normals(normals)
+    height, width = unit.shape[:2]
+    levels = texture_levels(unit, texture=texture, mipmaps=mipmaps, mip_filter=mip_filter,
+                            edge=edge, quality=quality, device=device)
+    _write_file(path, levels, width, height, texture, kind, legacy_dds, zstd, overwrite)
+
+
+def write_roughness_texture(path, normals, roughness, *, method: str = "vmf",
+                            texture: str = "bc4", mipmaps: bool = True, mip_filter: str = "box",
+                            edge: str = "wrap", quality: str = DEFAULT_BC_QUALITY,
+                            legacy_dds: bool = False, zstd: bool = False,
+                            container: str | None = None, overwrite: bool = False,
+                            device=None) -> None:
+    """Write the roughness of a normal map's mip chain (:func:`heightnorm.roughness_mips`) as
+    a BC4 (default) or R8 texture, DDS or KTX2 by the extension. Level 0 is ``roughness``;
+    smaller levels are widened by the normals' spread so distant bumps do not sparkle.
+
+    Examples
+    --------
+    >>> import numpy as np, heightnorm, tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "rough.ktx2")
+    >>> flat = np.zeros((4, 4, 3), np.float32); flat[..., 2] = 1
+    >>> heightnorm.write_roughness_texture(path, flat, 0.5)
+    >>> os.path.exists(path)
+    True
+    """
+    path = os.fspath(path)
+    kind = _container(path, container)
+    check_choice("texture", texture, ROUGHNESS_TEXTURES)
+    check_choice("method", method, ROUGHNESS_METHODS)
+    levels = roughness_mips(normals, roughness, method=method, edge=edge, filter=mip_filter)
+    if not mipmaps:
+        levels = levels[:1]
+    height, width = levels[0].shape
+    data = [_encode_level(level, texture, quality, device) for level in levels]
+    _write_file(path, data, width, height, texture, kind, legacy_dds, zstd, overwrite)

@@ -218,7 +218,7 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
                  filter: str = "sobel3", edge: str = "wrap", convention: str = "opengl",
                  invert_x: bool = False, invert_y: bool = False, blur: float = 0.0,
                  detail=None, flatten: float | None = None, dequantize: bool = False,
-                 device=None) -> str:
+                 device=None, texture: dict | None = None) -> str:
     """Read an image file, make its normal map and write it (atomically).
 
     Images whose working set would exceed ``max_memory`` bytes (or any image when ``tile_rows``
@@ -250,6 +250,8 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
         See :func:`heightnorm.normal_map`.
     blur, detail, flatten, dequantize
         Detail controls on the height, see :func:`heightnorm.normal_map`.
+    texture : dict, optional
+        Options of :func:`heightnorm.texture.write.write_texture_set` for .dds / .ktx2 outputs.
 
     Returns
     -------
@@ -281,6 +283,10 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
         raise ValueError(f"max_memory must be a positive number of bytes, not {max_memory!r}")
     job = _Job(bits, alpha, dict(source=source, srgb=srgb, invert=invert), normal_options, device)
     check_output_path(input_path, output_path, overwrite=overwrite)
+    if Path(output_path).suffix.lower() in (".dds", ".ktx2"):  # GPU textures: whole image
+        from ..texture.write import convert_file_to_texture
+        return convert_file_to_texture(input_path, output_path, job, overwrite=overwrite,
+                                       **(texture or {}))
     name = os.fspath(input_path)
 
     def stop_requested():

@@ -22,6 +22,7 @@ from ..batch.files import ALPHA_MODES, DEFAULT_MAX_MEMORY
 from ..maps.height import SOURCES
 from ..formats.images import PNG_COMPRESSION, WRITE_BITS
 from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
+from .texture_options import add_texture_options, texture_settings
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -32,7 +33,7 @@ USER_ERRORS = (ValueError, TypeError, OSError, HeightnormError)
 
 #: Subcommands that live in modules of their own (see :mod:`heightnorm.cli.common`):
 #: command name -> module name under ``heightnorm.cli``, in the order ``--help`` lists them.
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {"texture": "texture"}
 
 
 def _command_module(name: str):
@@ -356,6 +357,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="print nothing but errors (no paths, progress bar or summary)")
     _add_normal_options(p)
     _add_normal_preview_options(p)
+    add_texture_options(p)
 
     _add_preview_parser(sub)
 
@@ -433,7 +435,8 @@ def _cmd_normal(args, parser) -> int:
         if bar is not None:
             bar.update(1)
 
-    options = dict(bits=args.bits, alpha=args.alpha, overwrite=args.overwrite,
+    texture = texture_settings(args, [output for _, output in pairs])
+    options = dict(bits=args.bits, alpha=args.alpha, overwrite=args.overwrite, texture=texture,
                    png_compression=args.png_compression, max_memory=args.max_memory,
                    tile_rows=args.tile_rows, source=args.source, srgb=args.srgb,
                    invert=args.invert_height, strength=args.strength, filter=args.filter,

@@ -14,7 +14,8 @@ import pyopencl as cl
 from ..cl.runtime import get_runtime
 from ..options import check_choice
 
-__all__ = ["BC_QUALITIES", "DEFAULT_BC_QUALITY", "decode_bc4", "decode_bc5", "encode_bc4", "encode_bc5", "exhaustive_bc"]
+__all__ = ["BC_QUALITIES", "DEFAULT_BC_QUALITY", "decode_bc4", "decode_bc5", "encode_bc4",
+           "encode_bc5", "exhaustive_bc"]
 
 #: Value ranges of the formats' endpoints: UNORM 0..255, SNORM -127..127 (-128 reads as -127).
 _RANGES = {False: (0, 255), True: (-127, 127)}

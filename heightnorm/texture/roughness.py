@@ -103,7 +103,7 @@ def roughness_mips(normals, roughness, *, method: str = "vmf", edge: str = "wrap
     out = [base.astype(np.float32)]
     alpha2 = base ** 4
     previous = base
-    for size, length in zip(mip_sizes(*shape)[1:], lengths[1:]):
+    for size, length in zip(mip_sizes(*shape)[1:], lengths[1:], strict=True):
         alpha2 = downsample(alpha2, size, filter="box", edge=edge)
         extra = variance_from_length(length, method=method)
         widened = np.clip(alpha2 + extra, 0.0, 1.0) ** 0.25

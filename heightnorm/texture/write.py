@@ -179,3 +179,80 @@ def write_roughness_texture(path, normals, roughness, *, method: str = "vmf",
     height, width = levels[0].shape
     data = [_encode_level(level, texture, quality, device) for level in levels]
     _write_file(path, data, width, height, texture, kind, legacy_dds, zstd, overwrite)
+
+
+def roughness_output_path(output_path) -> Path:
+    """Where ``--roughness`` goes by default: '<output stem>_roughness' beside the output.
+
+    Examples
+    --------
+    >>> from heightnorm.texture.write import roughness_output_path
+    >>> str(roughness_output_path("out/rock_n.dds"))
+    'out/rock_n_roughness.dds'
+    """
+    output_path = Path(output_path)
+    return output_path.with_name(f"{output_path.stem}_roughness{output_path.suffix}")
+
+
+def _read_roughness(roughness, shape):
+    """A number, or an image file's first channel in [0, 1] of the normal map's size."""
+    if isinstance(roughness, (int, float)):
+        return float(roughness)
+    from ..formats.images import read_image
+    image = read_image(roughness)
+    values = image[..., 0].astype(np.float64)
+    if image.dtype.kind == "u":
+        values /= np.iinfo(image.dtype).max
+    if values.shape != tuple(shape):
+        raise ValueError(f"{roughness}: roughness image is {values.shape[1]}x{values.shape[0]}, "
+                         f"the normal map {shape[1]}x{shape[0]}")
+    return np.clip(values, 0.0, 1.0)
+
+
+def write_texture_set(output_path, normals, *, overwrite: bool = False, device=None,
+                      texture: str = "bc5", mipmaps: bool = True, mip_filter: str = "box",
+                      mip_edge: str | None = None, edge: str = "wrap",
+                      quality: str = DEFAULT_BC_QUALITY, legacy_dds: bool = False,
+                      zstd: bool = False, roughness=None, roughness_method: str = "vmf",
+                      roughness_out=None) -> list[Path]:
+    """The CLI's texture writer: the normal texture and, with ``roughness``, its roughness
+    texture (BC4). Every output is checked before anything is written. Returns the paths."""
+    output_path = Path(output_path)
+    mip_edge = mip_edge or ("wrap" if edge == "wrap" else "clamp")
+    targets = [output_path]
+    if roughness is not None:
+        targets.append(Path(roughness_out) if roughness_out else
+                       roughness_output_path(output_path))
+        if targets[1].resolve() == output_path.resolve():
+            raise ValueError(f"{targets[1]}: --roughness-out is the normal texture")
+    for target in targets:
+        _container(str(target), None)
+        if target.exists() and not overwrite:
+            raise FileExistsError(f"{target}: already exists (use --overwrite to replace it)")
+    unit = as_unit_normals(normals)
+    base_roughness = _read_roughness(roughness, unit.shape[:2]) if roughness is not None \
+        else None
+    write_texture(output_path, unit, texture=texture, mipmaps=mipmaps, mip_filter=mip_filter,
+                  edge=mip_edge, quality=quality, legacy_dds=legacy_dds, zstd=zstd,
+                  overwrite=overwrite, device=device)
+    if roughness is not None:
+        write_roughness_texture(targets[1], unit, base_roughness, method=roughness_method,
+                                mipmaps=mipmaps, mip_filter=mip_filter, edge=mip_edge,
+                                quality=quality, legacy_dds=legacy_dds, zstd=zstd,
+                                overwrite=overwrite, device=device)
+    return targets
+
+
+def convert_file_to_texture(input_path, output_path, job, *, overwrite: bool = False,
+                            **texture) -> str:
+    """``convert_file`` for .dds / .ktx2 outputs: the whole image's float normals, then
+    :func:`write_texture_set` (used by :func:`heightnorm.batch.files.convert_file`)."""
+    from dataclasses import replace
+
+    from ..formats.images import read_image
+    name = os.fspath(input_path)
+    packed = replace(job, bits=32, alpha="none").convert(read_image(input_path), name)
+    normals = packed[..., :3] * np.float32(2.0) - np.float32(1.0)
+    write_texture_set(output_path, normals, overwrite=overwrite, device=job.device,
+                      edge=job.normal_options.get("edge", "wrap"), **texture)
+    return "whole"

@@ -27,6 +27,8 @@ BC_QUALITIES = {
     "high": dict(BC_STARTS=2, BC_REFITS=3, BC_ROUNDS=4, BC_MAX_STEP=8),
 }
 DEFAULT_BC_QUALITY = "normal"
+#: Blocks one work-item encodes at once, one per float8 lane (BC_LANES in kernels/texture/bc.cl).
+_LANES = 8
 _SRC_TYPES = {np.dtype(np.uint8): "uchar", np.dtype(np.uint16): "ushort",
               np.dtype(np.float32): "float"}
 
@@ -69,7 +71,7 @@ def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device
     lo, hi = _RANGES[signed]
     rt = get_runtime(device)
     defines = (f"SRC_T={_SRC_TYPES[array.dtype]}", f"NCHAN={nchan}", f"VMIN={lo}", f"VMAX={hi}",
-               *(f"{k}={v}" for k, v in BC_QUALITIES[quality].items()))
+               f"BC_LANES={_LANES}", *(f"{k}={v}" for k, v in BC_QUALITIES[quality].items()))
     kernel = rt.kernel("texture/bc", kernel_name, defines)
     out = np.empty(blocks_x * blocks_y * nchan, np.uint64)
     src = rt.input_buffer(array)
@@ -77,12 +79,13 @@ def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device
     common = (np.int32(width), np.int32(height), np.int32(channels), np.int32(0),
               np.float32(scale), np.float32(offset), np.int32(blocks_x), np.int32(blocks_y))
     group = 8
-    gx = -(-blocks_x // group) * group
     if kernel_name == "bc_encode":
+        items = -(-blocks_x // _LANES)
         kernel.set_args(src, dst, *common)
-        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (gx, blocks_y), (group, 1))
+        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (items, blocks_y), None)
         rt.read_into(out, dst, wait_for=[event])
         return out.tobytes(), None
+    gx = -(-blocks_x // group) * group
     err = np.empty(out.shape, np.float32)
     err_buf = rt.output_buffer(err)
     kernel.set_args(src, dst, err_buf, *common)
@@ -104,8 +107,9 @@ def encode_bc5(normals, *, signed: bool = False, quality: str = DEFAULT_BC_QUALI
     signed : bool
         False (default): BC5_UNORM, x and y stored as (n + 1) / 2. True: BC5_SNORM, n * 127.
     quality : {"fast", "normal", "high"}
-        Encoder effort (see :data:`BC_QUALITIES`); "normal" (default) comes within about 2% of
-        the best possible RMSE, "fast" within about 6%, at several times the speed.
+        Encoder effort (see :data:`BC_QUALITIES`); on fBm normal maps "normal" (default) comes
+        within about 2% of the best possible RMSE, "high" within about 1.5%, "fast" within
+        about 7% at about 3x the speed of "normal".
     device : optional
         OpenCL device (see :func:`heightnorm.list_devices`).
 

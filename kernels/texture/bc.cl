@@ -1,273 +1,304 @@
-/* BC4 / BC5 block compression: one work-item per 4x4 block, NCHAN (1: BC4, 2: BC5) channels.
+/* BC4 / BC5 block compression.
  *
  * A BC4 block is 8 bytes: endpoints e0, e1 and 16 3-bit indices (texel i at bit 16 + 3i).
  * e0 > e1 selects 8 values (e0, e1 and six interpolations in sevenths); e0 <= e1 selects 6
  * values (e0, e1, four interpolations in fifths) plus the range's two extremes. BC5 is two BC4
  * blocks, red then green.
  *
- * Per channel the encoder searches both modes: min/max endpoints, least-squares refits of the
- * endpoints to the chosen indices (which may move them outside [min, max]), then every +-1
- * neighbour of the best pair. The final indices are the nearest entries of the palette exactly
- * as heightnorm's decoder rounds it. Blocks of one or two values come out exact.
+ * Layout: one work-item encodes BC_LANES (8) horizontally adjacent blocks of one channel at
+ * once, one block per vector lane (float8), so every step is a plain vector operation with no
+ * horizontal reductions; on a GPU the lanes are simply scalarised.
  *
- * Build-time defines (from heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN,
- * VMIN and VMAX (the value range: 0, 255 for UNORM; -127, 127 for SNORM).
+ * Search, per block and channel, in both modes: min/max endpoints (and, with BC_STARTS = 2,
+ * inset by half a step), BC_REFITS least-squares refits of the endpoints to the indices they
+ * give (which may move them outside [min, max]), then BC_ROUNDS rounds of a climb over the
+ * eight neighbours of the best pair at distances 1, 2, 4, ... BC_MAX_STEP. The 6-value mode gets
+ * the texels not near an extreme and one refit. The final indices are the nearest entries of the
+ * palette exactly as heightnorm's decoder rounds it, so blocks of one or two values are exact.
+ *
+ * Build-time defines (heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN, VMIN and
+ * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP, and
+ * BC_LANES, which must be 8 (the width of `lanes`).
  * Runtime arguments: the source's channel count and first channel, and scale / offset that map
  * a source element onto [VMIN, VMAX].
+ *
+ * PoCL's kernel library is built for another CPU target than the kernels, so its calls (fmin,
+ * floor, convert_*) are not inlined; only operators are used here. Rounding to nearest is
+ * x + 1.5 * 2^23 - 1.5 * 2^23 (ties to even; no tie can occur where it matters).
  */
 
 #pragma OPENCL FP_CONTRACT OFF
 
 #define HN_INLINE inline __attribute__((always_inline))
-
 #define VRANGE_MIN ((float)(VMIN))
 #define VRANGE_MAX ((float)(VMAX))
+#define HN_ROUND_MAGIC 12582912.0f
+#define HUGE_ERR 3.0e38f
 
-/* PoCL's kernel library is built for another CPU target than the kernels, so its calls
- * (fmin, floor, convert_*) are not inlined; these helpers are plain operators instead. */
-#define HN_ROUND_MAGIC 12582912.0f /* 1.5 * 2^23: x + M - M rounds to nearest, |x| < 2^22 */
-
-HN_INLINE float round_near(float x)
-{
-    return (x + HN_ROUND_MAGIC) - HN_ROUND_MAGIC;
-}
-
-HN_INLINE float16 round_near16(float16 x)
-{
-    return (x + HN_ROUND_MAGIC) - HN_ROUND_MAGIC;
-}
-
-#define HN_MIN(a, b) ((a) < (b) ? (a) : (b))
-#define HN_MAX(a, b) ((a) > (b) ? (a) : (b))
-
-HN_INLINE float16 min16(float16 a, float16 b)
-{
-    return a < b ? a : b;
-}
-
-HN_INLINE float16 max16(float16 a, float16 b)
-{
-    return a > b ? a : b;
-}
-
-HN_INLINE float min1(float a, float b)
-{
-    return a < b ? a : b;
-}
-
-HN_INLINE float max1(float a, float b)
-{
-    return a > b ? a : b;
-}
+#if BC_LANES != 8
+#error BC_LANES must be 8
+#endif
+typedef float8 lanes;
+typedef int8 ilanes;
 
 HN_INLINE float clampv(float v)
 {
     return v < VRANGE_MIN ? VRANGE_MIN : (v > VRANGE_MAX ? VRANGE_MAX : v);
 }
 
-/* A block's 16 texels are one float16: every step below is a vector operation over them. */
-HN_INLINE float hsum(float16 x)
+HN_INLINE lanes clamp_range(lanes v)
 {
-    float8 a = x.lo + x.hi;
-    float4 b = a.lo + a.hi;
-    float2 c = b.lo + b.hi;
-    return c.x + c.y;
+    v = v < VRANGE_MIN ? (lanes)(VRANGE_MIN) : v;
+    return v > VRANGE_MAX ? (lanes)(VRANGE_MAX) : v;
 }
 
-/* Squared error of the palette lo + q (hi - lo) / steps, q = 0..steps, indices by rounding
- * (hi > lo; with `extremes`, each texel may take VMIN or VMAX instead: the 6-value mode). */
-HN_INLINE float palette_error(float16 v, float lo, float hi, float steps, int extremes)
+HN_INLINE lanes round_lanes(lanes x)
 {
-    float d = hi - lo;
-    float inv = d > 0.0f ? steps / d : 0.0f;
-    float step = d / steps;
-    float16 t = min16(max16((v - lo) * inv, (float16)(0.0f)), (float16)(steps));
-    float16 r = lo + round_near16(t) * step - v;
-    float16 e = r * r;
-    float16 a = v - VRANGE_MIN;
-    float16 b = VRANGE_MAX - v;
-    float16 ext = min16(a * a, b * b);
-    e = extremes ? min16(e, ext) : e;
-    return hsum(e);
+    return (x + HN_ROUND_MAGIC) - HN_ROUND_MAGIC;
 }
 
-/* Least-squares endpoints for the indices that (lo, hi) gives (steps intervals; with
- * `extremes`, texels nearer an extreme are left out), rounded and put in range; (lo, hi)
- * unchanged when the system is singular. The result may lie outside [min, max]. */
-HN_INLINE float2 refit(float16 v, float lo, float hi, float steps, int extremes)
+/* Squared error of the palette lo + q (hi - lo) / steps (q = 0..steps, indices by rounding) for
+ * each lane's block; with `extremes` (the 6-value mode) a texel may take VMIN or VMAX instead.
+ * Lanes whose pair is not valid for the mode (8 values need hi > lo, 6 need hi >= lo) get
+ * HUGE_ERR. */
+HN_INLINE lanes palette_error(const lanes *t, lanes lo, lanes hi, float steps, int extremes)
 {
-    float d = hi - lo;
-    float inv = d > 0.0f ? steps / d : 0.0f;
-    float step = d / steps;
-    float16 q = round_near16(min16(max16((v - lo) * inv, (float16)(0.0f)), (float16)(steps)));
-    float16 r = lo + q * step - v;
-    float16 a = v - VRANGE_MIN;
-    float16 b = VRANGE_MAX - v;
-    float16 ext = min16(a * a, b * b);
-    float16 use = (float16)(1.0f);
-    use = extremes ? (ext < r * r ? (float16)(0.0f) : use) : use;
-    float16 w = q * (1.0f / steps);
-    float16 w0 = 1.0f - w;
-    float saa = hsum(use * w0 * w0);
-    float sab = hsum(use * w0 * w);
-    float sbb = hsum(use * w * w);
-    float sva = hsum(use * v * w0);
-    float svb = hsum(use * v * w);
-    float det = saa * sbb - sab * sab;
-    int ok = det > 1e-6f || det < -1e-6f;
-    float idet = ok ? 1.0f / det : 0.0f;
-    float nlo = clampv(round_near((sbb * sva - sab * svb) * idet));
-    float nhi = clampv(round_near((saa * svb - sab * sva) * idet));
-    return ok ? (float2)(nlo, nhi) : (float2)(lo, hi);
+    lanes d = hi - lo;
+    ilanes valid = extremes ? (d >= 0.0f) : (d > 0.0f);
+    lanes inv = d > 0.0f ? steps / d : (lanes)(0.0f);
+    lanes step = d * (1.0f / steps);
+    lanes e0 = (lanes)(0.0f), e1 = (lanes)(0.0f);
+    for (int i = 0; i < 16; i += 2) {
+        lanes x0 = (t[i] - lo) * inv;
+        lanes x1 = (t[i + 1] - lo) * inv;
+        x0 = x0 < 0.0f ? (lanes)(0.0f) : x0;
+        x1 = x1 < 0.0f ? (lanes)(0.0f) : x1;
+        x0 = x0 > steps ? (lanes)(steps) : x0;
+        x1 = x1 > steps ? (lanes)(steps) : x1;
+        /* the palette entry as the decoder rounds it: lo + round(q (hi - lo) / steps) */
+        lanes r0 = lo + round_lanes(round_lanes(x0) * step) - t[i];
+        lanes r1 = lo + round_lanes(round_lanes(x1) * step) - t[i + 1];
+        r0 = r0 * r0;
+        r1 = r1 * r1;
+        if (extremes) {
+            lanes a0 = t[i] - VRANGE_MIN, b0 = VRANGE_MAX - t[i];
+            lanes a1 = t[i + 1] - VRANGE_MIN, b1 = VRANGE_MAX - t[i + 1];
+            lanes x0e = a0 * a0 < b0 * b0 ? a0 * a0 : b0 * b0;
+            lanes x1e = a1 * a1 < b1 * b1 ? a1 * a1 : b1 * b1;
+            r0 = x0e < r0 ? x0e : r0;
+            r1 = x1e < r1 ? x1e : r1;
+        }
+        e0 += r0;
+        e1 += r1;
+    }
+    lanes e = e0 + e1;
+    return valid ? e : (lanes)(HUGE_ERR);
 }
 
-/* Keep (lo, hi) if it beats the best so far (8-value mode needs hi > lo). */
+/* Least-squares endpoints for the indices (lo, hi) gives (with `extremes`, texels nearer an
+ * extreme are left out), rounded and put in range; (lo, hi) where the system is singular. */
+HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int extremes)
+{
+    lanes lo = *plo, hi = *phi;
+    lanes d = hi - lo;
+    lanes inv = d > 0.0f ? steps / d : (lanes)(0.0f);
+    lanes step = d * (1.0f / steps);
+    lanes saa = (lanes)(0.0f), sab = (lanes)(0.0f), sbb = (lanes)(0.0f);
+    lanes sva = (lanes)(0.0f), svb = (lanes)(0.0f);
+    for (int i = 0; i < 16; i++) {
+        lanes x = (t[i] - lo) * inv;
+        x = x < 0.0f ? (lanes)(0.0f) : x;
+        x = x > steps ? (lanes)(steps) : x;
+        lanes q = round_lanes(x);
+        lanes w = q * (1.0f / steps);
+        lanes w0 = 1.0f - w;
+        if (extremes) {
+            lanes r = lo + q * step - t[i];
+            lanes a = t[i] - VRANGE_MIN, b = VRANGE_MAX - t[i];
+            lanes ext = a * a < b * b ? a * a : b * b;
+            ilanes out = ext < r * r;
+            w = out ? (lanes)(0.0f) : w;
+            w0 = out ? (lanes)(0.0f) : w0;
+        }
+        saa += w0 * w0;
+        sab += w0 * w;
+        sbb += w * w;
+        sva += t[i] * w0;
+        svb += t[i] * w;
+    }
+    lanes det = saa * sbb - sab * sab;
+    ilanes ok = det > 1e-6f;
+    lanes idet = ok ? 1.0f / det : (lanes)(0.0f);
+    lanes nlo = clamp_range(round_lanes((sbb * sva - sab * svb) * idet));
+    lanes nhi = clamp_range(round_lanes((saa * svb - sab * sva) * idet));
+    *plo = ok ? nlo : lo;
+    *phi = ok ? nhi : hi;
+}
+
 #define TRY8(LO, HI)                                                                  \
     {                                                                                 \
-        float tlo_ = (LO), thi_ = (HI);                                               \
-        float e_ = thi_ > tlo_ ? palette_error(v, tlo_, thi_, 7.0f, 0) : 3.0e38f;     \
-        int b_ = e_ < best;                                                           \
+        lanes tlo_ = (LO), thi_ = (HI);                                               \
+        lanes e_ = palette_error(t, tlo_, thi_, 7.0f, 0);                             \
+        ilanes b_ = e_ < best;                                                        \
         best = b_ ? e_ : best;                                                        \
         blo = b_ ? tlo_ : blo;                                                        \
         bhi = b_ ? thi_ : bhi;                                                        \
     }
 
-/* One channel's block: the best endpoints of both modes, then the 64-bit block. */
-HN_INLINE ulong encode_channel(float16 v)
+/* Encode one channel of BC_LANES blocks: t[i] holds texel i of every lane's block. */
+HN_INLINE void encode_lanes(const lanes *t, ulong *out)
 {
-    float8 m8 = v.lo < v.hi ? v.lo : v.hi;
-    float4 m4 = HN_MIN(m8.lo, m8.hi);
-    float2 m2 = HN_MIN(m4.lo, m4.hi);
-    float mn = HN_MIN(m2.x, m2.y);
-    float8 x8 = HN_MAX(v.lo, v.hi);
-    float4 x4 = HN_MAX(x8.lo, x8.hi);
-    float2 x2 = HN_MAX(x4.lo, x4.hi);
-    float mx = HN_MAX(x2.x, x2.y);
-    float lo = clampv(round_near(mn));
-    float hi = clampv(round_near(mx));
+    lanes mn = t[0], mx = t[0];
+    for (int i = 1; i < 16; i++) {
+        mn = t[i] < mn ? t[i] : mn;
+        mx = t[i] > mx ? t[i] : mx;
+    }
+    lanes lo = clamp_range(round_lanes(mn));
+    lanes hi = clamp_range(round_lanes(mx));
 
-    /* 8-value mode: starts at min/max (and inset by half a step), least-squares refits,
-     * then a climb over neighbours at distances 1, 2, 4, ... */
-    float best = 3.0e38f;
-    float blo = hi > lo ? lo : (lo >= VRANGE_MAX ? VRANGE_MAX - 1.0f : lo);
-    float bhi = hi > lo ? hi : blo + 1.0f;
+    /* 8-value mode */
+    lanes best = (lanes)(HUGE_ERR);
+    lanes blo = hi > lo ? lo : (lo >= VRANGE_MAX ? (lanes)(VRANGE_MAX - 1.0f) : lo);
+    lanes bhi = hi > lo ? hi : blo + 1.0f;
     TRY8(blo, bhi);
     for (int s = 0; s < BC_STARTS; s++) {
-        float inset = (float)s * (mx - mn) * (1.0f / 14.0f);
-        float clo = clampv(round_near(mn + inset));
-        float chi = clampv(round_near(mx - inset));
+        lanes inset = (float)s * (mx - mn) * (1.0f / 14.0f);
+        lanes clo = clamp_range(round_lanes(mn + inset));
+        lanes chi = clamp_range(round_lanes(mx - inset));
         chi = chi > clo ? chi : clo + 1.0f;
-        TRY8(clo, chi);
+        if (s > 0)
+            TRY8(clo, chi);
         for (int it = 0; it < BC_REFITS; it++) {
-            float2 f = refit(v, clo, chi, 7.0f, 0);
-            clo = f.x;
-            chi = f.y;
+            refit(t, &clo, &chi, 7.0f, 0);
             TRY8(clo, chi);
         }
     }
     for (int round = 0; round < BC_ROUNDS; round++) {
-        float slo = blo, shi = bhi;
+        lanes slo = blo, shi = bhi;
         for (int dist = 1; dist <= BC_MAX_STEP; dist *= 2) {
             float dd = (float)dist;
-            TRY8(clampv(slo - dd), shi);
-            TRY8(clampv(slo + dd), shi);
-            TRY8(slo, clampv(shi - dd));
-            TRY8(slo, clampv(shi + dd));
-            TRY8(clampv(slo - dd), clampv(shi - dd));
-            TRY8(clampv(slo + dd), clampv(shi + dd));
-            TRY8(clampv(slo + dd), clampv(shi - dd));
-            TRY8(clampv(slo - dd), clampv(shi + dd));
+            lanes dn_lo = clamp_range(slo - dd), up_lo = clamp_range(slo + dd);
+            lanes dn_hi = clamp_range(shi - dd), up_hi = clamp_range(shi + dd);
+            TRY8(dn_lo, shi);
+            TRY8(up_lo, shi);
+            TRY8(slo, dn_hi);
+            TRY8(slo, up_hi);
+            TRY8(dn_lo, dn_hi);
+            TRY8(up_lo, up_hi);
+            TRY8(up_lo, dn_hi);
+            TRY8(dn_lo, up_hi);
         }
     }
 
     /* 6-value mode: endpoints from the texels not near an extreme, one refit */
+    lanes margin = 0.1f * (mx - mn);
+    lanes mn6 = (lanes)(VRANGE_MAX), mx6 = (lanes)(VRANGE_MIN);
     float mid = 0.5f * (VRANGE_MIN + VRANGE_MAX);
-    float16 toext = v < mid ? v - VRANGE_MIN : VRANGE_MAX - v;
-    float margin = 0.1f * (mx - mn);
-    float16 inner_lo = toext > margin ? v : (float16)(VRANGE_MAX);
-    float16 inner_hi = toext > margin ? v : (float16)(VRANGE_MIN);
-    float8 i8 = HN_MIN(inner_lo.lo, inner_lo.hi);
-    float4 i4 = HN_MIN(i8.lo, i8.hi);
-    float2 i2 = HN_MIN(i4.lo, i4.hi);
-    float mn6 = HN_MIN(i2.x, i2.y);
-    float8 j8 = HN_MAX(inner_hi.lo, inner_hi.hi);
-    float4 j4 = HN_MAX(j8.lo, j8.hi);
-    float2 j2 = HN_MAX(j4.lo, j4.hi);
-    float mx6 = HN_MAX(j2.x, j2.y);
-    int none = mx6 < mn6;
-    float lo6 = clampv(round_near((none ? mn : mn6)));
-    float hi6 = clampv(round_near((none ? mx : mx6)));
-    hi6 = hi6 < lo6 ? lo6 : hi6;
-    float best6 = palette_error(v, lo6, hi6, 5.0f, 1);
-    {
-        float2 f = refit(v, lo6, hi6, 5.0f, 1);
-        float e = f.y >= f.x ? palette_error(v, f.x, f.y, 5.0f, 1) : 3.0e38f;
-        int better = e < best6;
-        best6 = better ? e : best6;
-        lo6 = better ? f.x : lo6;
-        hi6 = better ? f.y : hi6;
-    }
-    int six = best6 < best || mn == mx;
-
-    /* endpoints: e0 > e1 for 8 values, e0 <= e1 for 6; the palette as the decoder rounds it */
-    float e0 = six ? lo6 : bhi;
-    float e1 = six ? hi6 : blo;
-    float16 bestd = (v - e0) * (v - e0);
-    float16 index = (float16)(0.0f);
-    for (int k = 1; k < 8; k++) {
-        float p8 = round_near(((float)(8 - k) * e0 + (float)(k - 1) * e1) * (1.0f / 7.0f));
-        float p6 = round_near(((float)(6 - k) * e0 + (float)(k - 1) * e1) * (1.0f / 5.0f));
-        /* entry 1 is e1; entries 2..7 are the interpolations k - 1 = 1..6 (6-value mode:
-         * 1..4, then VMIN and VMAX) */
-        float p = k == 1 ? e1 : (six ? (k < 6 ? p6 : (k == 6 ? VRANGE_MIN : VRANGE_MAX)) : p8);
-        float16 d = (v - p) * (v - p);
-        int16 better = d < bestd;
-        bestd = better ? d : bestd;
-        index = better ? (float16)((float)k) : index;
-    }
-    float16 q = index;
-    ulong bits = (ulong)(uchar)(char)(int)e0 | ((ulong)(uchar)(char)(int)e1 << 8);
-    bits |= (ulong)(uint)q.s0 << 16 | (ulong)(uint)q.s1 << 19 | (ulong)(uint)q.s2 << 22 | (ulong)(uint)q.s3 << 25;
-    bits |= (ulong)(uint)q.s4 << 28 | (ulong)(uint)q.s5 << 31 | (ulong)(uint)q.s6 << 34 | (ulong)(uint)q.s7 << 37;
-    bits |= (ulong)(uint)q.s8 << 40 | (ulong)(uint)q.s9 << 43 | (ulong)(uint)q.sa << 46 | (ulong)(uint)q.sb << 49;
-    bits |= (ulong)(uint)q.sc << 52 | (ulong)(uint)q.sd << 55 | (ulong)(uint)q.se << 58 | (ulong)(uint)q.sf << 61;
-    return bits;
-}
-
-/* The 16 texels of block (bx, by), channel c, mapped onto [VMIN, VMAX]; the edge texels are
- * repeated past the image. */
-HN_INLINE float16 load_block(__global const SRC_T *src, int bx, int by, int c, int width,
-                          int height, int channels, float scale, float offset)
-{
-    float t[16];
     for (int i = 0; i < 16; i++) {
-        int x = bx * 4 + (i & 3);
-        int y = by * 4 + (i >> 2);
-        x = x < width ? x : width - 1;
-        y = y < height ? y : height - 1;
-        t[i] = (float)src[((size_t)y * width + x) * channels + c];
+        lanes toext = t[i] < mid ? t[i] - VRANGE_MIN : VRANGE_MAX - t[i];
+        ilanes inner = toext > margin;
+        mn6 = (inner && t[i] < mn6) ? t[i] : mn6;
+        mx6 = (inner && t[i] > mx6) ? t[i] : mx6;
     }
-    float16 v = (float16)(t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8], t[9], t[10],
-                          t[11], t[12], t[13], t[14], t[15]);
-    return min16(max16(v * scale + offset, (float16)(VRANGE_MIN)), (float16)(VRANGE_MAX));
+    ilanes none = mx6 < mn6;
+    lanes lo6 = clamp_range(round_lanes(none ? mn : mn6));
+    lanes hi6 = clamp_range(round_lanes(none ? mx : mx6));
+    hi6 = hi6 < lo6 ? lo6 : hi6;
+    lanes best6 = palette_error(t, lo6, hi6, 5.0f, 1);
+    {
+        lanes flo = lo6, fhi = hi6;
+        refit(t, &flo, &fhi, 5.0f, 1);
+        lanes e = palette_error(t, flo, fhi, 5.0f, 1);
+        ilanes better = e < best6;
+        best6 = better ? e : best6;
+        lo6 = better ? flo : lo6;
+        hi6 = better ? fhi : hi6;
+    }
+    ilanes six = best6 < best || mn == mx;
+
+    /* endpoints: e0 > e1 for 8 values, e0 <= e1 for 6; indices to the palette as the decoder
+     * rounds it: entry 0 = e0, 1 = e1, 2..7 the interpolations j = 1..6 (6-value mode: 1..4,
+     * then VMIN and VMAX) */
+    lanes e0 = six ? lo6 : bhi;
+    lanes e1 = six ? hi6 : blo;
+    lanes pal[8];
+    pal[0] = e0;
+    pal[1] = e1;
+    for (int k = 2; k < 8; k++) {
+        lanes p8 = round_lanes(((float)(8 - k) * e0 + (float)(k - 1) * e1) * (1.0f / 7.0f));
+        lanes p6 = round_lanes(((float)(6 - k) * e0 + (float)(k - 1) * e1) * (1.0f / 5.0f));
+        p6 = k < 6 ? p6 : (lanes)(k == 6 ? VRANGE_MIN : VRANGE_MAX);
+        pal[k] = six ? p6 : p8;
+    }
+    ulong bits[BC_LANES];
+    int8 ie0 = convert_int8(e0);
+    int8 ie1 = convert_int8(e1);
+    for (int l = 0; l < BC_LANES; l++)
+        bits[l] = 0;
+    for (int i = 0; i < 16; i++) {
+        lanes bestd = (t[i] - pal[0]) * (t[i] - pal[0]);
+        int8 index = (int8)(0);
+        for (int k = 1; k < 8; k++) {
+            lanes d = (t[i] - pal[k]) * (t[i] - pal[k]);
+            ilanes better = d < bestd;
+            bestd = better ? d : bestd;
+            index = better ? (int8)(k) : index;
+        }
+        bits[0] |= (ulong)index.s0 << (16 + 3 * i);
+        bits[1] |= (ulong)index.s1 << (16 + 3 * i);
+        bits[2] |= (ulong)index.s2 << (16 + 3 * i);
+        bits[3] |= (ulong)index.s3 << (16 + 3 * i);
+        bits[4] |= (ulong)index.s4 << (16 + 3 * i);
+        bits[5] |= (ulong)index.s5 << (16 + 3 * i);
+        bits[6] |= (ulong)index.s6 << (16 + 3 * i);
+        bits[7] |= (ulong)index.s7 << (16 + 3 * i);
+    }
+    out[0] = bits[0] | (ulong)(uchar)ie0.s0 | ((ulong)(uchar)ie1.s0 << 8);
+    out[1] = bits[1] | (ulong)(uchar)ie0.s1 | ((ulong)(uchar)ie1.s1 << 8);
+    out[2] = bits[2] | (ulong)(uchar)ie0.s2 | ((ulong)(uchar)ie1.s2 << 8);
+    out[3] = bits[3] | (ulong)(uchar)ie0.s3 | ((ulong)(uchar)ie1.s3 << 8);
+    out[4] = bits[4] | (ulong)(uchar)ie0.s4 | ((ulong)(uchar)ie1.s4 << 8);
+    out[5] = bits[5] | (ulong)(uchar)ie0.s5 | ((ulong)(uchar)ie1.s5 << 8);
+    out[6] = bits[6] | (ulong)(uchar)ie0.s6 | ((ulong)(uchar)ie1.s6 << 8);
+    out[7] = bits[7] | (ulong)(uchar)ie0.s7 | ((ulong)(uchar)ie1.s7 << 8);
 }
 
 /* src: (height, width, channels) elements; dst: one ulong per block and channel, blocks in
- * row-major order, a block's channels adjacent (BC5: red then green). */
+ * row-major order, a block's channels adjacent (BC5: red then green). Work-item (gx, by)
+ * encodes blocks BC_LANES * gx .. + BC_LANES - 1 of block row by; texels past the image repeat
+ * the edge, lanes past the last block are computed on a copy of it and not stored. */
 __kernel void bc_encode(__global const SRC_T *src, __global ulong *dst, int width, int height,
                         int channels, int first, float scale, float offset, int blocks_x,
                         int blocks_y)
 {
-    int bx = get_global_id(0);
+    int gx = get_global_id(0);
     int by = get_global_id(1);
-    int inside = bx < blocks_x && by < blocks_y;
-    int bxs = inside ? bx : 0;
-    int bys = inside ? by : 0;
+    int row_ok = by < blocks_y;
+    int bys = row_ok ? by : blocks_y - 1;
     for (int c = 0; c < NCHAN; c++) {
-        float16 v = load_block(src, bxs, bys, first + c, width, height, channels, scale, offset);
-        ulong block = encode_channel(v);
-        if (inside)
-            dst[((size_t)bys * blocks_x + bxs) * NCHAN + c] = block;
+        lanes t[16];
+        for (int i = 0; i < 16; i++) {
+            int y = bys * 4 + (i >> 2);
+            y = y < height ? y : height - 1;
+            __global const SRC_T *row = src + (size_t)y * width * channels + first + c;
+            float g[BC_LANES];
+            for (int l = 0; l < BC_LANES; l++) {
+                int bx = gx * BC_LANES + l;
+                bx = bx < blocks_x ? bx : blocks_x - 1;
+                int x = bx * 4 + (i & 3);
+                x = x < width ? x : width - 1;
+                g[l] = (float)row[(size_t)x * channels];
+            }
+            lanes v = (lanes)(g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]);
+            t[i] = clamp_range(v * scale + offset);
+        }
+        ulong out[BC_LANES];
+        encode_lanes(t, out);
+        for (int l = 0; l < BC_LANES; l++) {
+            int bx = gx * BC_LANES + l;
+            if (row_ok && bx < blocks_x)
+                dst[((size_t)bys * blocks_x + bx) * NCHAN + c] = out[l];
+        }
     }
 }
 

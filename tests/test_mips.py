@@ -48,7 +48,7 @@ def test_box_levels_equal_the_float64_mean_renormalised(rng):
     for k in range(1, len(levels)):
         mean = ref.reshape(ref.shape[0] // 2, 2, ref.shape[1] // 2, 2, 3).mean(axis=(1, 3))
         ref = unit(mean)
-        np.testing.assert_allclose(levels[k], ref, atol=2e-7)
+        np.testing.assert_allclose(levels[k], ref, atol=1e-6)
         # lengths: the base normals averaged over the level's footprint
         f = 2 ** k
         base_mean = n.reshape(16 // f, f, 16 // f, f, 3).mean(axis=(1, 3))

@@ -86,10 +86,12 @@ def _resample_axis(x: np.ndarray, m: int, axis: int, filter: str, edge: str) -> 
     if n == m:
         return x
     if filter == "box" and n == 2 * m:  # the common case: a plain 2-texel mean
+        half = np.asarray(0.5, x.dtype)
         if axis == 0:
-            return (x[0::2] + x[1::2]) * 0.5
-        return (x[:, 0::2] + x[:, 1::2]) * 0.5
+            return (x[0::2] + x[1::2]) * half
+        return (x[:, 0::2] + x[:, 1::2]) * half
     index, weight = _taps(n, m, filter, edge)
+    weight = weight.astype(x.dtype)
     out = None
     for t in range(index.shape[1]):
         if axis == 0:
@@ -119,23 +121,35 @@ def downsample(x: np.ndarray, size: tuple[int, int], *, filter: str = "box",
     return _resample_axis(x, size[0], 0, filter, edge)
 
 
+def _length(v: np.ndarray) -> np.ndarray:
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.sqrt(x * x + y * y + z * z)
+
+
 def _normalise(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    length = np.sqrt(np.einsum("...i,...i->...", v, v))
-    safe = np.where(length > 0, length, 1.0)
-    unit = v / safe[..., None]
-    unit[length == 0] = (0.0, 0.0, 1.0)
+    """Unit vectors (float32) and the lengths; zero vectors become (0, 0, 1). (0, 0, z)
+    normalises to exactly (0, 0, 1): sqrt(z * z) is z in IEEE arithmetic."""
+    v = v.astype(np.float32, copy=False)
+    length = _length(v)
+    zero = length == 0
+    unit = v / np.where(zero, np.float32(1), length)[..., None]
+    if zero.any():
+        unit[zero] = (0.0, 0.0, 1.0)
     return unit, length
 
 
 def as_unit_normals(normals, name: str = "normals") -> np.ndarray:
-    """float64 (H, W, 3) unit normals from float unit normals or a packed integer map."""
+    """float32 (H, W, 3) unit normals from float unit normals or a packed integer map."""
     if not isinstance(normals, np.ndarray):
         raise TypeError(f"{name} must be a numpy array, not {type(normals).__name__}")
     if normals.ndim != 3 or normals.shape[2] not in (2, 3, 4) or 0 in normals.shape:
         raise ValueError(f"{name} must be an (H, W, 3) array of unit normals (or a packed "
                          f"(H, W, 2-4) uint8/uint16 map), not shape {normals.shape}")
     if normals.dtype.kind == "u":
-        return unpack_normals(normals).astype(np.float64)
+        if normals.shape[2] == 2 or normals.dtype.itemsize > 2:
+            return unpack_normals(normals)
+        scale = np.float32(2.0 / np.iinfo(normals.dtype).max)
+        return _normalise(normals[..., :3] * scale - np.float32(1.0))[0]  # unpack_normals
     if normals.dtype.kind != "f":
         raise TypeError(f"{name} must be float unit normals or uint8/uint16 packed, not "
                         f"{normals.dtype}")
@@ -143,7 +157,7 @@ def as_unit_normals(normals, name: str = "normals") -> np.ndarray:
         raise ValueError(f"{name}: float normals must be (H, W, 3), not shape {normals.shape}")
     if not np.isfinite(normals).all():
         raise ValueError(f"{name} contains NaN or infinite values")
-    return _normalise(normals.astype(np.float64))[0]
+    return _normalise(normals)[0]
 
 
 def normal_mips(normals, *, edge: str = "wrap", filter: str = "box",
@@ -185,14 +199,13 @@ def normal_mips(normals, *, edge: str = "wrap", filter: str = "box",
     check_choice("filter", filter, MIP_FILTERS)
     unit = as_unit_normals(normals)
     sizes = mip_sizes(*unit.shape[:2])
-    levels = [unit.astype(np.float32)]
+    levels = [unit]
     lengths = [np.ones(unit.shape[:2], np.float32)]
-    mean = unit
+    mean = unit.astype(np.float64) if return_lengths else None
     for size in sizes[1:]:
         unit = _normalise(downsample(unit, size, filter=filter, edge=edge))[0]
-        levels.append(unit.astype(np.float32))
+        levels.append(unit)
         if return_lengths:
             mean = downsample(mean, size, filter=filter, edge=edge)
-            length = np.sqrt(np.einsum("...i,...i->...", mean, mean))
-            lengths.append(np.clip(length, 0.0, 1.0).astype(np.float32))
+            lengths.append(np.clip(_length(mean), 0.0, 1.0).astype(np.float32))
     return (levels, lengths) if return_lengths else levels

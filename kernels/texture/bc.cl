@@ -188,24 +188,36 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
             TRY8(up_lo, dn_hi);
             TRY8(dn_lo, up_hi);
         }
+        /* another round only if some lane's best pair moved (uniform per work-item) */
+        ilanes moved = blo != slo || bhi != shi;
+        int any_moved = moved.s0 | moved.s1 | moved.s2 | moved.s3 | moved.s4 | moved.s5 |
+                        moved.s6 | moved.s7;
+        if (!any_moved)
+            break;
     }
 
-    /* 6-value mode: endpoints from the texels not near an extreme, one refit */
-    lanes margin = 0.1f * (mx - mn);
-    lanes mn6 = (lanes)(VRANGE_MAX), mx6 = (lanes)(VRANGE_MIN);
-    float mid = 0.5f * (VRANGE_MIN + VRANGE_MAX);
-    for (int i = 0; i < 16; i++) {
-        lanes toext = t[i] < mid ? t[i] - VRANGE_MIN : VRANGE_MAX - t[i];
-        ilanes inner = toext > margin;
-        mn6 = (inner && t[i] < mn6) ? t[i] : mn6;
-        mx6 = (inner && t[i] > mx6) ? t[i] : mx6;
-    }
-    ilanes none = mx6 < mn6;
-    lanes lo6 = clamp_range(round_lanes(none ? mn : mn6));
-    lanes hi6 = clamp_range(round_lanes(none ? mx : mx6));
-    hi6 = hi6 < lo6 ? lo6 : hi6;
-    lanes best6 = palette_error(t, lo6, hi6, 5.0f, 1);
-    {
+    /* 6-value mode: endpoints from the texels not near an extreme, one refit. Its palette only
+     * beats the 8-value one where an extreme is within about a range of the block, so it is
+     * searched only when some lane's block is that close (a uniform branch per work-item);
+     * otherwise lo6 = hi6 = lo, which one-value blocks use. */
+    lanes lo6 = lo, hi6 = lo, best6 = (lanes)(HUGE_ERR);
+    ilanes near = (mn - VRANGE_MIN) < (mx - mn) || (VRANGE_MAX - mx) < (mx - mn);
+    int any_near = near.s0 | near.s1 | near.s2 | near.s3 | near.s4 | near.s5 | near.s6 | near.s7;
+    if (any_near) {
+        lanes margin = 0.1f * (mx - mn);
+        lanes mn6 = (lanes)(VRANGE_MAX), mx6 = (lanes)(VRANGE_MIN);
+        float mid = 0.5f * (VRANGE_MIN + VRANGE_MAX);
+        for (int i = 0; i < 16; i++) {
+            lanes toext = t[i] < mid ? t[i] - VRANGE_MIN : VRANGE_MAX - t[i];
+            ilanes inner = toext > margin;
+            mn6 = (inner && t[i] < mn6) ? t[i] : mn6;
+            mx6 = (inner && t[i] > mx6) ? t[i] : mx6;
+        }
+        ilanes none = mx6 < mn6;
+        lo6 = clamp_range(round_lanes(none ? mn : mn6));
+        hi6 = clamp_range(round_lanes(none ? mx : mx6));
+        hi6 = hi6 < lo6 ? lo6 : hi6;
+        best6 = palette_error(t, lo6, hi6, 5.0f, 1);
         lanes flo = lo6, fhi = hi6;
         refit(t, &flo, &fhi, 5.0f, 1);
         lanes e = palette_error(t, flo, fhi, 5.0f, 1);
@@ -213,6 +225,10 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
         best6 = better ? e : best6;
         lo6 = better ? flo : lo6;
         hi6 = better ? fhi : hi6;
+        /* a one-value block: e0 = e1 = its value */
+        ilanes one = mn == mx;
+        lo6 = one ? lo : lo6;
+        hi6 = one ? lo : hi6;
     }
     ilanes six = best6 < best || mn == mx;
 

@@ -224,3 +224,19 @@ def test_cli_texture_command(sample, tmp_path, capsys):
     packed = heightnorm.read_image(png)
     g = stored.reshape(packed.shape[0], packed.shape[1], 2)[..., 1].astype(int)
     assert np.abs(g - (255 - packed[..., 1].astype(int))).max() <= 1
+
+
+@pytest.mark.parametrize("extra,words", [
+    (["-o", "{tmp}/n.png", "--roughness", "0.5"], "--roughness"),
+    (["-o", "{tmp}/n.dds", "--preview", "{tmp}/p.png"], "--preview"),
+    (["-o", "{tmp}/n.dds", "--alpha", "height"], "--alpha"),
+    (["-o", "{tmp}/n.dds", "--roughness-out", "{tmp}/r.dds"], "needs --roughness"),
+    (["-o", "{tmp}/n.dds", "--roughness", "{tmp}/missing.png"], "missing.png"),
+    (["-o", "{tmp}/n.dds", "--zstd"], "KTX2"),
+])
+def test_cli_texture_option_errors(sample, tmp_path, capsys, extra, words):
+    args = ["normal", str(sample)] + [a.format(tmp=tmp_path) for a in extra]
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert sorted(os.listdir(tmp_path)) == ["gravel.png"]  # nothing written

@@ -101,6 +101,12 @@ def texture_settings(args, outputs=None) -> dict:
                          f"block-compressed; leave --bits out or use --texture rg16")
     if textures and getattr(args, "alpha", "none") != "none":
         raise ValueError("--alpha: .dds/.ktx2 textures store the normal only (x, y)")
+    if outputs and not textures and args.roughness is not None:
+        raise ValueError("--roughness: roughness mips are written beside .dds/.ktx2 outputs; "
+                         "name the output .dds or .ktx2 (or --format dds)")
+    if textures and getattr(args, "preview", None) is not None:
+        raise ValueError("--preview: renders .png/.exr/.tif outputs, not .dds/.ktx2 textures; "
+                         "run 'heightnorm preview' on a PNG of the map")
     if args.roughness_out is not None and outputs is not None and len(outputs) > 1:
         raise ValueError("--roughness-out: takes one output; with several, each roughness "
                          "texture is named '<output stem>_roughness'")

@@ -27,6 +27,9 @@ BC_QUALITIES = {
     "high": dict(BC_STARTS=2, BC_REFITS=3, BC_ROUNDS=4, BC_MAX_STEP=8),
 }
 DEFAULT_BC_QUALITY = "normal"
+#: Work-group size along x, fixed so that PoCL compiles one work-group function for every image
+#: (and mip level) size; work-items past the last block store nothing.
+_GROUP = 8
 #: Blocks one work-item encodes at once, one per float8 lane (BC_LANES in kernels/texture/bc.cl).
 _LANES = 8
 _SRC_TYPES = {np.dtype(np.uint8): "uchar", np.dtype(np.uint16): "ushort",
@@ -78,11 +81,12 @@ def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device
     dst = rt.output_buffer(out)
     common = (np.int32(width), np.int32(height), np.int32(channels), np.int32(0),
               np.float32(scale), np.float32(offset), np.int32(blocks_x), np.int32(blocks_y))
-    group = 8
+    group = _GROUP
     if kernel_name == "bc_encode":
         items = -(-blocks_x // _LANES)
         kernel.set_args(src, dst, *common)
-        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (items, blocks_y), None)
+        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // group) * group,
+                                                              blocks_y), (group, 1))
         rt.read_into(out, dst, wait_for=[event])
         return out.tobytes(), None
     gx = -(-blocks_x // group) * group

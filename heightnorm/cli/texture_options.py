@@ -78,6 +78,8 @@ def add_texture_options(parser: argparse.ArgumentParser, *, for_normal: bool = T
                 action.choices = sorted(set(action.choices) | {"dds", "ktx2"})
             if action.dest == "bits":
                 action.default = None
+                action.help = (action.help or "").replace("%(default)s", "8") + \
+                    "; BC5 textures are 8-bit (refused with --bits)"
 
 
 def texture_settings(args, outputs=None) -> dict:

@@ -17,7 +17,8 @@ import numpy as np
 from ..maps.pack import unpack_normals
 from ..options import check_choice
 
-__all__ = ["MIP_EDGES", "MIP_FILTERS", "downsample", "mip_sizes", "normal_mips"]
+__all__ = ["MIP_EDGES", "MIP_FILTERS", "as_unit_normals", "downsample", "mip_sizes",
+           "mips_of_unit", "normal_mips"]
 
 #: Mip filters: "box" averages each texel's footprint (2x2 for even sizes, area-weighted taps for
 #: odd ones); "kaiser" is a Kaiser-windowed sinc three output texels wide (alpha 4, as NVIDIA
@@ -197,7 +198,14 @@ def normal_mips(normals, *, edge: str = "wrap", filter: str = "box",
     """
     check_choice("edge", edge, MIP_EDGES)
     check_choice("filter", filter, MIP_FILTERS)
-    unit = as_unit_normals(normals)
+    return mips_of_unit(as_unit_normals(normals), edge=edge, filter=filter,
+                        return_lengths=return_lengths)
+
+
+def mips_of_unit(unit: np.ndarray, *, edge: str = "wrap", filter: str = "box",
+                 return_lengths: bool = False):
+    """:func:`normal_mips` of float32 unit normals already checked and normalised (by
+    :func:`as_unit_normals`), without doing that again."""
     sizes = mip_sizes(*unit.shape[:2])
     levels = [unit]
     lengths = [np.ones(unit.shape[:2], np.float32)]

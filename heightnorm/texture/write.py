@@ -14,7 +14,7 @@ from ..formats.texformats import TEXTURE_FORMATS
 from ..maps.pack import pack_normals
 from ..options import check_choice
 from .bc import DEFAULT_BC_QUALITY, _encode, _source
-from .mips import MIP_EDGES, MIP_FILTERS, as_unit_normals, normal_mips
+from .mips import MIP_EDGES, MIP_FILTERS, as_unit_normals, mips_of_unit
 from .roughness import ROUGHNESS_METHODS, roughness_mips
 
 __all__ = ["NORMAL_TEXTURES", "ROUGHNESS_TEXTURES", "TEXTURE_EXTENSIONS", "texture_levels",
@@ -55,12 +55,10 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
     check_choice("texture", texture, NORMAL_TEXTURES)
     if not isinstance(mipmaps, bool):
         raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
-    if mipmaps:
-        levels = normal_mips(normals, edge=edge, filter=mip_filter)
-    else:
-        check_choice("mip_filter", mip_filter, MIP_FILTERS)
-        check_choice("edge", edge, MIP_EDGES)
-        levels = [as_unit_normals(normals).astype(np.float32)]
+    check_choice("mip_filter", mip_filter, MIP_FILTERS)
+    check_choice("edge", edge, MIP_EDGES)
+    unit = as_unit_normals(normals)
+    levels = mips_of_unit(unit, edge=edge, filter=mip_filter) if mipmaps else [unit]
     return [_encode_level(level, texture, quality, device) for level in levels]
 
 
@@ -143,9 +141,8 @@ def write_texture(path, normals, *, texture: str = "bc5", mipmaps: bool = True,
     path = os.fspath(path)
     kind = _container(path, container)
     check_choice("texture", texture, NORMAL_TEXTURES)
-    unit = as_unit_normals(normals)
-    height, width = unit.shape[:2]
-    levels = texture_levels(unit, texture=texture, mipmaps=mipmaps, mip_filter=mip_filter,
+    height, width = normals.shape[:2] if isinstance(normals, np.ndarray) else (0, 0)
+    levels = texture_levels(normals, texture=texture, mipmaps=mipmaps, mip_filter=mip_filter,
                             edge=edge, quality=quality, device=device)
     _write_file(path, levels, width, height, texture, kind, legacy_dds, zstd, overwrite)
 

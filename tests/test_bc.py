@@ -171,3 +171,17 @@ def test_bad_input():
         heightnorm.decode_bc5(bytes(16), 8, 4)
     with pytest.raises(ValueError, match="width"):
         heightnorm.decode_bc4(bytes(8), 0, 4)
+
+
+def test_bc4_snorm_and_uint16(rng):
+    values = rng.uniform(-1, 1, size=(8, 8)).astype(np.float32)
+    values[:4, :4] = np.where(np.eye(4) > 0, -1.0, 0.5)  # two values: exact
+    decoded = heightnorm.decode_bc4(heightnorm.encode_bc4(values, signed=True), 8, 8,
+                                    signed=True)
+    assert decoded.dtype == np.int8
+    assert (decoded[:4, :4] == np.round(values[:4, :4] * 127)).all()
+    assert rmse(decoded, values * 127) < 8.0  # random noise: the format's own limit
+    wide = (rng.random((8, 8)) * 65535).astype(np.uint16)
+    from_wide = heightnorm.decode_bc4(heightnorm.encode_bc4(wide), 8, 8)
+    assert rmse(from_wide, wide / 257.0) < 12.0  # random noise again
+    assert heightnorm.encode_bc4(np.full((4, 4), 257 * 77, np.uint16))[:2] == bytes([77, 77])

@@ -10,7 +10,7 @@ closest to what GPUs compute in float) and compared with the 8-bit input: RMSE o
 levels, and the angle between the input normal and the normal with z rebuilt from the decoded
 x, y (mean and 99th percentile, texture2ddecoder). Speeds are medians of
 interleaved repeats (machine shared: read the ratios), in Mpix/s of the base level; "chain" rows
-include every mip level (heightnorm.normal_mips + encoding each level). The exhaustive search
+include every mip level (heightnorm.texture.write.texture_levels, what write_texture encodes). The exhaustive search
 (every endpoint pair, both modes) runs on a crop, where each encoder's RMSE is given as a ratio
 to the optimum. etcpak, quicktex and bc7enc-py (pip install etcpak quicktex bc7enc-py) are
 skipped with a note when missing.
@@ -31,6 +31,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 import heightnorm  # noqa: E402
 from heightnorm.texture.bc import BC_QUALITIES, encode_bc5, exhaustive_bc  # noqa: E402
 from heightnorm.texture.mips import normal_mips  # noqa: E402
+from heightnorm.texture.write import texture_levels  # noqa: E402
 
 
 def cpu_name() -> str:
@@ -111,7 +112,9 @@ def quality(decoded: np.ndarray, packed: np.ndarray) -> tuple[float, float, floa
 
 
 def chain_encode(packed: np.ndarray, quality_name: str) -> list[bytes]:
-    return [encode_bc5(level, quality=quality_name) for level in normal_mips(packed)]
+    """What write_texture does: unit normals, the box chain (on the device for power-of-two
+    sizes), every level encoded from float."""
+    return texture_levels(packed, quality=quality_name)
 
 
 def main() -> None:

@@ -144,3 +144,19 @@ def test_bad_arguments():
         heightnorm.roughness_mips(flat, 0.5, method="unreal")
     with pytest.raises(ValueError, match="size"):
         heightnorm.roughness_mips(flat, np.zeros((3, 4)))
+
+
+@pytest.mark.parametrize("shape", [(64, 64), (32, 8), (1, 16)])
+def test_device_box_chain_equals_numpy(shape):
+    from heightnorm.texture.mips import as_unit_normals, mips_of_unit
+    n = as_unit_normals(fbm_normals(64, seed=2)[:shape[0], :shape[1]])
+    on_host = mips_of_unit(n, device=False)
+    on_device = mips_of_unit(n, device=None)
+    assert len(on_device) == len(on_host)
+    for a, b in zip(on_host, on_device, strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, atol=3e-7)
+    flat = np.zeros(shape + (3,), np.float32)
+    flat[..., 2] = 1
+    assert all((level == np.array([0, 0, 1], np.float32)).all()
+               for level in mips_of_unit(flat, device=None))

@@ -203,10 +203,19 @@ def normal_mips(normals, *, edge: str = "wrap", filter: str = "box",
 
 
 def mips_of_unit(unit: np.ndarray, *, edge: str = "wrap", filter: str = "box",
-                 return_lengths: bool = False):
+                 return_lengths: bool = False, device=False):
     """:func:`normal_mips` of float32 unit normals already checked and normalised (by
-    :func:`as_unit_normals`), without doing that again."""
+    :func:`as_unit_normals`), without doing that again.
+
+    ``device``: False (numpy), or None / an OpenCL device for the box chain of sizes that halve
+    exactly at every level (powers of two), computed by kernels/texture/mips.cl.
+    """
     sizes = mip_sizes(*unit.shape[:2])
+    steps = zip(sizes[:-1], sizes[1:], strict=True)
+    halving = all(n == 2 * m or n == m == 1 for (h, w), (mh, mw) in steps
+                  for n, m in ((h, mh), (w, mw)))
+    if filter == "box" and not return_lengths and device is not False and halving:
+        return _device_box_chain(unit, sizes, device)
     levels = [unit]
     lengths = [np.ones(unit.shape[:2], np.float32)]
     mean = unit.astype(np.float64) if return_lengths else None
@@ -217,3 +226,24 @@ def mips_of_unit(unit: np.ndarray, *, edge: str = "wrap", filter: str = "box",
             mean = downsample(mean, size, filter=filter, edge=edge)
             lengths.append(np.clip(_length(mean), 0.0, 1.0).astype(np.float32))
     return (levels, lengths) if return_lengths else levels
+
+
+def _device_box_chain(unit: np.ndarray, sizes, device) -> list[np.ndarray]:
+    """The box mip chain on an OpenCL device, level by level (see kernels/texture/mips.cl)."""
+    import pyopencl as cl
+
+    from ..cl.runtime import get_runtime
+    rt = get_runtime(device)
+    kernel = rt.kernel("texture/mips", "mip_box")
+    levels = [np.ascontiguousarray(unit, np.float32)]
+    group = 8
+    for (h, w), (mh, mw) in zip(sizes[:-1], sizes[1:], strict=True):
+        out = np.empty((mh, mw, 3), np.float32)
+        src = rt.input_buffer(levels[-1])
+        dst = rt.output_buffer(out)
+        kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(mw), np.int32(mh))
+        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-mw // group) * group, mh),
+                                           (group, 1))
+        rt.read_into(out, dst, wait_for=[event])
+        levels.append(out)
+    return levels

@@ -58,7 +58,8 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
     check_choice("mip_filter", mip_filter, MIP_FILTERS)
     check_choice("edge", edge, MIP_EDGES)
     unit = as_unit_normals(normals)
-    levels = mips_of_unit(unit, edge=edge, filter=mip_filter) if mipmaps else [unit]
+    levels = mips_of_unit(unit, edge=edge, filter=mip_filter, device=device) if mipmaps \
+        else [unit]
     return [_encode_level(level, texture, quality, device) for level in levels]
 
 

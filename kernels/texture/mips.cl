@@ -1,0 +1,42 @@
+/* One mip level of a normal map: the 2x2 box mean of unit vectors, renormalised.
+ *
+ * src: (height, width, 3) float32 unit normals; dst: (out_height, out_width, 3). Along each
+ * axis the size halves exactly (width == 2 * out_width) or is already 1 (width == out_width ==
+ * 1); heightnorm/texture/mips.py takes odd sizes and the Kaiser filter itself. The four texels
+ * are summed and normalised (equal weights need no division); a sum (0, 0, z > 0) gives exactly
+ * (0, 0, 1), so flat stays flat, and a zero sum gives (0, 0, 1) too.
+ */
+#include "common.h"
+
+__kernel void mip_box(__global const float *src, __global float *dst, int width, int height,
+                      int out_width, int out_height)
+{
+    int x = get_global_id(0);
+    int y = get_global_id(1);
+    int inside = x < out_width && y < out_height;
+    int xs = inside ? x : 0;
+    int ys = inside ? y : 0;
+    int sx = width == out_width ? 0 : 1;
+    int sy = height == out_height ? 0 : 1;
+    size_t r0 = (size_t)(ys << sy) * width;
+    size_t r1 = (size_t)((ys << sy) + sy) * width;
+    size_t c0 = (size_t)(xs << sx);
+    size_t c1 = c0 + sx;
+    size_t a = (r0 + c0) * 3, b = (r0 + c1) * 3, c = (r1 + c0) * 3, d = (r1 + c1) * 3;
+    float nx = (src[a] + src[b]) + (src[c] + src[d]);
+    float ny = (src[a + 1] + src[b + 1]) + (src[c + 1] + src[d + 1]);
+    float nz = (src[a + 2] + src[b + 2]) + (src[c + 2] + src[d + 2]);
+    float l2 = nx * nx + ny * ny + nz * nz;
+    float len = HN_SQRT1(l2);
+    int flat = nx == 0.0f && ny == 0.0f;
+    float inv = len > 0.0f ? 1.0f / len : 0.0f;
+    float ox = flat ? 0.0f : nx * inv;
+    float oy = flat ? 0.0f : ny * inv;
+    float oz = flat ? (nz < 0.0f ? -1.0f : 1.0f) : nz * inv;
+    if (inside) {
+        size_t o = ((size_t)y * out_width + x) * 3;
+        dst[o] = ox;
+        dst[o + 1] = oy;
+        dst[o + 2] = oz;
+    }
+}

@@ -9,11 +9,11 @@ interpolated values) and with heightnorm's decoder (which rounds them to nearest
 closest to what GPUs compute in float) and compared with the 8-bit input: RMSE of R and G in
 levels, and the angle between the input normal and the normal with z rebuilt from the decoded
 x, y (mean and 99th percentile, texture2ddecoder). Speeds are medians of
-interleaved repeats (machine shared: read the ratios), in Mpix/s of the base level; "chain" rows
-include every mip level (heightnorm.texture.write.texture_levels, what write_texture encodes). The exhaustive search
-(every endpoint pair, both modes) runs on a crop, where each encoder's RMSE is given as a ratio
-to the optimum. etcpak, quicktex and bc7enc-py (pip install etcpak quicktex bc7enc-py) are
-skipped with a note when missing.
+interleaved repeats (machine shared: read the ratios), in Mpix/s of the base level; "chain"
+rows include every mip level (heightnorm.texture.write.texture_levels, what write_texture
+encodes). The exhaustive search (every endpoint pair, both modes) runs on a crop, where each
+encoder's RMSE is given as a ratio to the optimum. etcpak, quicktex and bc7enc-py
+(pip install etcpak quicktex bc7enc-py) are skipped with a note when missing.
 """
 
 from __future__ import annotations

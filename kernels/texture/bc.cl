@@ -246,37 +246,53 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
         p6 = k < 6 ? p6 : (lanes)(k == 6 ? VRANGE_MIN : VRANGE_MAX);
         pal[k] = six ? p6 : p8;
     }
-    ulong bits[BC_LANES];
+    /* the 64-bit blocks, built as two 32-bit halves in vector lanes: texel i's index goes to
+     * bits 16 + 3i (texel 5 straddles the halves) */
     int8 ie0 = convert_int8(e0);
     int8 ie1 = convert_int8(e1);
-    for (int l = 0; l < BC_LANES; l++)
-        bits[l] = 0;
+    uint8 low = (as_uint8(ie0) & 0xFFu) | ((as_uint8(ie1) & 0xFFu) << 8);
+    uint8 high = (uint8)(0u);
+    /* Where every lane is in the 8-value mode (the rule for normal maps), indices by rounding,
+     * as the search measured them; otherwise the nearest palette entry. */
+    int any_six = six.s0 | six.s1 | six.s2 | six.s3 | six.s4 | six.s5 | six.s6 | six.s7;
+    lanes d8 = bhi - blo;
+    lanes inv8 = d8 > 0.0f ? 7.0f / d8 : (lanes)(0.0f);
     for (int i = 0; i < 16; i++) {
-        lanes bestd = (t[i] - pal[0]) * (t[i] - pal[0]);
-        int8 index = (int8)(0);
-        for (int k = 1; k < 8; k++) {
-            lanes d = (t[i] - pal[k]) * (t[i] - pal[k]);
-            ilanes better = d < bestd;
-            bestd = better ? d : bestd;
-            index = better ? (int8)(k) : index;
+        int8 index;
+        if (!any_six) {
+            lanes x = (t[i] - blo) * inv8;
+            x = x < 0.0f ? (lanes)(0.0f) : x;
+            x = x > 7.0f ? (lanes)(7.0f) : x;
+            /* round(x) as an integer without a call: x + 2^23 holds it in its low mantissa
+             * bits (0 <= x <= 7); these are the steps above e1 = lo */
+            int8 r = as_int8(x + 8388608.0f) - (int8)(0x4B000000);
+            index = r == 0 ? (int8)(1) : (r == 7 ? (int8)(0) : (int8)(8) - r);
+        } else {
+            lanes bestd = (t[i] - pal[0]) * (t[i] - pal[0]);
+            index = (int8)(0);
+            for (int k = 1; k < 8; k++) {
+                lanes d = (t[i] - pal[k]) * (t[i] - pal[k]);
+                ilanes better = d < bestd;
+                bestd = better ? d : bestd;
+                index = better ? (int8)(k) : index;
+            }
         }
-        bits[0] |= (ulong)index.s0 << (16 + 3 * i);
-        bits[1] |= (ulong)index.s1 << (16 + 3 * i);
-        bits[2] |= (ulong)index.s2 << (16 + 3 * i);
-        bits[3] |= (ulong)index.s3 << (16 + 3 * i);
-        bits[4] |= (ulong)index.s4 << (16 + 3 * i);
-        bits[5] |= (ulong)index.s5 << (16 + 3 * i);
-        bits[6] |= (ulong)index.s6 << (16 + 3 * i);
-        bits[7] |= (ulong)index.s7 << (16 + 3 * i);
+        uint8 q = as_uint8(index);
+        if (i <= 5)
+            low |= q << (uint)(16 + 3 * i);
+        if (i == 5)
+            high |= q >> 1u;
+        if (i >= 6)
+            high |= q << (uint)(3 * i - 16);
     }
-    out[0] = bits[0] | (ulong)(uchar)ie0.s0 | ((ulong)(uchar)ie1.s0 << 8);
-    out[1] = bits[1] | (ulong)(uchar)ie0.s1 | ((ulong)(uchar)ie1.s1 << 8);
-    out[2] = bits[2] | (ulong)(uchar)ie0.s2 | ((ulong)(uchar)ie1.s2 << 8);
-    out[3] = bits[3] | (ulong)(uchar)ie0.s3 | ((ulong)(uchar)ie1.s3 << 8);
-    out[4] = bits[4] | (ulong)(uchar)ie0.s4 | ((ulong)(uchar)ie1.s4 << 8);
-    out[5] = bits[5] | (ulong)(uchar)ie0.s5 | ((ulong)(uchar)ie1.s5 << 8);
-    out[6] = bits[6] | (ulong)(uchar)ie0.s6 | ((ulong)(uchar)ie1.s6 << 8);
-    out[7] = bits[7] | (ulong)(uchar)ie0.s7 | ((ulong)(uchar)ie1.s7 << 8);
+    out[0] = (ulong)high.s0 << 32 | (ulong)low.s0;
+    out[1] = (ulong)high.s1 << 32 | (ulong)low.s1;
+    out[2] = (ulong)high.s2 << 32 | (ulong)low.s2;
+    out[3] = (ulong)high.s3 << 32 | (ulong)low.s3;
+    out[4] = (ulong)high.s4 << 32 | (ulong)low.s4;
+    out[5] = (ulong)high.s5 << 32 | (ulong)low.s5;
+    out[6] = (ulong)high.s6 << 32 | (ulong)low.s6;
+    out[7] = (ulong)high.s7 << 32 | (ulong)low.s7;
 }
 
 /* src: (height, width, channels) elements; dst: one ulong per block and channel, blocks in

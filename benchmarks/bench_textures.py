@@ -138,19 +138,24 @@ def main() -> None:
     for fn in chains.values():
         fn()
     times: dict[str, list[float]] = {name: [] for name in [*found, *chains]}
+    cpu: dict[str, list[float]] = {name: [] for name in [*found, *chains]}
     for _ in range(args.repeats):
         for name, fn in [*found.items(), *chains.items()]:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             fn()
             times[name].append(time.perf_counter() - t)
+            cpu[name].append(time.process_time() - c)
     mpix = args.size * args.size / 1e6
     base = "etcpak compress_bc5"
     base_speed = mpix / np.median(times[base]) if base in times else None
-    print(f"{'encoder':34s} {'Mpix/s':>8s} {'x etcpak':>9s} {'RMSE R':>7s} {'RMSE G':>7s} "
-          f"{'mean deg':>9s} {'p99 deg':>8s} {'RMSE R,G (hn decoder)':>22s}")
+    print("# Mpix/s: wall clock; Mpix/CPU-s: per second of CPU time of all threads (less "
+          "sensitive to other jobs)")
+    print(f"{'encoder':34s} {'Mpix/s':>8s} {'x etcpak':>9s} {'Mpix/CPU-s':>10s} {'RMSE R':>7s} "
+          f"{'RMSE G':>7s} {'mean deg':>9s} {'p99 deg':>8s} {'RMSE R,G (hn decoder)':>22s}")
     for name in [*found, *chains]:
         speed = mpix / np.median(times[name])
         ratio = f"{speed / base_speed:9.2f}" if base_speed else f"{'-':>9s}"
+        ratio += f" {mpix / max(np.median(cpu[name]), 1e-9):10.1f}"
         if name in outputs:
             r, g, mean, p99 = quality(decode(outputs[name], args.size, args.size), packed)
             hr, hg, _, _ = quality(decode(outputs[name], args.size, args.size, ours=True), packed)

@@ -160,3 +160,14 @@ def test_device_box_chain_equals_numpy(shape):
     flat[..., 2] = 1
     assert all((level == np.array([0, 0, 1], np.float32)).all()
                for level in mips_of_unit(flat, device=None))
+
+
+@pytest.mark.parametrize("dtype,channels", [(np.uint8, 3), (np.uint8, 4), (np.uint16, 3)])
+def test_device_unpacking_equals_numpy(dtype, channels, rng):
+    from heightnorm.texture.mips import as_unit_normals, unit_normals_on_device
+    top = np.iinfo(dtype).max
+    packed = rng.integers(0, top + 1, size=(17, 9, channels)).astype(dtype)
+    packed[0, 0, :3] = top // 2 + 1  # a near-zero vector
+    on_device = unit_normals_on_device(packed)
+    np.testing.assert_allclose(on_device, as_unit_normals(packed), atol=3e-7)
+    assert on_device.dtype == np.float32 and on_device.shape == (17, 9, 3)

@@ -18,7 +18,7 @@ from ..maps.pack import unpack_normals
 from ..options import check_choice
 
 __all__ = ["MIP_EDGES", "MIP_FILTERS", "as_unit_normals", "downsample", "mip_sizes",
-           "mips_of_unit", "normal_mips"]
+           "mips_of_unit", "normal_mips", "unit_normals_on_device"]
 
 #: Mip filters: "box" averages each texel's footprint (2x2 for even sizes, area-weighted taps for
 #: odd ones); "kaiser" is a Kaiser-windowed sinc three output texels wide (alpha 4, as NVIDIA
@@ -247,3 +247,29 @@ def _device_box_chain(unit: np.ndarray, sizes, device) -> list[np.ndarray]:
         rt.read_into(out, dst, wait_for=[event])
         levels.append(out)
     return levels
+
+
+def unit_normals_on_device(normals: np.ndarray, device=None) -> np.ndarray:
+    """:func:`as_unit_normals` of a packed uint8 / uint16 map with 3 or 4 channels, computed by
+    kernels/texture/mips.cl (the same values within float rounding); other inputs go to
+    :func:`as_unit_normals`."""
+    if not (isinstance(normals, np.ndarray) and normals.ndim == 3 and 0 not in normals.shape
+            and normals.dtype in (np.uint8, np.uint16) and normals.shape[2] in (3, 4)):
+        return as_unit_normals(normals)
+    import pyopencl as cl
+
+    from ..cl.runtime import get_runtime
+    rt = get_runtime(device)
+    src_type = "uchar" if normals.dtype == np.uint8 else "ushort"
+    kernel = rt.kernel("texture/mips", "unpack_normals", (f"SRC_T={src_type}",))
+    packed = np.ascontiguousarray(normals)
+    h, w, c = packed.shape
+    out = np.empty((h, w, 3), np.float32)
+    src, dst = rt.input_buffer(packed), rt.output_buffer(out)
+    scale = np.float32(2.0 / np.iinfo(normals.dtype).max)
+    kernel.set_args(src, dst, np.int32(h * w), np.int32(c), scale)
+    group = 64
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-(h * w) // group) * group,),
+                                       (group,))
+    rt.read_into(out, dst, wait_for=[event])
+    return out

@@ -14,7 +14,7 @@ from ..formats.texformats import TEXTURE_FORMATS
 from ..maps.pack import pack_normals
 from ..options import check_choice
 from .bc import DEFAULT_BC_QUALITY, _encode, _source
-from .mips import MIP_EDGES, MIP_FILTERS, as_unit_normals, mips_of_unit
+from .mips import MIP_EDGES, MIP_FILTERS, as_unit_normals, mips_of_unit, unit_normals_on_device
 from .roughness import ROUGHNESS_METHODS, roughness_mips
 
 __all__ = ["NORMAL_TEXTURES", "ROUGHNESS_TEXTURES", "TEXTURE_EXTENSIONS", "texture_levels",
@@ -57,7 +57,7 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
         raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
     check_choice("mip_filter", mip_filter, MIP_FILTERS)
     check_choice("edge", edge, MIP_EDGES)
-    unit = as_unit_normals(normals)
+    unit = unit_normals_on_device(normals, device)
     levels = mips_of_unit(unit, edge=edge, filter=mip_filter, device=device) if mipmaps \
         else [unit]
     return [_encode_level(level, texture, quality, device) for level in levels]

@@ -40,3 +40,29 @@ __kernel void mip_box(__global const float *src, __global float *dst, int width,
         dst[o + 2] = oz;
     }
 }
+
+/* Unit normals from a packed integer map (uchar or ushort, CHANNELS >= 3 per texel):
+ * normalize(p * scale - 1) with scale = 2 / max, as heightnorm.unpack_normals; a zero vector
+ * gives (0, 0, 1). SRC_T is a build-time define (the program without it has mip_box only). */
+#ifdef SRC_T
+__kernel void unpack_normals(__global const SRC_T *src, __global float *dst, int texels,
+                             int channels, float scale)
+{
+    int i = get_global_id(0);
+    int inside = i < texels;
+    size_t s = (size_t)(inside ? i : 0) * channels;
+    float nx = (float)src[s] * scale - 1.0f;
+    float ny = (float)src[s + 1] * scale - 1.0f;
+    float nz = (float)src[s + 2] * scale - 1.0f;
+    float l2 = nx * nx + ny * ny + nz * nz;
+    float len = HN_SQRT1(l2);
+    int zero = !(len > 0.0f);
+    float inv = zero ? 0.0f : 1.0f / len;
+    if (inside) {
+        size_t o = (size_t)i * 3;
+        dst[o] = nx * inv;
+        dst[o + 1] = ny * inv;
+        dst[o + 2] = zero ? 1.0f : nz * inv;
+    }
+}
+#endif

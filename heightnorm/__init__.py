@@ -26,6 +26,10 @@ from .maps.integrate import normal_to_height
 from .maps.ao import ambient_occlusion, cavity
 from .maps.curvature import concavity, convexity, curvature
 from .formats.gltf import write_gltf
+from .texture.bc import decode_bc4, decode_bc5, encode_bc4, encode_bc5
+from .texture.mips import normal_mips
+from .texture.roughness import roughness_mips
+from .texture.write import write_roughness_texture, write_texture
 
 __version__ = "0.1.0"
 
@@ -39,4 +43,6 @@ __all__ = [
     "flip_green", "normal_to_height", "rebuild_z", "renormalize",
     "ambient_occlusion", "cavity", "concavity", "convexity", "curvature",
     "write_gltf",
+    "decode_bc4", "decode_bc5", "encode_bc4", "encode_bc5", "normal_mips", "roughness_mips",
+    "write_roughness_texture", "write_texture",
 ]

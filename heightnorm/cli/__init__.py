@@ -23,6 +23,7 @@ from ..maps.height import SOURCES
 from ..formats.images import PNG_COMPRESSION, WRITE_BITS
 from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
 from .settings import add_like_argument, apply_like, normal_metadata
+from .texture_options import add_texture_options, texture_settings
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -34,7 +35,8 @@ USER_ERRORS = (ValueError, TypeError, OSError, HeightnormError)
 #: Subcommands that live in modules of their own (see :mod:`heightnorm.cli.common`):
 #: command name -> module name under ``heightnorm.cli``, in the order ``--help`` lists them.
 COMMANDS: dict[str, str] = {"maps": "maps", "height": "height", "blend": "blend",
-                             "convert": "convert", "check": "check", "studio": "studio"}
+                             "convert": "convert", "check": "check", "texture": "texture",
+                             "studio": "studio"}
 
 
 def _command_module(name: str):
@@ -363,6 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_normal_options(p)
     add_like_argument(p)
     _add_normal_preview_options(p)
+    add_texture_options(p)
 
     _add_preview_parser(sub)
 
@@ -441,7 +444,8 @@ def _cmd_normal(args, parser) -> int:
         if bar is not None:
             bar.update(1)
 
-    options = dict(bits=args.bits, alpha=args.alpha, overwrite=args.overwrite,
+    texture = texture_settings(args, [output for _, output in pairs])
+    options = dict(bits=args.bits, alpha=args.alpha, overwrite=args.overwrite, texture=texture,
                    png_compression=args.png_compression, max_memory=args.max_memory,
                    tile_rows=args.tile_rows, source=args.source, srgb=args.srgb,
                    invert=args.invert_height, strength=args.strength, filter=args.filter,

@@ -1,0 +1,419 @@
+/* BC4 / BC5 block compression.
+ *
+ * A BC4 block is 8 bytes: endpoints e0, e1 and 16 3-bit indices (texel i at bit 16 + 3i).
+ * e0 > e1 selects 8 values (e0, e1 and six interpolations in sevenths); e0 <= e1 selects 6
+ * values (e0, e1, four interpolations in fifths) plus the range's two extremes. BC5 is two BC4
+ * blocks, red then green.
+ *
+ * Layout: one work-item encodes BC_LANES (8) horizontally adjacent blocks of one channel at
+ * once, one block per vector lane (float8), so every step is a plain vector operation with no
+ * horizontal reductions; on a GPU the lanes are simply scalarised.
+ *
+ * Search, per block and channel, in both modes: min/max endpoints (and, with BC_STARTS = 2,
+ * inset by half a step), BC_REFITS least-squares refits of the endpoints to the indices they
+ * give (which may move them outside [min, max]), then BC_ROUNDS rounds of a climb over the
+ * eight neighbours of the best pair at distances 1, 2, 4, ... BC_MAX_STEP. The 6-value mode gets
+ * the texels not near an extreme and one refit. The final indices are the nearest entries of the
+ * palette exactly as heightnorm's decoder rounds it, so blocks of one or two values are exact.
+ *
+ * Build-time defines (heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN, VMIN and
+ * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP, and
+ * BC_LANES, which must be 8 (the width of `lanes`).
+ * Runtime arguments: the source's channel count and first channel, and scale / offset that map
+ * a source element onto [VMIN, VMAX].
+ *
+ * PoCL's kernel library is built for another CPU target than the kernels, so its calls (fmin,
+ * floor, convert_*) are not inlined; only operators are used here. Rounding to nearest is
+ * x + 1.5 * 2^23 - 1.5 * 2^23 (ties to even; no tie can occur where it matters).
+ */
+
+#pragma OPENCL FP_CONTRACT OFF
+
+#define HN_INLINE inline __attribute__((always_inline))
+#define VRANGE_MIN ((float)(VMIN))
+#define VRANGE_MAX ((float)(VMAX))
+#define HN_ROUND_MAGIC 12582912.0f
+#define HUGE_ERR 3.0e38f
+
+#if BC_LANES != 8
+#error BC_LANES must be 8
+#endif
+typedef float8 lanes;
+typedef int8 ilanes;
+
+HN_INLINE float clampv(float v)
+{
+    return v < VRANGE_MIN ? VRANGE_MIN : (v > VRANGE_MAX ? VRANGE_MAX : v);
+}
+
+HN_INLINE lanes clamp_range(lanes v)
+{
+    v = v < VRANGE_MIN ? (lanes)(VRANGE_MIN) : v;
+    return v > VRANGE_MAX ? (lanes)(VRANGE_MAX) : v;
+}
+
+HN_INLINE lanes round_lanes(lanes x)
+{
+    return (x + HN_ROUND_MAGIC) - HN_ROUND_MAGIC;
+}
+
+/* Squared error of the palette lo + q (hi - lo) / steps (q = 0..steps, indices by rounding) for
+ * each lane's block; with `extremes` (the 6-value mode) a texel may take VMIN or VMAX instead.
+ * Lanes whose pair is not valid for the mode (8 values need hi > lo, 6 need hi >= lo) get
+ * HUGE_ERR. */
+HN_INLINE lanes palette_error(const lanes *t, lanes lo, lanes hi, float steps, int extremes)
+{
+    lanes d = hi - lo;
+    ilanes valid = extremes ? (d >= 0.0f) : (d > 0.0f);
+    lanes inv = d > 0.0f ? steps / d : (lanes)(0.0f);
+    lanes step = d * (1.0f / steps);
+    lanes e0 = (lanes)(0.0f), e1 = (lanes)(0.0f);
+    for (int i = 0; i < 16; i += 2) {
+        lanes x0 = (t[i] - lo) * inv;
+        lanes x1 = (t[i + 1] - lo) * inv;
+        x0 = x0 < 0.0f ? (lanes)(0.0f) : x0;
+        x1 = x1 < 0.0f ? (lanes)(0.0f) : x1;
+        x0 = x0 > steps ? (lanes)(steps) : x0;
+        x1 = x1 > steps ? (lanes)(steps) : x1;
+        /* the palette entry as the decoder rounds it: lo + round(q (hi - lo) / steps) */
+        lanes r0 = lo + round_lanes(round_lanes(x0) * step) - t[i];
+        lanes r1 = lo + round_lanes(round_lanes(x1) * step) - t[i + 1];
+        r0 = r0 * r0;
+        r1 = r1 * r1;
+        if (extremes) {
+            lanes a0 = t[i] - VRANGE_MIN, b0 = VRANGE_MAX - t[i];
+            lanes a1 = t[i + 1] - VRANGE_MIN, b1 = VRANGE_MAX - t[i + 1];
+            lanes x0e = a0 * a0 < b0 * b0 ? a0 * a0 : b0 * b0;
+            lanes x1e = a1 * a1 < b1 * b1 ? a1 * a1 : b1 * b1;
+            r0 = x0e < r0 ? x0e : r0;
+            r1 = x1e < r1 ? x1e : r1;
+        }
+        e0 += r0;
+        e1 += r1;
+    }
+    lanes e = e0 + e1;
+    return valid ? e : (lanes)(HUGE_ERR);
+}
+
+/* Least-squares endpoints for the indices (lo, hi) gives (with `extremes`, texels nearer an
+ * extreme are left out), rounded and put in range; (lo, hi) where the system is singular. */
+HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int extremes)
+{
+    lanes lo = *plo, hi = *phi;
+    lanes d = hi - lo;
+    lanes inv = d > 0.0f ? steps / d : (lanes)(0.0f);
+    lanes step = d * (1.0f / steps);
+    lanes saa = (lanes)(0.0f), sab = (lanes)(0.0f), sbb = (lanes)(0.0f);
+    lanes sva = (lanes)(0.0f), svb = (lanes)(0.0f);
+    for (int i = 0; i < 16; i++) {
+        lanes x = (t[i] - lo) * inv;
+        x = x < 0.0f ? (lanes)(0.0f) : x;
+        x = x > steps ? (lanes)(steps) : x;
+        lanes q = round_lanes(x);
+        lanes w = q * (1.0f / steps);
+        lanes w0 = 1.0f - w;
+        if (extremes) {
+            lanes r = lo + q * step - t[i];
+            lanes a = t[i] - VRANGE_MIN, b = VRANGE_MAX - t[i];
+            lanes ext = a * a < b * b ? a * a : b * b;
+            ilanes out = ext < r * r;
+            w = out ? (lanes)(0.0f) : w;
+            w0 = out ? (lanes)(0.0f) : w0;
+        }
+        saa += w0 * w0;
+        sab += w0 * w;
+        sbb += w * w;
+        sva += t[i] * w0;
+        svb += t[i] * w;
+    }
+    lanes det = saa * sbb - sab * sab;
+    ilanes ok = det > 1e-6f;
+    lanes idet = ok ? 1.0f / det : (lanes)(0.0f);
+    lanes nlo = clamp_range(round_lanes((sbb * sva - sab * svb) * idet));
+    lanes nhi = clamp_range(round_lanes((saa * svb - sab * sva) * idet));
+    *plo = ok ? nlo : lo;
+    *phi = ok ? nhi : hi;
+}
+
+#define TRY8(LO, HI)                                                                  \
+    {                                                                                 \
+        lanes tlo_ = (LO), thi_ = (HI);                                               \
+        lanes e_ = palette_error(t, tlo_, thi_, 7.0f, 0);                             \
+        ilanes b_ = e_ < best;                                                        \
+        best = b_ ? e_ : best;                                                        \
+        blo = b_ ? tlo_ : blo;                                                        \
+        bhi = b_ ? thi_ : bhi;                                                        \
+    }
+
+/* Encode one channel of BC_LANES blocks: t[i] holds texel i of every lane's block. */
+HN_INLINE void encode_lanes(const lanes *t, ulong *out)
+{
+    lanes mn = t[0], mx = t[0];
+    for (int i = 1; i < 16; i++) {
+        mn = t[i] < mn ? t[i] : mn;
+        mx = t[i] > mx ? t[i] : mx;
+    }
+    lanes lo = clamp_range(round_lanes(mn));
+    lanes hi = clamp_range(round_lanes(mx));
+
+    /* 8-value mode */
+    lanes best = (lanes)(HUGE_ERR);
+    lanes blo = hi > lo ? lo : (lo >= VRANGE_MAX ? (lanes)(VRANGE_MAX - 1.0f) : lo);
+    lanes bhi = hi > lo ? hi : blo + 1.0f;
+    TRY8(blo, bhi);
+    for (int s = 0; s < BC_STARTS; s++) {
+        lanes inset = (float)s * (mx - mn) * (1.0f / 14.0f);
+        lanes clo = clamp_range(round_lanes(mn + inset));
+        lanes chi = clamp_range(round_lanes(mx - inset));
+        chi = chi > clo ? chi : clo + 1.0f;
+        if (s > 0)
+            TRY8(clo, chi);
+        for (int it = 0; it < BC_REFITS; it++) {
+            refit(t, &clo, &chi, 7.0f, 0);
+            TRY8(clo, chi);
+        }
+    }
+    for (int round = 0; round < BC_ROUNDS; round++) {
+        lanes slo = blo, shi = bhi;
+        for (int dist = 1; dist <= BC_MAX_STEP; dist *= 2) {
+            float dd = (float)dist;
+            lanes dn_lo = clamp_range(slo - dd), up_lo = clamp_range(slo + dd);
+            lanes dn_hi = clamp_range(shi - dd), up_hi = clamp_range(shi + dd);
+            TRY8(dn_lo, shi);
+            TRY8(up_lo, shi);
+            TRY8(slo, dn_hi);
+            TRY8(slo, up_hi);
+            TRY8(dn_lo, dn_hi);
+            TRY8(up_lo, up_hi);
+            TRY8(up_lo, dn_hi);
+            TRY8(dn_lo, up_hi);
+        }
+        /* another round only if some lane's best pair moved (uniform per work-item) */
+        ilanes moved = blo != slo || bhi != shi;
+        int any_moved = moved.s0 | moved.s1 | moved.s2 | moved.s3 | moved.s4 | moved.s5 |
+                        moved.s6 | moved.s7;
+        if (!any_moved)
+            break;
+    }
+
+    /* 6-value mode: endpoints from the texels not near an extreme, one refit. Its palette only
+     * beats the 8-value one where an extreme is within about a range of the block, so it is
+     * searched only when some lane's block is that close (a uniform branch per work-item);
+     * otherwise lo6 = hi6 = lo, which one-value blocks use. */
+    lanes lo6 = lo, hi6 = lo, best6 = (lanes)(HUGE_ERR);
+    ilanes near = (mn - VRANGE_MIN) < (mx - mn) || (VRANGE_MAX - mx) < (mx - mn);
+    int any_near = near.s0 | near.s1 | near.s2 | near.s3 | near.s4 | near.s5 | near.s6 | near.s7;
+    if (any_near) {
+        lanes margin = 0.1f * (mx - mn);
+        lanes mn6 = (lanes)(VRANGE_MAX), mx6 = (lanes)(VRANGE_MIN);
+        float mid = 0.5f * (VRANGE_MIN + VRANGE_MAX);
+        for (int i = 0; i < 16; i++) {
+            lanes toext = t[i] < mid ? t[i] - VRANGE_MIN : VRANGE_MAX - t[i];
+            ilanes inner = toext > margin;
+            mn6 = (inner && t[i] < mn6) ? t[i] : mn6;
+            mx6 = (inner && t[i] > mx6) ? t[i] : mx6;
+        }
+        ilanes none = mx6 < mn6;
+        lo6 = clamp_range(round_lanes(none ? mn : mn6));
+        hi6 = clamp_range(round_lanes(none ? mx : mx6));
+        hi6 = hi6 < lo6 ? lo6 : hi6;
+        best6 = palette_error(t, lo6, hi6, 5.0f, 1);
+        lanes flo = lo6, fhi = hi6;
+        refit(t, &flo, &fhi, 5.0f, 1);
+        lanes e = palette_error(t, flo, fhi, 5.0f, 1);
+        ilanes better = e < best6;
+        best6 = better ? e : best6;
+        lo6 = better ? flo : lo6;
+        hi6 = better ? fhi : hi6;
+        /* a one-value block: e0 = e1 = its value */
+        ilanes one = mn == mx;
+        lo6 = one ? lo : lo6;
+        hi6 = one ? lo : hi6;
+    }
+    ilanes six = best6 < best || mn == mx;
+
+    /* endpoints: e0 > e1 for 8 values, e0 <= e1 for 6; indices to the palette as the decoder
+     * rounds it: entry 0 = e0, 1 = e1, 2..7 the interpolations j = 1..6 (6-value mode: 1..4,
+     * then VMIN and VMAX) */
+    lanes e0 = six ? lo6 : bhi;
+    lanes e1 = six ? hi6 : blo;
+    lanes pal[8];
+    pal[0] = e0;
+    pal[1] = e1;
+    for (int k = 2; k < 8; k++) {
+        lanes p8 = round_lanes(((float)(8 - k) * e0 + (float)(k - 1) * e1) * (1.0f / 7.0f));
+        lanes p6 = round_lanes(((float)(6 - k) * e0 + (float)(k - 1) * e1) * (1.0f / 5.0f));
+        p6 = k < 6 ? p6 : (lanes)(k == 6 ? VRANGE_MIN : VRANGE_MAX);
+        pal[k] = six ? p6 : p8;
+    }
+    /* the 64-bit blocks, built as two 32-bit halves in vector lanes: texel i's index goes to
+     * bits 16 + 3i (texel 5 straddles the halves) */
+    int8 ie0 = convert_int8(e0);
+    int8 ie1 = convert_int8(e1);
+    uint8 low = (as_uint8(ie0) & 0xFFu) | ((as_uint8(ie1) & 0xFFu) << 8);
+    uint8 high = (uint8)(0u);
+    /* Where every lane is in the 8-value mode (the rule for normal maps), indices by rounding,
+     * as the search measured them; otherwise the nearest palette entry. */
+    int any_six = six.s0 | six.s1 | six.s2 | six.s3 | six.s4 | six.s5 | six.s6 | six.s7;
+    lanes d8 = bhi - blo;
+    lanes inv8 = d8 > 0.0f ? 7.0f / d8 : (lanes)(0.0f);
+    for (int i = 0; i < 16; i++) {
+        int8 index;
+        if (!any_six) {
+            lanes x = (t[i] - blo) * inv8;
+            x = x < 0.0f ? (lanes)(0.0f) : x;
+            x = x > 7.0f ? (lanes)(7.0f) : x;
+            /* round(x) as an integer without a call: x + 2^23 holds it in its low mantissa
+             * bits (0 <= x <= 7); these are the steps above e1 = lo */
+            int8 r = as_int8(x + 8388608.0f) - (int8)(0x4B000000);
+            index = r == 0 ? (int8)(1) : (r == 7 ? (int8)(0) : (int8)(8) - r);
+        } else {
+            lanes bestd = (t[i] - pal[0]) * (t[i] - pal[0]);
+            index = (int8)(0);
+            for (int k = 1; k < 8; k++) {
+                lanes d = (t[i] - pal[k]) * (t[i] - pal[k]);
+                ilanes better = d < bestd;
+                bestd = better ? d : bestd;
+                index = better ? (int8)(k) : index;
+            }
+        }
+        uint8 q = as_uint8(index);
+        if (i <= 5)
+            low |= q << (uint)(16 + 3 * i);
+        if (i == 5)
+            high |= q >> 1u;
+        if (i >= 6)
+            high |= q << (uint)(3 * i - 16);
+    }
+    out[0] = (ulong)high.s0 << 32 | (ulong)low.s0;
+    out[1] = (ulong)high.s1 << 32 | (ulong)low.s1;
+    out[2] = (ulong)high.s2 << 32 | (ulong)low.s2;
+    out[3] = (ulong)high.s3 << 32 | (ulong)low.s3;
+    out[4] = (ulong)high.s4 << 32 | (ulong)low.s4;
+    out[5] = (ulong)high.s5 << 32 | (ulong)low.s5;
+    out[6] = (ulong)high.s6 << 32 | (ulong)low.s6;
+    out[7] = (ulong)high.s7 << 32 | (ulong)low.s7;
+}
+
+/* src: (height, width, channels) elements; dst: one ulong per block and channel, blocks in
+ * row-major order, a block's channels adjacent (BC5: red then green). Work-item (gx, by)
+ * encodes blocks BC_LANES * gx .. + BC_LANES - 1 of block row by; texels past the image repeat
+ * the edge, lanes past the last block are computed on a copy of it and not stored. */
+__kernel void bc_encode(__global const SRC_T *src, __global ulong *dst, int width, int height,
+                        int channels, int first, float scale, float offset, int blocks_x,
+                        int blocks_y)
+{
+    int gx = get_global_id(0);
+    int by = get_global_id(1);
+    int row_ok = by < blocks_y;
+    int bys = row_ok ? by : blocks_y - 1;
+    for (int c = 0; c < NCHAN; c++) {
+        lanes t[16];
+        for (int i = 0; i < 16; i++) {
+            int y = bys * 4 + (i >> 2);
+            y = y < height ? y : height - 1;
+            __global const SRC_T *row = src + (size_t)y * width * channels + first + c;
+            float g[BC_LANES];
+            for (int l = 0; l < BC_LANES; l++) {
+                int bx = gx * BC_LANES + l;
+                bx = bx < blocks_x ? bx : blocks_x - 1;
+                int x = bx * 4 + (i & 3);
+                x = x < width ? x : width - 1;
+                g[l] = (float)row[(size_t)x * channels];
+            }
+            lanes v = (lanes)(g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7]);
+            t[i] = clamp_range(v * scale + offset);
+        }
+        ulong out[BC_LANES];
+        encode_lanes(t, out);
+        for (int l = 0; l < BC_LANES; l++) {
+            int bx = gx * BC_LANES + l;
+            if (row_ok && bx < blocks_x)
+                dst[((size_t)bys * blocks_x + bx) * NCHAN + c] = out[l];
+        }
+    }
+}
+
+/* The reference: every endpoint pair (e0, e1), both modes, nearest palette entry per texel.
+ * dst gets the best block; err the best squared error. For benchmarks and tests on crops. */
+__kernel void bc_exhaustive(__global const SRC_T *src, __global ulong *dst, __global float *err,
+                            int width, int height, int channels, int first, float scale,
+                            float offset, int blocks_x, int blocks_y)
+{
+    int bx = get_global_id(0);
+    int by = get_global_id(1);
+    int c = get_global_id(2);
+    int inside = bx < blocks_x && by < blocks_y;
+    int bxs = inside ? bx : 0;
+    int bys = inside ? by : 0;
+    float v[16];
+    for (int i = 0; i < 16; i++) {
+        int x = bxs * 4 + (i & 3);
+        int y = bys * 4 + (i >> 2);
+        x = x < width ? x : width - 1;
+        y = y < height ? y : height - 1;
+        float s = (float)src[((size_t)y * width + x) * channels + first + c];
+        v[i] = clampv(s * scale + offset);
+    }
+    float best = 3.0e38f;
+    int b0 = 0, b1 = 0;
+    for (int e0 = VMIN; e0 <= VMAX; e0++) {
+        for (int e1 = VMIN; e1 <= VMAX; e1++) {
+            int six = e0 <= e1;
+            float pal[8];
+            pal[0] = (float)e0;
+            pal[1] = (float)e1;
+            for (int k = 1; k < 7; k++) {
+                float p8 = floor(((float)(7 - k) * e0 + (float)k * e1) * (1.0f / 7.0f) + 0.5f);
+                float p6 = k < 5 ? floor(((float)(5 - k) * e0 + (float)k * e1) * (1.0f / 5.0f)
+                                         + 0.5f)
+                                 : (k == 5 ? VRANGE_MIN : VRANGE_MAX);
+                pal[k + 1] = six ? p6 : p8;
+            }
+            float e = 0.0f;
+            for (int i = 0; i < 16; i++) {
+                float m = 3.0e38f;
+                for (int k = 0; k < 8; k++) {
+                    float d = v[i] - pal[k];
+                    d = d * d;
+                    m = d < m ? d : m;
+                }
+                e += m;
+            }
+            int better = e < best;
+            best = better ? e : best;
+            b0 = better ? e0 : b0;
+            b1 = better ? e1 : b1;
+        }
+    }
+    /* indices for the best pair */
+    float pal[8];
+    int six = b0 <= b1;
+    pal[0] = (float)b0;
+    pal[1] = (float)b1;
+    for (int k = 1; k < 7; k++) {
+        float p8 = floor(((float)(7 - k) * b0 + (float)k * b1) * (1.0f / 7.0f) + 0.5f);
+        float p6 = k < 5 ? floor(((float)(5 - k) * b0 + (float)k * b1) * (1.0f / 5.0f) + 0.5f)
+                         : (k == 5 ? VRANGE_MIN : VRANGE_MAX);
+        pal[k + 1] = six ? p6 : p8;
+    }
+    ulong bits = 0;
+    for (int i = 0; i < 16; i++) {
+        float m = 3.0e38f;
+        uint bi = 0;
+        for (int k = 0; k < 8; k++) {
+            float d = v[i] - pal[k];
+            d = d * d;
+            int better = d < m;
+            m = better ? d : m;
+            bi = better ? (uint)k : bi;
+        }
+        bits |= ((ulong)bi) << (16 + 3 * i);
+    }
+    bits |= (ulong)(uchar)(char)b0;
+    bits |= ((ulong)(uchar)(char)b1) << 8;
+    if (inside) {
+        dst[((size_t)bys * blocks_x + bxs) * NCHAN + c] = bits;
+        err[((size_t)bys * blocks_x + bxs) * NCHAN + c] = best;
+    }
+}

@@ -1,0 +1,132 @@
+"""heightnorm.load_mesh: OBJ (read here) and PLY, glTF/GLB, STL (through trimesh)."""
+
+import numpy as np
+import pytest
+
+import heightnorm
+from heightnorm.mesh.loading import TriangleMesh
+
+trimesh = pytest.importorskip("trimesh")
+
+QUAD_OBJ = """# a quad whose 1-3 UV diagonal is shorter, and a triangle with negative indices
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 2 0 0
+vt 0 0
+vt 1 0
+vt 1.5 1.5
+vt 0 1
+vn 0 0 1
+f 1/1/1 2/2/1 3/3/1 4/4/1
+f -4/-3/-1 -1/-4/-1 -3/-2/-1
+"""
+
+
+def test_obj_quads_split_like_mikktspace(tmp_path):
+    path = tmp_path / "quad.obj"
+    path.write_text(QUAD_OBJ)
+    mesh = heightnorm.load_mesh(path)
+    assert mesh.triangle_count == 3
+    p = mesh.positions[mesh.triangles]
+    # quad 1 2 3 4 splits along 2-4 (positions (1,0,0)-(0,1,0)) because that UV diagonal is shorter
+    assert p[0].tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    assert p[1].tolist() == [[1, 0, 0], [1, 1, 0], [0, 1, 0]]
+    assert p[2].tolist() == [[1, 0, 0], [2, 0, 0], [1, 1, 0]]
+    np.testing.assert_array_equal(mesh.normals, np.tile([0, 0, 1], (len(mesh.normals), 1)))
+    assert mesh.uvs is not None and mesh.tangents is None
+    assert mesh.corner_tangents().shape == (3, 3, 4)
+
+
+def test_obj_without_normals_gets_smooth_ones(tmp_path):
+    path = tmp_path / "tent.obj"
+    path.write_text("v -1 0 0\nv 0 0 1\nv 1 0 0\nv -1 1 0\nv 0 1 1\nv 1 1 0\n"
+                    "f 1 2 5 4\nf 2 3 6 5\n")
+    mesh = heightnorm.load_mesh(path)
+    assert mesh.uvs is None
+    ridge = np.all(mesh.positions == [0, 0, 1], axis=1)
+    np.testing.assert_allclose(mesh.normals[ridge][0], [0, 0, 1], atol=1e-6)
+    with pytest.raises(ValueError, match="no UVs"):
+        mesh.corner_tangents()
+
+
+def _trimesh_quad():
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    f = np.array([[0, 1, 2], [0, 2, 3]])
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
+    n = np.tile([0, 0.6, 0.8], (4, 1))
+    return trimesh.Trimesh(v, f, vertex_normals=n, visual=trimesh.visual.TextureVisuals(uv=uv),
+                           process=False)
+
+
+@pytest.mark.parametrize("suffix", [".glb", ".gltf", ".ply"])
+def test_trimesh_formats_keep_uvs_and_normals(tmp_path, suffix):
+    path = tmp_path / f"quad{suffix}"
+    _trimesh_quad().export(path)
+    mesh = heightnorm.load_mesh(path)
+    assert mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3]]
+    np.testing.assert_allclose(mesh.uvs, [[0, 0], [1, 0], [1, 1], [0, 1]], atol=1e-6)  # v up
+    np.testing.assert_allclose(mesh.normals, np.tile([0, 0.6, 0.8], (4, 1)), atol=1e-6)
+
+
+def test_stl_has_no_uvs_and_welded_smooth_normals(tmp_path):
+    path = tmp_path / "box.stl"
+    trimesh.creation.box().export(path)
+    mesh = heightnorm.load_mesh(path)
+    assert mesh.uvs is None and mesh.triangle_count == 12
+    corner = mesh.positions[0]
+    np.testing.assert_allclose(np.abs(mesh.normals[0]), np.full(3, 3 ** -0.5), atol=1e-5)
+    assert np.sign(mesh.normals[0]).tolist() == np.sign(corner).tolist()
+
+
+def test_gltf_tangents_are_read(tmp_path):
+    """A glTF TANGENT attribute is kept (trimesh drops it; it is read from the file)."""
+    import json
+    import struct
+    path = tmp_path / "quad.glb"
+    _trimesh_quad().export(path)
+    data = path.read_bytes()
+    jlen = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20:20 + jlen])
+    binary = bytearray(data[20 + jlen + 8:])
+    tangents = np.tile(np.float32([0, 1, 0, -1]), (4, 1))
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": len(binary), "byteLength": 64})
+    binary += tangents.tobytes()
+    doc["buffers"][0]["byteLength"] = len(binary)
+    doc["accessors"].append({"bufferView": len(doc["bufferViews"]) - 1, "componentType": 5126,
+                             "count": 4, "type": "VEC4"})
+    doc["meshes"][0]["primitives"][0]["attributes"]["TANGENT"] = len(doc["accessors"]) - 1
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    out = (struct.pack("<4sII", b"glTF", 2, 12 + 8 + len(text) + 8 + len(binary))
+           + struct.pack("<I4s", len(text), b"JSON") + text
+           + struct.pack("<I4s", len(binary), b"BIN\0") + bytes(binary))
+    path.write_bytes(out)
+    mesh = heightnorm.load_mesh(path)
+    np.testing.assert_array_equal(mesh.tangents, tangents)
+    assert mesh.corner_tangents()[1, 2].tolist() == [0, 1, 0, -1]
+
+
+def test_errors_name_the_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nope.obj"):
+        heightnorm.load_mesh(tmp_path / "nope.obj")
+    with pytest.raises(ValueError, match="unknown mesh format"):
+        heightnorm.load_mesh(tmp_path / "x.fbx")
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nf 1 2 3\n")
+    with pytest.raises(ValueError, match="bad.obj.*missing vertex"):
+        heightnorm.load_mesh(bad)
+    empty = tmp_path / "empty.obj"
+    empty.write_text("v 0 0 0\n")
+    with pytest.raises(ValueError, match="no faces"):
+        heightnorm.load_mesh(empty)
+
+
+def test_from_arrays_validates():
+    with pytest.raises(ValueError, match="index vertices"):
+        TriangleMesh.from_arrays(np.zeros((3, 3)), [[0, 1, 3]])
+    mesh = TriangleMesh.from_arrays(np.eye(3), [[0, 1, 2]])
+    assert not mesh.positions.flags.writeable
+    centre, radius = mesh.bounding_sphere
+    assert radius > 0

@@ -17,6 +17,7 @@ from .formats.images import read_image, write_image
 from .mesh.primitives import compute_tangents
 from .mesh.loading import TriangleMesh, load_mesh
 from .mesh.mikktspace import mikktspace_tangents
+from .bake import BAKE_MAPS, BakeResult, bake
 from .maps.normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
 from .maps.pack import pack_normals, unpack_normals
 from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
@@ -25,9 +26,9 @@ from .cl.runtime import list_devices
 __version__ = "0.1.0"
 
 __all__ = [
-    "CONVENTIONS", "DEFAULT_STRENGTH", "DETAIL_SIGMAS", "EDGES", "FILTERS", "SHAPES", "SOURCES",
-    "DetailSettings", "HeightnormError", "TriangleMesh", "KernelBuildError", "OpenCLUnavailableError",
-    "__version__", "blur_height", "compute_tangents", "filter_height", "height_from_image",
+    "BAKE_MAPS", "CONVENTIONS", "DEFAULT_STRENGTH", "DETAIL_SIGMAS", "EDGES", "FILTERS", "SHAPES", "SOURCES",
+    "BakeResult", "DetailSettings", "HeightnormError", "TriangleMesh", "KernelBuildError", "OpenCLUnavailableError",
+    "__version__", "bake", "blur_height", "compute_tangents", "filter_height", "height_from_image",
     "height_to_normal", "list_devices", "load_mesh", "mikktspace_tangents", "normal_map", "normal_map_with_preview", "pack_normals",
     "read_image", "render_preview", "render_preview_frames", "unpack_normals", "write_image",
 ]

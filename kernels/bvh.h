@@ -8,6 +8,10 @@
  * Needs BVH_STACK (the deepest path the builder made, plus one) defined by the host.
  */
 
+/* Barycentric slack of the triangle test: a ray through a shared edge or vertex hits at least
+ * one of the triangles despite rounding (the meshes are not watertight in float otherwise). */
+#define BVH_EDGE_SLACK 1e-6f
+
 #ifndef BVH_STACK
 #error "BVH_STACK must be defined by the host"
 #endif
@@ -76,7 +80,8 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
                 float3 q = cross(s, e1);
                 float v = dot(d, q) * inv;
                 float t = dot(e2, q) * inv;
-                if (u >= 0.0f && v >= 0.0f && u + v <= 1.0f && t >= tmin && t <= tmax &&
+                if (u >= -BVH_EDGE_SLACK && v >= -BVH_EDGE_SLACK && u + v <= 1.0f + BVH_EDGE_SLACK &&
+                    t >= tmin && t <= tmax &&
                     fabs(t) < best) {
                     best = fabs(t); best_t = t; best_u = u; best_v = v; best_tri = k;
                 }

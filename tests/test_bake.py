@@ -1,0 +1,305 @@
+"""heightnorm.bake against analytic surfaces, computed independently in float64 numpy."""
+
+import numpy as np
+import pytest
+
+import heightnorm
+from heightnorm.bake.raster import rasterize_uvs
+from heightnorm.mesh.loading import TriangleMesh, split_quads
+
+trimesh = pytest.importorskip("trimesh")
+
+
+def grid(n, height=None, normal=None, uv=None, size=1.0):
+    """An n x n quad grid over [0, size]^2 at z = height(x, y), UVs uv(x, y) (default x, y)."""
+    s = np.linspace(0, size, n + 1)
+    x, y = np.meshgrid(s, s)
+    x, y = x.ravel(), y.ravel()
+    z = np.zeros_like(x) if height is None else height(x, y)
+    positions = np.stack([x, y, z], 1)
+    uvs = np.stack([x / size, y / size], 1) if uv is None else uv(x / size, y / size)
+    a = (np.arange(n)[:, None] * (n + 1) + np.arange(n)).ravel()
+    quads = np.stack([a, a + 1, a + n + 2, a + n + 1], 1)
+    tris = split_quads(quads, uvs, positions)
+    normals = None if normal is None else normal(x, y)
+    return TriangleMesh.from_arrays(positions, tris, normals=normals, uvs=uvs)
+
+
+def uv_sphere(rings=16, segments=32, radius=1.0):
+    theta = np.linspace(0, np.pi, rings + 1)
+    phi = np.linspace(0, 2 * np.pi, segments + 1)
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    n = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], -1).reshape(-1, 3)
+    uvs = np.stack([ph / (2 * np.pi), 1 - th / np.pi], -1).reshape(-1, 2)
+    a = (np.arange(rings)[:, None] * (segments + 1) + np.arange(segments)).ravel()
+    quads = np.stack([a, a + segments + 1, a + segments + 2, a + 1], 1)
+    tris = split_quads(quads, uvs, n)
+    p0 = n[tris]
+    keep = ~(np.all(p0[:, 0] == p0[:, 1], 1) | np.all(p0[:, 1] == p0[:, 2], 1)
+             | np.all(p0[:, 0] == p0[:, 2], 1))
+    return TriangleMesh.from_arrays(n * radius, tris[keep], normals=n, uvs=uvs)
+
+
+def icosphere(subdivisions, radius):
+    ico = trimesh.creation.icosphere(subdivisions=subdivisions)
+    v = np.asarray(ico.vertices)
+    return TriangleMesh.from_arrays(v * radius, ico.faces, normals=v)
+
+
+def cube(half=1.0, scale=1.0):
+    """A hard-edged cube: 6 faces with their own vertices, in a 3 x 2 UV atlas."""
+    faces = [((1, 0, 0), (0, 1, 0), (0, 0, 1)), ((-1, 0, 0), (0, 0, 1), (0, 1, 0)),
+             ((0, 1, 0), (0, 0, 1), (1, 0, 0)), ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+             ((0, 0, 1), (1, 0, 0), (0, 1, 0)), ((0, 0, -1), (0, 1, 0), (1, 0, 0))]
+    positions, normals, uvs, tris = [], [], [], []
+    for k, (n, u, v) in enumerate(faces):
+        n, u, v = (np.array(a, float) for a in (n, u, v))
+        cx, cy = k % 3, k // 3
+        base = len(positions)
+        for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+            positions.append(half * scale * (n + su * u + sv * v))
+            normals.append(n)
+            uvs.append([(cx + 0.5 + 0.45 * su) / 3, (cy + 0.5 + 0.45 * sv) / 2])
+        tris += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
+    return TriangleMesh.from_arrays(positions, tris, normals=normals, uvs=uvs)
+
+
+def centre_frames(low, size):
+    """Per covered texel centre (float64): texel index, P, N, T, w (independent of the kernel
+    except for the texel -> triangle assignment)."""
+    tri_of, centre = rasterize_uvs(low.uvs[low.triangles], size, size)
+    ys, xs = np.nonzero(centre)
+    f = tri_of[ys, xs]
+    uv = np.stack([(xs + 0.5) / size, 1 - (ys + 0.5) / size], 1)
+    c = low.uvs[low.triangles[f]].astype(np.float64)
+    e1, e2, q = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0], uv - c[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    u = (q[:, 0] * e2[:, 1] - q[:, 1] * e2[:, 0]) / det
+    v = (e1[:, 0] * q[:, 1] - e1[:, 1] * q[:, 0]) / det
+    w = np.stack([1 - u - v, u, v], 1)[:, :, None]
+    tri = low.triangles[f]
+    tangents = low.corner_tangents()[f].astype(np.float64)
+    P = (w * low.positions[tri]).sum(1)
+    N = (w * low.normals[tri]).sum(1)
+    T = (w * tangents[..., :3]).sum(1)
+    return ys, xs, P, N, T, tangents[:, 0, 3]
+
+
+def expected_tangent_space(N, T, sign, h):
+    """The inverse of the renderer's decode n = normalize(x T + y B + z N), B = w N x T."""
+    B = sign[:, None] * np.cross(N, T)
+    M = np.stack([T, B, N], axis=2)
+    x = np.linalg.solve(M, h[:, :, None])[..., 0]
+    return x / np.linalg.norm(x, axis=1, keepdims=True)
+
+
+def angle_deg(a, b):
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    return np.degrees(np.arccos(np.clip((a * b).sum(-1), -1, 1)))
+
+
+def bumpy(x, y):
+    return 0.08 * np.sin(2.0 * x + 0.3) * np.cos(1.5 * y)
+
+
+@pytest.mark.parametrize("layout", ["plain", "mirrored", "stretched"])
+def test_high_equal_low_bakes_flat(layout):
+    uv = {"plain": None,
+          "mirrored": lambda u, v: np.stack([np.where(u < 0.5, 0.5 - u, u), v], 1),
+          "stretched": lambda u, v: np.stack([0.2 + 0.6 * u ** 1.5, 0.1 + 0.3 * v], 1)}[layout]
+    mesh = grid(8, height=bumpy, uv=uv)
+    if layout == "mirrored":
+        assert (mesh.corner_tangents()[..., 3] < 0).any()
+    result = heightnorm.bake(mesh, mesh, size=64, margin=2)
+    packed = result.packed_normal().astype(int)
+    covered = result.coverage
+    assert covered.sum() > 500 and result.misses == 0
+    assert np.abs(packed[covered] - [128, 128, 255]).max() <= 1
+
+
+def test_high_equal_low_sphere_bakes_flat():
+    mesh = uv_sphere(8, 16)
+    result = heightnorm.bake(mesh, mesh, size=64, margin=0)
+    packed = result.packed_normal().astype(int)
+    assert result.misses == 0
+    assert np.abs(packed[result.coverage] - [128, 128, 255]).max() <= 1
+
+
+def displaced_plane(n=192, amplitude=0.03):
+    def h(x, y):
+        return amplitude * np.sin(4 * np.pi * x) * np.cos(2 * np.pi * y)
+
+    def normal(x, y):
+        hx = amplitude * 4 * np.pi * np.cos(4 * np.pi * x) * np.cos(2 * np.pi * y)
+        hy = -amplitude * 2 * np.pi * np.sin(4 * np.pi * x) * np.sin(2 * np.pi * y)
+        n = np.stack([-hx, -hy, np.ones_like(hx)], 1)
+        return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+    return grid(n, height=h, normal=normal), normal
+
+
+def test_displaced_plane_matches_analytic_normals():
+    high, normal = displaced_plane()
+    low = grid(1)
+    size = 96
+    result = heightnorm.bake(high, low, size=size, extrusion=0.1, max_distance=0.2,
+                             maps=("normal", "height"))
+    assert result.misses == 0 and result.coverage.all()
+    ys, xs = np.mgrid[0:size, 0:size]
+    u, v = (xs + 0.5) / size, 1 - (ys + 0.5) / size
+    expected = normal(u.ravel(), v.ravel()).reshape(size, size, 3)
+    err = angle_deg(result.normal, expected)
+    assert err.mean() < 0.5 and err.max() < 2.0
+    # the green channel is +y (OpenGL); DirectX flips it
+    dx = heightnorm.bake(high, low, size=size, extrusion=0.1, max_distance=0.2,
+                         convention="directx")
+    np.testing.assert_allclose(dx.normal[..., 1], -result.normal[..., 1], atol=1e-6)
+    # height: the displacement itself
+    h = 0.03 * np.sin(4 * np.pi * u) * np.cos(2 * np.pi * v)
+    assert np.abs(result.height - h).max() < 2e-3
+
+
+def test_supersampling_converges():
+    high, normal = displaced_plane(n=96, amplitude=0.05)
+    low = grid(1)
+    kw = dict(size=24, extrusion=0.2, max_distance=0.4, margin=0)
+    ref = heightnorm.bake(high, low, samples=64, **kw).normal
+    e1 = angle_deg(heightnorm.bake(high, low, samples=1, **kw).normal, ref).mean()
+    e16 = angle_deg(heightnorm.bake(high, low, samples=16, **kw).normal, ref).mean()
+    assert e16 < 0.5 * e1
+
+
+def faceted_icosphere(subdivisions, radius):
+    """An icosphere with flat-shaded facets (a hard normal per triangle)."""
+    ico = trimesh.creation.icosphere(subdivisions=subdivisions)
+    p = np.asarray(ico.vertices)[ico.faces].reshape(-1, 3) * radius
+    return TriangleMesh.from_arrays(p, np.arange(len(p)).reshape(-1, 3),
+                                    normals=np.repeat(np.asarray(ico.face_normals), 3, 0))
+
+
+def nearest_hits(mesh, origins, directions, tmin, tmax):
+    """float64 brute force: the hit of smallest |t| in [tmin, tmax] -> (t, triangle)."""
+    v = mesh.positions[mesh.triangles].astype(np.float64)
+    v0, e1, e2 = v[:, 0], v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+    best_t = np.zeros(len(origins))
+    best = np.full(len(origins), -1)
+    for s in range(0, len(origins), 256):
+        o, d = origins[s:s + 256, None], directions[s:s + 256, None]
+        p = np.cross(d, e2)
+        det = (e1 * p).sum(-1)
+        q = np.cross(o - v0, e1)
+        u = ((o - v0) * p).sum(-1) / det
+        w = (d * q).sum(-1) / det
+        t = (e2 * q).sum(-1) / det
+        ok = (u >= -1e-9) & (w >= -1e-9) & (u + w <= 1 + 1e-9) & (t >= tmin) & (t <= tmax)
+        dist = np.where(ok, np.abs(t), np.inf)
+        k = dist.argmin(1)
+        rows = np.arange(len(k))
+        found = np.isfinite(dist[rows, k])
+        best[s:s + 256] = np.where(found, k, -1)
+        best_t[s:s + 256] = t[rows, k]
+    return best_t, best
+
+
+def test_low_uv_sphere_against_high_icosphere():
+    """A smooth low UV sphere baking a faceted icosphere: each texel sees the facet its ray
+    meets (found here by brute force in float64)."""
+    low = uv_sphere(12, 24)
+    high = faceted_icosphere(3, 1.0)
+    size = 64
+    extrusion = 0.05
+    result = heightnorm.bake(high, low, size=size, margin=0, extrusion=extrusion)
+    assert result.misses == 0
+    ys, xs, P, N, T, w = centre_frames(low, size)
+    d = N / np.linalg.norm(N, axis=1, keepdims=True)
+    t, k = nearest_hits(high, P, d, -extrusion, extrusion)
+    assert np.all(k >= 0)
+    expected = expected_tangent_space(N, T, w, high.normals[high.triangles[k, 0]])
+    err = angle_deg(result.normal[ys, xs], expected)
+    assert np.median(err) < 0.05 and np.percentile(err, 98) < 0.5
+    # facets show: the map is far from flat
+    assert np.percentile(angle_deg(result.normal[ys, xs], np.array([0, 0, 1.0])), 90) > 3
+
+
+def test_hard_cube_gaps_without_cage_none_with_cage():
+    low = cube()
+    high = icosphere(5, 1.2)
+    size = 96
+    plain = heightnorm.bake(high, low, size=size, extrusion=0.5, max_distance=1.0, margin=0)
+    assert plain.misses > 0.03 * plain.coverage.sum()  # the corners, beyond the sphere
+    caged = heightnorm.bake(high, low, size=size, cage=cube(scale=1.6), max_distance=2.0,
+                            margin=0)
+    assert caged.misses == 0
+    ys, xs, P, N, T, w = centre_frames(low, size)
+    radial = P / np.linalg.norm(P, axis=1, keepdims=True)
+    expected = expected_tangent_space(N, T, w, radial)
+    err = angle_deg(caged.normal[ys, xs], expected)
+    assert np.percentile(err, 99) < 1.0
+    # forward-only from the cage finds the same surface here
+    fwd = heightnorm.bake(high, low, size=size, cage=cube(scale=1.6), max_distance=2.0,
+                          margin=0, forward_only=True)
+    assert fwd.misses == 0
+    assert np.percentile(angle_deg(fwd.normal[ys, xs], expected), 99) < 1.0
+
+
+def test_short_distance_misses_are_counted_and_filled():
+    high, _ = displaced_plane(n=64, amplitude=0.05)
+    low = grid(1)
+    result = heightnorm.bake(high, low, size=32, extrusion=0.002, max_distance=0.004)
+    assert 0.5 * 32 * 32 < result.misses < 32 * 32
+    assert result.misses == int(result.miss_mask.sum())
+    assert np.isfinite(result.normal).all()
+    np.testing.assert_allclose(np.linalg.norm(result.normal, axis=2), 1, atol=1e-5)
+
+
+def test_margin_grows_charts_without_touching_covered_texels():
+    plane = grid(4, height=lambda x, y: 0.2 * x, size=2.0)  # one normal everywhere
+    high = TriangleMesh.from_arrays(plane.positions - [0.5, 0.5, 0.1], plane.triangles)
+    tilted = np.array([-0.2, 0, 1]) / np.hypot(0.2, 1)
+    low = grid(2, uv=lambda u, v: np.stack([0.25 + 0.5 * u, 0.25 + 0.5 * v], 1))
+    kw = dict(size=64, extrusion=0.3, max_distance=0.6)
+    none = heightnorm.bake(high, low, margin=0, **kw)
+    grown = heightnorm.bake(high, low, margin=8, **kw)
+    cov = none.coverage
+    assert none.misses == 0
+    np.testing.assert_array_equal(grown.normal[cov], none.normal[cov])
+    assert angle_deg(none.normal[cov], tilted).max() < 0.1
+    outside = ~cov
+    assert np.all(none.normal[outside] == [0, 0, 1])
+    from scipy.ndimage import binary_dilation
+    ring = binary_dilation(cov, np.ones((3, 3), bool), iterations=8) & outside
+    assert ring.sum() > 500 and angle_deg(grown.normal[ring], tilted).max() < 0.1
+    far = ~ring & outside
+    assert far.any() and np.all(grown.normal[far] == [0, 0, 1])
+
+
+def test_ao_and_packing():
+    low = grid(1)
+    high, _ = displaced_plane(n=64, amplitude=0.05)
+    result = heightnorm.bake(high, low, size=16, extrusion=0.2, max_distance=0.4,
+                             maps="normal,ao", ao_rays=8, ao_distance=0.5)
+    assert result.height is None and result.ao.shape == (16, 16)
+    assert 0 <= result.ao.min() and result.ao.max() <= 1 and result.ao.min() < result.ao.max()
+    flat = heightnorm.bake(low, low, size=8)
+    assert flat.packed_normal(16)[4, 4].tolist() == [32768, 32768, 65535]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(size=0), "size"), (dict(samples=0), "samples"), (dict(maps=("normal", "x")), "maps"),
+    (dict(convention="y-"), "convention"), (dict(extrusion=-1.0), "extrusion"),
+    (dict(margin=-1), "margin"), (dict(cage=None, max_distance=float("nan")), "max_distance"),
+])
+def test_bad_options(kwargs, message):
+    mesh = grid(1)
+    with pytest.raises((ValueError, TypeError), match=message):
+        heightnorm.bake(mesh, mesh, **kwargs)
+
+
+def test_low_without_uvs_and_bad_cage():
+    mesh = grid(1)
+    no_uv = TriangleMesh.from_arrays(mesh.positions, mesh.triangles)
+    with pytest.raises(ValueError, match="no UVs"):
+        heightnorm.bake(mesh, no_uv)
+    with pytest.raises(ValueError, match="cage"):
+        heightnorm.bake(mesh, mesh, cage=grid(2))

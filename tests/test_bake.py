@@ -303,3 +303,53 @@ def test_low_without_uvs_and_bad_cage():
         heightnorm.bake(mesh, no_uv)
     with pytest.raises(ValueError, match="cage"):
         heightnorm.bake(mesh, mesh, cage=grid(2))
+
+
+def write_obj(path, mesh):
+    lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.positions]
+    if mesh.uvs is not None:
+        lines += [f"vt {u:.9g} {v:.9g}" for u, v in mesh.uvs]
+    lines += [f"vn {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.normals]
+    for tri in mesh.triangles + 1:
+        if mesh.uvs is not None:
+            lines.append("f " + " ".join(f"{i}/{i}/{i}" for i in tri))
+        else:
+            lines.append("f " + " ".join(f"{i}//{i}" for i in tri))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_cli_bake_writes_maps(tmp_path, capsys):
+    from heightnorm.cli import main
+    high, _ = displaced_plane(n=48, amplitude=0.03)
+    hp = write_obj(tmp_path / "high.obj", high)
+    lp = write_obj(tmp_path / "low.obj", grid(1))
+    out = tmp_path / "baked.png"
+    args = ["bake", str(hp), str(lp), "-o", str(out), "--size", "32", "--extrusion", "0.1",
+            "--max-distance", "0.2", "--maps", "normal,height", "--bits", "16",
+            "--miss-mask", str(tmp_path / "miss.png")]
+    assert main(args) == 0
+    assert "0 missed" in capsys.readouterr().out
+    normal = heightnorm.read_image(out)
+    assert normal.shape == (32, 32, 3) and normal.dtype == np.uint16
+    assert heightnorm.read_image(tmp_path / "baked_height.png").shape[:2] == (32, 32)
+    assert heightnorm.read_image(tmp_path / "miss.png").max() == 0
+    # refuses to overwrite, names the file; --overwrite replaces
+    assert main(args) != 0
+    assert "baked.png" in capsys.readouterr().err
+    assert main(args + ["--overwrite", "-q"]) == 0
+
+
+def test_cli_bake_errors(tmp_path, capsys):
+    from heightnorm.cli import main
+    lp = write_obj(tmp_path / "low.obj", grid(1))
+    no_uv = write_obj(tmp_path / "nouv.obj", TriangleMesh.from_arrays(grid(1).positions,
+                                                                       grid(1).triangles))
+    out = tmp_path / "o.png"
+    assert main(["bake", str(tmp_path / "nope.obj"), str(lp), "-o", str(out)]) != 0
+    assert "nope.obj" in capsys.readouterr().err
+    assert main(["bake", str(lp), str(no_uv), "-o", str(out)]) != 0
+    err = capsys.readouterr().err
+    assert "nouv.obj" in err and "UVs" in err
+    assert main(["bake", str(lp), str(lp), "-o", str(lp)]) != 0
+    assert not out.exists()

@@ -32,7 +32,7 @@ USER_ERRORS = (ValueError, TypeError, OSError, HeightnormError)
 
 #: Subcommands that live in modules of their own (see :mod:`heightnorm.cli.common`):
 #: command name -> module name under ``heightnorm.cli``, in the order ``--help`` lists them.
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {"bake": "bake"}
 
 
 def _command_module(name: str):

@@ -370,7 +370,7 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
                    ambient: float = DEFAULT_AMBIENT, specular: float = DEFAULT_SPECULAR,
                    shininess: float = DEFAULT_SHININESS, background=DEFAULT_BACKGROUND,
                    compare: bool = False, float_encoding: str = "unit", albedo_srgb: bool = True,
-                   device=None) -> np.ndarray:
+                   device=None, mesh=None) -> np.ndarray:
     """Render a normal map on a lit, normal-mapped quad, sphere or cube.
 
     Each pixel's ray is intersected with the mesh's triangles; the hit triangle's vertex
@@ -441,6 +441,8 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
         before filtering and shading; False takes its values as linear.
     device : pyopencl.Device or str, optional
         OpenCL device (see :func:`heightnorm.cl.runtime.resolve_device`).
+    mesh : str, os.PathLike or TriangleMesh, optional
+        Render on this mesh instead of ``shape`` (see :mod:`heightnorm.preview.mesh`).
 
     Returns
     -------
@@ -460,6 +462,11 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
     options = dict(shape=shape, light=light, yaw=yaw, pitch=pitch, roll=roll, size=size,
                    convention=convention, strength=strength, ambient=ambient, specular=specular,
                    shininess=shininess, background=background)
+    if mesh is not None:  # the user's mesh: heightnorm/preview/mesh.py
+        from .mesh import render_mesh_preview
+        return render_mesh_preview(normal_map, mesh=mesh, albedo=albedo, albedo_srgb=albedo_srgb,
+                                   float_encoding=float_encoding, compare=compare,
+                                   device=device, **options)
     if not isinstance(compare, (bool, np.bool_)):
         raise TypeError(f"compare must be True or False, not {compare!r}")
     settings, normal, tex, mesh = _prepare(normal_map, albedo, albedo_srgb, float_encoding,

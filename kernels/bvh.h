@@ -12,6 +12,15 @@
  * one of the triangles despite rounding (the meshes are not watertight in float otherwise). */
 #define BVH_EDGE_SLACK 1e-6f
 
+/* PoCL's fmin/fmax/fabs are library calls that honour NaN rules (2-3x slower traversal here);
+ * plain selects are what the traversal needs. */
+#define BVH_MIN(a, b) ((a) < (b) ? (a) : (b))
+#define BVH_MAX(a, b) ((a) > (b) ? (a) : (b))
+#define BVH_ABS(a) ((a) < 0.0f ? -(a) : (a))
+#define BVH_DOT(a, b) ((a).x * (b).x + (a).y * (b).y + (a).z * (b).z)
+#define BVH_CROSS(a, b) ((float3)((a).y * (b).z - (a).z * (b).y, (a).z * (b).x - (a).x * (b).z, \
+                                  (a).x * (b).y - (a).y * (b).x))
+
 #ifndef BVH_STACK
 #error "BVH_STACK must be defined by the host"
 #endif
@@ -21,24 +30,24 @@ inline float2 bvh_slab(float3 o, float3 inv_d, float4 lo, float4 hi)
 {
     float3 a = (lo.xyz - o) * inv_d;
     float3 b = (hi.xyz - o) * inv_d;
-    float3 near = fmin(a, b);
-    float3 far = fmax(a, b);
-    float t0 = fmax(fmax(near.x, near.y), near.z);
-    float t1 = fmin(fmin(far.x, far.y), far.z);
+    float3 near = a < b ? a : b;
+    float3 far = a < b ? b : a;
+    float t0 = BVH_MAX(BVH_MAX(near.x, near.y), near.z);
+    float t1 = BVH_MIN(BVH_MIN(far.x, far.y), far.z);
     /* widen by a few ulps so that rounding never loses a hit on a flat or grazed box */
-    t0 -= fabs(t0) * 4.8e-7f + 1e-30f;
-    t1 += fabs(t1) * 4.8e-7f + 1e-30f;
+    t0 -= BVH_ABS(t0) * 4.8e-7f + 1e-30f;
+    t1 += BVH_ABS(t1) * 4.8e-7f + 1e-30f;
     return (float2)(t0, t1);
 }
 
 /* The smallest |t| of [t0, t1] clipped to [tmin, tmax], or INFINITY when they do not meet. */
 inline float bvh_box_distance(float2 span, float tmin, float tmax)
 {
-    float t0 = fmax(span.x, tmin);
-    float t1 = fmin(span.y, tmax);
+    float t0 = BVH_MAX(span.x, tmin);
+    float t1 = BVH_MIN(span.y, tmax);
     if (t0 > t1) return INFINITY;
     if (t0 <= 0.0f && t1 >= 0.0f) return 0.0f;
-    return fmin(fabs(t0), fabs(t1));
+    return BVH_MIN(BVH_ABS(t0), BVH_ABS(t1));
 }
 
 /* Nearest hit to the origin, on either side of it, with tmin <= t <= tmax: the ray hits
@@ -49,9 +58,9 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
                        float *t_out, float *u_out, float *v_out, int *tri_out)
 {
     float3 dd = d;
-    dd.x = fabs(dd.x) < 1e-20f ? copysign(1e-20f, dd.x) : dd.x;
-    dd.y = fabs(dd.y) < 1e-20f ? copysign(1e-20f, dd.y) : dd.y;
-    dd.z = fabs(dd.z) < 1e-20f ? copysign(1e-20f, dd.z) : dd.z;
+    dd.x = BVH_ABS(dd.x) < 1e-20f ? (dd.x < 0.0f ? -1e-20f : 1e-20f) : dd.x;
+    dd.y = BVH_ABS(dd.y) < 1e-20f ? (dd.y < 0.0f ? -1e-20f : 1e-20f) : dd.y;
+    dd.z = BVH_ABS(dd.z) < 1e-20f ? (dd.z < 0.0f ? -1e-20f : 1e-20f) : dd.z;
     float3 inv_d = 1.0f / dd;
     float best = INFINITY, best_t = 0.0f, best_u = 0.0f, best_v = 0.0f;
     int best_tri = -1;
@@ -71,19 +80,19 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
                 float3 v0 = tris[3 * k].xyz;
                 float3 e1 = tris[3 * k + 1].xyz;
                 float3 e2 = tris[3 * k + 2].xyz;
-                float3 p = cross(d, e2);
-                float det = dot(e1, p);
+                float3 p = BVH_CROSS(d, e2);
+                float det = BVH_DOT(e1, p);
                 if (det == 0.0f) continue;
                 float inv = 1.0f / det;
                 float3 s = o - v0;
-                float u = dot(s, p) * inv;
-                float3 q = cross(s, e1);
-                float v = dot(d, q) * inv;
-                float t = dot(e2, q) * inv;
+                float u = BVH_DOT(s, p) * inv;
+                float3 q = BVH_CROSS(s, e1);
+                float v = BVH_DOT(d, q) * inv;
+                float t = BVH_DOT(e2, q) * inv;
                 if (u >= -BVH_EDGE_SLACK && v >= -BVH_EDGE_SLACK && u + v <= 1.0f + BVH_EDGE_SLACK &&
                     t >= tmin && t <= tmax &&
-                    fabs(t) < best) {
-                    best = fabs(t); best_t = t; best_u = u; best_v = v; best_tri = k;
+                    BVH_ABS(t) < best) {
+                    best = BVH_ABS(t); best_t = t; best_u = u; best_v = v; best_tri = k;
                 }
             }
             node = -1;

@@ -26,7 +26,7 @@ SAH_BINS = 16
 #: Nodes of at most this many triangles become leaves when the SAH says so; at most
 #: ``LEAF_ALWAYS`` triangles always do.
 MAX_LEAF = 8
-LEAF_ALWAYS = 2
+LEAF_ALWAYS = 4
 #: Cost of visiting a node relative to one triangle test, in the SAH.
 TRAVERSAL_COST = 1.0
 

@@ -26,9 +26,11 @@ from .cl.runtime import list_devices
 __version__ = "0.1.0"
 
 __all__ = [
-    "BAKE_MAPS", "CONVENTIONS", "DEFAULT_STRENGTH", "DETAIL_SIGMAS", "EDGES", "FILTERS", "SHAPES", "SOURCES",
-    "BakeResult", "DetailSettings", "HeightnormError", "TriangleMesh", "KernelBuildError", "OpenCLUnavailableError",
-    "__version__", "bake", "blur_height", "compute_tangents", "filter_height", "height_from_image",
-    "height_to_normal", "list_devices", "load_mesh", "mikktspace_tangents", "normal_map", "normal_map_with_preview", "pack_normals",
+    "CONVENTIONS", "DEFAULT_STRENGTH", "DETAIL_SIGMAS", "EDGES", "FILTERS", "SHAPES", "SOURCES",
+    "DetailSettings", "HeightnormError", "KernelBuildError", "OpenCLUnavailableError",
+    "__version__", "blur_height", "compute_tangents", "filter_height", "height_from_image",
+    "height_to_normal", "list_devices", "normal_map", "normal_map_with_preview", "pack_normals",
     "read_image", "render_preview", "render_preview_frames", "unpack_normals", "write_image",
+    # meshes and baking
+    "BAKE_MAPS", "BakeResult", "TriangleMesh", "bake", "load_mesh", "mikktspace_tangents",
 ]

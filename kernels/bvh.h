@@ -9,8 +9,10 @@
  */
 
 /* Barycentric slack of the triangle test: a ray through a shared edge or vertex hits at least
- * one of the triangles despite rounding (the meshes are not watertight in float otherwise). */
-#define BVH_EDGE_SLACK 1e-6f
+ * one of the triangles despite rounding (the meshes are not watertight in float otherwise; the
+ * rounding grows with the origin's distance over the triangle's size: ~1e-7 * 4 / 0.003 for a
+ * million-triangle mesh seen from the preview's eye). */
+#define BVH_EDGE_SLACK 1e-4f
 
 /* PoCL's fmin/fmax/fabs are library calls that honour NaN rules (2-3x slower traversal here);
  * plain selects are what the traversal needs. */

@@ -68,9 +68,17 @@ kernel void preview_mesh(global uchar *out, int width, int height, constant cons
                                     ((float)height - (float)(2 * py + 1)) * pixel, -1.0f));
     float3 ro = (float3)(scene[SC_EYE_OBJ], scene[SC_EYE_OBJ + 1], scene[SC_EYE_OBJ + 2]);
     float3 rd = mat3_apply(scene + SC_OBJECT, dir);
+    /* start on the mesh's bounding sphere (radius 1 at the origin): less rounding in the hits */
+    float qb = dot(ro, rd), qa = dot(rd, rd), qc = dot(ro, ro) - 1.0001f;
+    float disc = qb * qb - qa * qc;
     float t, u, v;
     int slot;
-    int hit = bvh_nearest(nodes, tris, ro, rd, 0.0f, INFINITY, &t, &u, &v, &slot);
+    int hit = 0;
+    if (disc >= 0.0f) {
+        float enter = fmax((-qb - sqrt(disc)) / qa, 0.0f);
+        ro += enter * rd;
+        hit = bvh_nearest(nodes, tris, ro, rd, 0.0f, INFINITY, &t, &u, &v, &slot);
+    }
     float3 rgb;
     if (hit) {
         int c = 3 * tri_index[slot];

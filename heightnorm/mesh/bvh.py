@@ -86,52 +86,50 @@ class _Tree:
         return first
 
 
-def _split_level(tree, order, tri_lo, tri_hi, centre, ids, starts, counts, n_bins):
+def _split_level(tree, order, data, ids, starts, counts, n_bins):
     """Box, then leaf or binned-SAH split, for the nodes ``ids`` of one level (all at once).
 
-    Rewrites their ranges of ``order`` (binned order) and returns the children's
-    (ids, starts, counts)."""
+    ``data`` holds per triangle ``[lo, -hi, centre, -centre]`` (12 float32), so that one
+    minimum reduction gives a box and the centroids' bounds together. Rewrites the nodes'
+    ranges of ``order`` (binned order) and returns the children's (ids, starts, counts)."""
     k = len(ids)
     offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
     seg = np.repeat(np.arange(k), counts)
     pos_in_order = np.repeat(starts - offsets, counts) + np.arange(seg.size)
     t = order[pos_in_order]
-    lo_t, hi_t, c_t = tri_lo[t], tri_hi[t], centre[t]
-    b_lo = np.minimum.reduceat(lo_t, offsets, axis=0)
-    b_hi = np.maximum.reduceat(hi_t, offsets, axis=0)
-    c_lo = np.minimum.reduceat(c_t, offsets, axis=0)
-    c_hi = np.maximum.reduceat(c_t, offsets, axis=0)
+    d = data[t]
+    bounds = np.minimum.reduceat(d, offsets, axis=0)  # (k, 12)
+    b_lo, b_hi = bounds[:, 0:3], -bounds[:, 3:6]
+    c_lo, c_hi = bounds[:, 6:9], -bounds[:, 9:12]
     tree.lo[ids] = b_lo
     tree.hi[ids] = b_hi
     extent = c_hi - c_lo
     axis = np.argmax(extent, axis=1)
     rows = np.arange(k)
     ext = extent[rows, axis]
-    c_axis = c_t[np.arange(seg.size), axis[seg]]
+    axis_t = axis[seg]
+    c_axis = np.take_along_axis(d, (6 + axis_t)[:, None], axis=1)[:, 0]
+    origin = c_lo[rows, axis][seg]
     scale = np.where(ext > 0, n_bins / np.where(ext > 0, ext, 1), 0.0).astype(np.float32)
-    bins = np.clip(((c_axis - c_lo[seg, axis[seg]]) * scale[seg]).astype(np.int64),
-                   0, n_bins - 1)
+    bins = np.minimum(((c_axis - origin) * scale[seg]).astype(np.int64), n_bins - 1)
+    np.maximum(bins, 0, out=bins)
     key = seg * n_bins + bins
     perm = np.argsort(key, kind="stable")
     t, key = t[perm], key[perm]
-    lo_t, hi_t = lo_t[perm], hi_t[perm]
+    boxes = d[perm, :6]
     bin_count = np.bincount(key, minlength=k * n_bins).reshape(k, n_bins)
     flat_count = bin_count.reshape(-1)
     filled = np.nonzero(flat_count)[0]
     bin_starts = np.concatenate([[0], np.cumsum(flat_count)[:-1]])[filled]
-    bin_lo = np.full((k * n_bins, 3), np.inf, np.float32)
-    bin_hi = np.full((k * n_bins, 3), -np.inf, np.float32)
-    bin_lo[filled] = np.minimum.reduceat(lo_t, bin_starts, axis=0)
-    bin_hi[filled] = np.maximum.reduceat(hi_t, bin_starts, axis=0)
-    bin_lo = bin_lo.reshape(k, n_bins, 3)
-    bin_hi = bin_hi.reshape(k, n_bins, 3)
-    left_lo = np.minimum.accumulate(bin_lo, axis=1)[:, :-1]
-    left_hi = np.maximum.accumulate(bin_hi, axis=1)[:, :-1]
-    right_lo = np.minimum.accumulate(bin_lo[:, ::-1], axis=1)[:, ::-1][:, 1:]
-    right_hi = np.maximum.accumulate(bin_hi[:, ::-1], axis=1)[:, ::-1][:, 1:]
+    bin_box = np.full((k * n_bins, 6), np.inf, np.float32)
+    bin_box[filled] = np.minimum.reduceat(boxes, bin_starts, axis=0)
+    bin_box = bin_box.reshape(k, n_bins, 6)
+    left = np.minimum.accumulate(bin_box, axis=1)[:, :-1]
+    right = np.minimum.accumulate(bin_box[:, ::-1], axis=1)[:, ::-1][:, 1:]
     n_left = np.cumsum(bin_count, axis=1)[:, :-1]
     n_right = counts[:, None] - n_left
-    cost = _area(left_lo, left_hi) * n_left + _area(right_lo, right_hi) * n_right
+    cost = (_area(left[..., :3], -left[..., 3:]) * n_left
+            + _area(right[..., :3], -right[..., 3:]) * n_right)
     cost = np.where((n_left > 0) & (n_right > 0), cost, np.inf)
     split = np.argmin(cost, axis=1)
     node_area = np.maximum(_area(b_lo, b_hi), 1e-30)
@@ -191,6 +189,7 @@ def build_bvh(positions, triangles) -> BVH:
     centre = (tri_lo + tri_hi) * np.float32(0.5)
     n_tri = len(tri)
     order = np.arange(n_tri, dtype=np.int64)
+    data = np.concatenate([tri_lo, -tri_hi, centre, -centre], axis=1)
     tree = _Tree()
     level = (np.array([0]), np.array([0]), np.array([n_tri]))  # node ids, starts, counts
     depth = 0
@@ -201,8 +200,8 @@ def build_bvh(positions, triangles) -> BVH:
         for low, high, n_bins in _BIN_CLASSES:
             pick = (counts > low) & (counts <= high)
             if pick.any():
-                children.append(_split_level(tree, order, tri_lo, tri_hi, centre, ids[pick],
-                                             starts[pick], counts[pick], n_bins))
+                children.append(_split_level(tree, order, data, ids[pick], starts[pick],
+                                             counts[pick], n_bins))
         level = tuple(np.concatenate(parts) for parts in zip(*children, strict=True))
     n_nodes = tree.size
     all_lo, all_hi, all_a, all_n = tree.lo, tree.hi, tree.a, tree.n

@@ -30,8 +30,9 @@
 /* Entry and exit distances of the ray o + t d through a box, as [t0, t1]. */
 inline float2 bvh_slab(float3 o, float3 inv_d, float4 lo, float4 hi)
 {
-    float3 a = (lo.xyz - o) * inv_d;
-    float3 b = (hi.xyz - o) * inv_d;
+    /* o holds origin * inv_d here: one multiply-add per plane */
+    float3 a = lo.xyz * inv_d - o;
+    float3 b = hi.xyz * inv_d - o;
     float3 near = a < b ? a : b;
     float3 far = a < b ? b : a;
     float t0 = BVH_MAX(BVH_MAX(near.x, near.y), near.z);
@@ -64,13 +65,14 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
     dd.y = BVH_ABS(dd.y) < 1e-20f ? (dd.y < 0.0f ? -1e-20f : 1e-20f) : dd.y;
     dd.z = BVH_ABS(dd.z) < 1e-20f ? (dd.z < 0.0f ? -1e-20f : 1e-20f) : dd.z;
     float3 inv_d = 1.0f / dd;
+    float3 oid = o * inv_d;
     float best = INFINITY, best_t = 0.0f, best_u = 0.0f, best_v = 0.0f;
     int best_tri = -1;
     int stack[BVH_STACK];
     float stack_distance[BVH_STACK];
     int top = 0;
     int node = 0;
-    if (bvh_box_distance(bvh_slab(o, inv_d, nodes[0], nodes[1]), tmin, tmax) == INFINITY)
+    if (bvh_box_distance(bvh_slab(oid, inv_d, nodes[0], nodes[1]), tmin, tmax) == INFINITY)
         node = -1;
     while (node >= 0) {
         float4 lo = nodes[2 * node];
@@ -88,10 +90,11 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
                 float inv = 1.0f / det;
                 float3 s = o - v0;
                 float u = BVH_DOT(s, p) * inv;
+                if (u < -BVH_EDGE_SLACK || u > 1.0f + BVH_EDGE_SLACK) continue;
                 float3 q = BVH_CROSS(s, e1);
                 float v = BVH_DOT(d, q) * inv;
                 float t = BVH_DOT(e2, q) * inv;
-                if (u >= -BVH_EDGE_SLACK && v >= -BVH_EDGE_SLACK && u + v <= 1.0f + BVH_EDGE_SLACK &&
+                if (v >= -BVH_EDGE_SLACK && u + v <= 1.0f + BVH_EDGE_SLACK &&
                     t >= tmin && t <= tmax &&
                     BVH_ABS(t) < best) {
                     best = BVH_ABS(t); best_t = t; best_u = u; best_v = v; best_tri = k;
@@ -100,9 +103,9 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
             node = -1;
         } else {
             float da = bvh_box_distance(
-                bvh_slab(o, inv_d, nodes[2 * first], nodes[2 * first + 1]), tmin, tmax);
+                bvh_slab(oid, inv_d, nodes[2 * first], nodes[2 * first + 1]), tmin, tmax);
             float db = bvh_box_distance(
-                bvh_slab(o, inv_d, nodes[2 * first + 2], nodes[2 * first + 3]), tmin, tmax);
+                bvh_slab(oid, inv_d, nodes[2 * first + 2], nodes[2 * first + 3]), tmin, tmax);
             int near_child = first, far_child = first + 1;
             if (db < da) {
                 float tmp = da; da = db; db = tmp;

@@ -124,11 +124,16 @@ def mikktspace_tangents(positions, normals, uvs, triangles) -> np.ndarray:
     n32 = normals.astype(np.float32)[tri]
     t32 = uvs.astype(np.float32)[tri]
 
-    # 1. weld corners with identical position, normal and UV
-    corner_key = np.ascontiguousarray(
-        np.concatenate([p32, n32, t32], axis=2).reshape(-1, 8)).view(np.dtype((np.void, 32)))
-    _, weld = np.unique(corner_key.reshape(-1), return_inverse=True)
-    weld = weld.reshape(n_tri, 3)
+    # 1. weld corners with identical position, normal and UV (corners naming one vertex are
+    #    identical already, so the vertices are welded and the corners take their vertex's id)
+    used = np.unique(tri)
+    vertex_key = np.ascontiguousarray(np.concatenate(
+        [positions[used], normals[used], uvs[used]], axis=1).astype(np.float32))
+    _, vertex_weld = np.unique(vertex_key.view(np.dtype((np.void, 32))).reshape(-1),
+                               return_inverse=True)
+    lookup = np.zeros(n_vert, np.int64)
+    lookup[used] = vertex_weld.reshape(-1)
+    weld = lookup[tri]
 
     # 2. degenerate triangles: two corners at the same position
     same = lambda a, b: np.all(p32[:, a] == p32[:, b], axis=1)  # noqa: E731

@@ -130,3 +130,16 @@ def test_from_arrays_validates():
     assert not mesh.positions.flags.writeable
     centre, radius = mesh.bounding_sphere
     assert radius > 0
+
+
+def test_missing_trimesh_gives_an_install_hint(tmp_path, monkeypatch):
+    import sys
+
+    from heightnorm.mesh.loading import MissingDependencyError
+    path = tmp_path / "quad.ply"
+    _trimesh_quad().export(path)
+    monkeypatch.setitem(sys.modules, "trimesh", None)  # import trimesh now fails
+    with pytest.raises(MissingDependencyError, match=r'quad.ply.*pip install "heightnorm\[mesh\]"'):
+        heightnorm.load_mesh(path)
+    assert issubclass(MissingDependencyError, ImportError)
+    assert issubclass(MissingDependencyError, heightnorm.HeightnormError)

@@ -75,10 +75,15 @@ def rasterize_uvs(corner_uvs, width: int, height: int) -> tuple[np.ndarray, np.n
     best_centre = np.full(n_texels, none, np.int64)
     best_touch = np.full(n_texels, none, np.int64)
     orient = np.where(area > 0, 1.0, -1.0)
-    # edge k runs from corner k to corner k + 1
+    # edge k (corner k -> k + 1) as e(x, y) = a x + b y + c, >= 0 inside; and half a texel
+    # square along its normal, for the conservative test
     ex = px[:, [1, 2, 0]] - px
     ey = py[:, [1, 2, 0]] - py
-    grow = 0.5 * (np.abs(ex) + np.abs(ey))  # half a texel square, along each edge's normal
+    coef_a = -ey * orient[:, None]
+    coef_b = ex * orient[:, None]
+    coef_c = (ey * px - ex * py) * orient[:, None]
+    grow = 0.5 * (np.abs(ex) + np.abs(ey))
+    coef = [(coef_a[:, k], coef_b[:, k], coef_c[:, k], grow[:, k]) for k in range(3)]
     cum = np.cumsum(counts)
     start = 0
     while start < n_tri:
@@ -91,15 +96,20 @@ def rasterize_uvs(corner_uvs, width: int, height: int) -> tuple[np.ndarray, np.n
         if total:
             t = np.repeat(sel, c)
             local = np.arange(total) - np.repeat(np.cumsum(c) - c, c)
-            x = x0[t] + local % bw[t]
-            y = y0[t] + local // bw[t]
+            width_t = np.repeat(bw[sel], c)
+            row = local // width_t
+            x = (np.repeat(x0[sel], c) + (local - row * width_t)).astype(np.float64)
+            y = (np.repeat(y0[sel], c) + row).astype(np.float64)
             inside = np.ones(total, bool)
             touch = np.ones(total, bool)
-            for k in range(3):
-                e = orient[t] * (ex[t, k] * (y - py[t, k]) - ey[t, k] * (x - px[t, k]))
+            for a, b, cc, g in coef:
+                e = np.repeat(a[sel], c) * x
+                e += np.repeat(b[sel], c) * y
+                e += np.repeat(cc[sel], c)
                 inside &= e >= 0
-                touch &= e + grow[t, k] >= 0
-            texel = y * width + x
+                e += np.repeat(g[sel], c)
+                touch &= e >= 0
+            texel = (y * width + x).astype(np.int64)
             np.minimum.at(best_centre, texel[inside], t[inside])
             np.minimum.at(best_touch, texel[touch], t[touch])
         start = stop

@@ -18,13 +18,20 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["MESH_FORMATS", "TriangleMesh", "load_mesh", "split_quads", "vertex_normals"]
+from ..errors import HeightnormError
+
+__all__ = ["MESH_FORMATS", "MissingDependencyError", "TriangleMesh", "load_mesh", "split_quads",
+           "vertex_normals"]
 
 #: File suffixes :func:`load_mesh` reads.
 MESH_FORMATS = (".obj", ".ply", ".gltf", ".glb", ".stl")
 
 _TRIMESH_HINT = ("reading {suffix} files needs trimesh: pip install \"heightnorm[mesh]\" "
                  "(or pip install trimesh)")
+
+
+class MissingDependencyError(HeightnormError, ImportError):
+    """An optional package a format needs is not installed (the message says how to)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -355,7 +362,7 @@ def _read_trimesh(path: Path) -> TriangleMesh:
     try:
         import trimesh
     except ImportError:
-        raise ImportError(_TRIMESH_HINT.format(suffix=suffix)) from None
+        raise MissingDependencyError(f"{path}: " + _TRIMESH_HINT.format(suffix=suffix)) from None
     try:
         loaded = trimesh.load(str(path), process=False, force=None)
     except Exception as exc:  # trimesh raises many kinds for a damaged file
@@ -422,9 +429,10 @@ def load_mesh(path) -> TriangleMesh:
 
     Raises
     ------
-    FileNotFoundError, ValueError, ImportError
+    FileNotFoundError, ValueError, MissingDependencyError
         A missing file, an unknown suffix or unreadable contents (the message names the file),
-        or trimesh missing for a format that needs it.
+        or trimesh missing for a format that needs it (an ImportError and a HeightnormError,
+        so the command line reports it in one line).
 
     Examples
     --------

@@ -293,10 +293,10 @@ def bake(high, low, *, size=1024, extrusion=None, max_distance=None, cage=None,
     length = np.linalg.norm(mean, axis=1, keepdims=True)
     normal[texels[hit]] = np.where(length > 0, mean / np.where(length > 0, length, 1), [0, 0, 1])
     normal = normal.reshape(height, width, 3)
-    fill_fronts(normal, known, target)
-    length = np.linalg.norm(normal, axis=2, keepdims=True)
-    normal = np.where(length > 0, normal / np.where(length > 0, length, 1), [0, 0, 1]).astype(
-        np.float32)
+    filled = fill_fronts(normal, known, target) & ~known
+    means = normal[filled]  # means of unit vectors: renormalise
+    length = np.linalg.norm(means, axis=1, keepdims=True)
+    normal[filled] = np.where(length > 0, means / np.where(length > 0, length, 1), [0, 0, 1])
     if convention == "directx":
         normal[..., 1] = -normal[..., 1]
 

@@ -75,3 +75,13 @@ def test_cli_preview_mesh(tmp_path):
     assert main(["preview", str(tmp_path / "n.png"), "--mesh", str(tmp_path / "none.obj"),
                  "-o", str(tmp_path / "q.png")]) != 0
     assert not (tmp_path / "q.png").exists()
+
+
+def test_frames_on_a_mesh():
+    low = uv_sphere(8, 16)
+    flat = np.zeros((4, 4, 3), np.float32)
+    flat[..., 2] = 1
+    frames = heightnorm.render_preview_frames(flat, frames=3, mesh=low, size=(32, 32))
+    assert len(frames) == 3 and frames[0].shape == (32, 32, 3)
+    assert np.array_equal(frames[0], heightnorm.render_preview(flat, mesh=low, size=(32, 32)))
+    assert not np.array_equal(frames[0], frames[1])  # the light moved

@@ -551,7 +551,7 @@ def _cmd_preview(args) -> int:
 
     from ..batch.files import check_output_path, default_output_path
     from ..formats.images import read_image, write_animation, write_image
-    from ..preview.render import PreviewSettings, render_preview, render_preview_frames
+    from ..preview.render import PreviewSettings, render_preview_frames
     options = dict(shape=args.shape, light=args.light, yaw=args.yaw, pitch=args.pitch,
                    roll=args.roll, size=tuple(args.size), convention=args.convention,
                    strength=args.strength, ambient=args.ambient, specular=args.specular,
@@ -587,15 +587,10 @@ def _cmd_preview(args) -> int:
     for name, image in ((source, normal_map), (args.albedo, albedo)):
         if image is not None and image.dtype.kind == "f" and not np.isfinite(image).all():
             raise ValueError(f"{name}: contains NaN or infinite values")
-    if args.mesh is not None and args.frames is not None:
-        raise ValueError("--mesh: not with --frames (one image)")
     images = render_preview_frames(
         normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
         albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
-        device=args.device, **options) if args.mesh is None else [render_preview(
-        normal_map, mesh=args.mesh, compare=args.compare, albedo=albedo,
-        albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
-        device=args.device, **options)]
+        device=args.device, mesh=args.mesh, **options)
     if animated_gif:
         write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
     else:

@@ -83,8 +83,11 @@ def _as_mesh(mesh) -> TriangleMesh:
 
 
 def render_mesh_preview(normal_map, *, mesh, albedo=None, albedo_srgb=True,
-                        float_encoding="unit", compare=False, device=None, **options):
-    """:func:`heightnorm.render_preview` on ``mesh``: what ``render_preview(mesh=...)`` calls.
+                        float_encoding="unit", compare=False, device=None, frames=None,
+                        **options):
+    """:func:`heightnorm.render_preview` on ``mesh``: what ``render_preview(mesh=...)`` calls
+    (one image), and ``render_preview_frames(mesh=...)`` (a list of ``frames`` images, the
+    light circling the view axis).
 
     Examples
     --------
@@ -105,4 +108,6 @@ def render_mesh_preview(normal_map, *, mesh, albedo=None, albedo_srgb=True,
                                                options)
     preview, bvh = _preview_mesh(user)
     scene = _MeshScene(get_runtime(device), settings, normal, tex, albedo_srgb, preview, bvh)
-    return scene.render([settings.light], compare=bool(compare))[0]
+    if frames is None:
+        return scene.render([settings.light], compare=bool(compare))[0]
+    return scene.render(render._orbit(settings.light, frames), compare=bool(compare))

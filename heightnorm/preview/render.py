@@ -510,6 +510,10 @@ def render_preview_frames(normal_map, *, frames: int = 24, compare: bool = False
     frames = _check_frames(frames)
     if not isinstance(compare, (bool, np.bool_)):
         raise TypeError(f"compare must be True or False, not {compare!r}")
+    if options.get("mesh") is not None:  # the user's mesh: heightnorm/preview/mesh.py
+        from .mesh import render_mesh_preview
+        return render_mesh_preview(normal_map, frames=frames, compare=compare, **options)
+    options.pop("mesh", None)
     extra = {k: options.pop(k) for k in ("albedo", "albedo_srgb", "float_encoding", "device")
              if k in options}
     unknown = sorted(set(options) - set(_OPTION_NAMES))

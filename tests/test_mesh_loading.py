@@ -143,3 +143,21 @@ def test_missing_trimesh_gives_an_install_hint(tmp_path, monkeypatch):
         heightnorm.load_mesh(path)
     assert issubclass(MissingDependencyError, ImportError)
     assert issubclass(MissingDependencyError, heightnorm.HeightnormError)
+
+
+def test_obj_fast_and_line_by_line_paths_agree(tmp_path):
+    """Uniform faces are parsed in one numpy call; mixed sizes whose corner total matches
+    (3 + 5 = 2 * 4 corners) must still go line by line."""
+    base = "".join(f"v {i} {i * i % 7} {i % 3}\nvt {i / 10} {i / 20}\n" for i in range(1, 9))
+    uniform = tmp_path / "u.obj"
+    uniform.write_text(base + "f 1/1 2/2 3/3 4/4\nf 5/5 6/6 7/7 8/8\n")
+    mixed = tmp_path / "m.obj"
+    mixed.write_text(base + "f 1/1 2/2 3/3\nf 4/4 5/5 6/6 7/7 8/8\n")
+    a, b = heightnorm.load_mesh(uniform), heightnorm.load_mesh(mixed)
+    assert a.triangle_count == 4 and b.triangle_count == 4
+    assert b.positions[b.triangles[0]].tolist() == [[1, 1, 1], [2, 4, 2], [3, 2, 0]]
+    assert b.positions[b.triangles[1:]].reshape(-1, 3)[:, 0].tolist() == [4, 5, 6, 4, 6, 7,
+                                                                          4, 7, 8]
+    double = tmp_path / "d.obj"
+    double.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n")
+    assert heightnorm.load_mesh(double).normals.tolist() == [[0, 0, 1]] * 3

@@ -214,6 +214,56 @@ def _obj_index(values: np.ndarray, count: int, what: str, path) -> np.ndarray:
     return out
 
 
+def _uniform_faces(faces: list[str]):
+    """(corners (F * k, 3) int64, sizes) when every face has the first face's k corners and
+    corner format (v, v/vt, v//vn or v/vt/vn), parsed in one numpy call; else None."""
+    first = faces[0].split()
+    if not first:
+        return None
+    corner = first[0]
+    slashes = corner.count("/")
+    double = "//" in corner
+    if slashes > 2 or (double and slashes != 2):
+        return None
+    sizes = np.fromiter((len(f.split()) for f in faces), np.int64, len(faces))
+    if np.any(sizes != len(first)):
+        return None
+    text = " ".join(faces)
+    if text.count("/") != slashes * len(first) * len(faces):
+        return None
+    if double:
+        if text.count("//") != len(first) * len(faces):
+            return None
+        text = text.replace("//", " 0 ")
+    text = text.replace("/", " ")
+    try:
+        values = np.array(text.split(), dtype=np.int64)
+    except ValueError:
+        return None
+    fields = slashes + 1
+    if values.size != len(faces) * len(first) * fields:
+        return None
+    raw = np.zeros((values.size // fields, 3), np.int64)
+    raw[:, :fields] = values.reshape(-1, fields)
+    return raw, sizes
+
+
+def _faces_by_line(faces: list[str], path):
+    corner_rows, sizes = [], []
+    for face in faces:
+        corners = face.split()
+        sizes.append(len(corners))
+        for c in corners:
+            parts = c.split("/")
+            try:
+                corner_rows.append((int(parts[0]),
+                                    int(parts[1]) if len(parts) > 1 and parts[1] else 0,
+                                    int(parts[2]) if len(parts) > 2 and parts[2] else 0))
+            except ValueError:
+                raise ValueError(f"{path}: unreadable face corner {c!r}") from None
+    return np.array(corner_rows, dtype=np.int64).reshape(-1, 3), np.array(sizes)
+
+
 def _read_obj(path: Path) -> TriangleMesh:
     text = path.read_text(encoding="utf-8", errors="replace")
     v_lines, vt_lines, vn_lines, faces = [], [], [], []
@@ -248,22 +298,13 @@ def _read_obj(path: Path) -> TriangleMesh:
     if not faces:
         raise ValueError(f"{path}: no faces")
     # corners as (v, vt, vn) triples, 0 where absent
-    corner_rows, sizes = [], []
-    for face in faces:
-        corners = face.split()
-        sizes.append(len(corners))
-        for c in corners:
-            parts = c.split("/")
-            try:
-                corner_rows.append((int(parts[0]),
-                                    int(parts[1]) if len(parts) > 1 and parts[1] else 0,
-                                    int(parts[2]) if len(parts) > 2 and parts[2] else 0))
-            except ValueError:
-                raise ValueError(f"{path}: unreadable face corner {c!r}") from None
-    sizes = np.array(sizes)
+    fast = _uniform_faces(faces)
+    if fast is not None:
+        raw, sizes = fast
+    else:
+        raw, sizes = _faces_by_line(faces, path)
     if np.any(sizes < 3):
         raise ValueError(f"{path}: a face has fewer than 3 corners")
-    raw = np.array(corner_rows, dtype=np.int64)
     iv = _obj_index(raw[:, 0], len(v), "vertex", path)
     ivt = _obj_index(raw[:, 1], len(vt), "texture coordinate", path)
     ivn = _obj_index(raw[:, 2], len(vn), "normal", path)
@@ -271,7 +312,14 @@ def _read_obj(path: Path) -> TriangleMesh:
     has_n = len(vn) > 0 and bool(np.all(ivn >= 0))
     key = np.stack([iv, ivt if has_uv else np.zeros_like(iv), ivn if has_n else
                     np.zeros_like(iv)], axis=1)
-    unique, corner_vertex = np.unique(key, axis=0, return_inverse=True)
+    # one int64 per (v, vt, vn) triple (sorting rows of three is ~10x slower)
+    span = np.array([max(len(v), 1), max(len(vt), 1), max(len(vn), 1)], dtype=object)
+    if span[0] * span[1] * span[2] < 2**62:
+        packed = (key[:, 0] * int(span[1]) + key[:, 1]) * int(span[2]) + key[:, 2]
+        first_of, corner_vertex = np.unique(packed, return_index=True, return_inverse=True)[1:]
+        unique = key[first_of]
+    else:
+        unique, corner_vertex = np.unique(key, axis=0, return_inverse=True)
     corner_vertex = corner_vertex.reshape(-1)
     positions = v[unique[:, 0]]
     uvs = vt[unique[:, 1]] if has_uv else None

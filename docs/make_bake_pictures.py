@@ -3,7 +3,7 @@
     python docs/make_bake_pictures.py
 
 A "sculpt" (a bumpy icosphere, 82k triangles, no UVs) is baked into a 16 x 32 UV sphere
-(960 triangles) at 512 x 512 with 4 samples; three previews side by side, 4-pixel white gaps:
+(992 triangles) at 512 x 512 with 4 samples; three previews side by side, 4-pixel white gaps:
 the high poly itself, the low poly with its own normals, and the low poly with the baked map
 (decoded in its MikkTSpace frame). The baked map itself is docs/bake_sphere_normal.png.
 """

@@ -15,6 +15,9 @@ from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
 from .maps.height import SOURCES, height_from_image
 from .formats.images import read_image, write_image
 from .mesh.primitives import compute_tangents
+from .mesh.loading import TriangleMesh, load_mesh
+from .mesh.mikktspace import mikktspace_tangents
+from .bake import BAKE_MAPS, BakeResult, bake
 from .maps.normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
 from .maps.pack import pack_normals, unpack_normals
 from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
@@ -45,4 +48,6 @@ __all__ = [
     "write_gltf",
     "decode_bc4", "decode_bc5", "encode_bc4", "encode_bc5", "normal_mips", "roughness_mips",
     "write_roughness_texture", "write_texture",
+    # meshes and baking
+    "BAKE_MAPS", "BakeResult", "TriangleMesh", "bake", "load_mesh", "mikktspace_tangents",
 ]

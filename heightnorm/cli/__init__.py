@@ -36,7 +36,7 @@ USER_ERRORS = (ValueError, TypeError, OSError, HeightnormError)
 #: command name -> module name under ``heightnorm.cli``, in the order ``--help`` lists them.
 COMMANDS: dict[str, str] = {"maps": "maps", "height": "height", "blend": "blend",
                              "convert": "convert", "check": "check", "texture": "texture",
-                             "studio": "studio"}
+                             "bake": "bake", "studio": "studio"}
 
 
 def _command_module(name: str):
@@ -194,6 +194,9 @@ def _add_preview_parser(sub) -> None:
     p.add_argument("--shape", choices=SHAPES, default="quad",
                    help="mesh: a camera-facing quad, a UV sphere or a cube "
                         "(default: %(default)s)")
+    p.add_argument("--mesh", metavar="MODEL",
+                   help="render on this mesh (OBJ, PLY, glTF/GLB with UVs) instead of --shape, "
+                        "framed to its bounding sphere, with MikkTSpace tangents")
     p.add_argument("--light", type=light_direction, default=DEFAULT_LIGHT, metavar="X,Y,Z",
                    help="direction toward the light in camera space: +x right, +y up, +z toward "
                         "the viewer (default: %s)" % ",".join(f"{c:g}" for c in DEFAULT_LIGHT))
@@ -601,7 +604,7 @@ def _cmd_preview(args) -> int:
     images = render_preview_frames(
         normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
         albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
-        occlusion=occlusion, device=args.device, **options)
+        occlusion=occlusion, device=args.device, mesh=args.mesh, **options)
     if animated_gif:
         write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
     else:

@@ -9,6 +9,7 @@ restructure, fails the suite.
 """
 
 import concurrent.futures
+import importlib
 import os
 import shutil
 
@@ -19,6 +20,8 @@ import pytest
 import heightnorm as hn
 from heightnorm.cli import build_parser, main
 from heightnorm.formats.images import ImageWriter
+from heightnorm.formats.dds import read_dds
+from heightnorm.formats.ktx2 import read_ktx2
 
 PREVIEW_SIZE = (48, 40)  # small previews keep each render a few milliseconds
 PREVIEW_SIZE_ARG = "48x40"
@@ -160,7 +163,7 @@ def test_output_and_out_dir_and_suffix(colour_file, tmp_path, capsys):
 
 #: --format choice -> the format name OpenImageIO reads back
 FORMAT_NAMES = {"bmp": "bmp", "exr": "openexr", "jpeg": "jpeg", "jpg": "jpeg", "png": "png",
-                "tga": "targa", "tif": "tiff", "tiff": "tiff"}
+                "tga": "targa", "tif": "tiff", "tiff": "tiff", "dds": "dds"}
 
 
 def _format_choices():
@@ -175,6 +178,9 @@ def test_format_picks_the_file_type(colour_file, tmp_path, fmt):
                  "-q", *bits]) == 0
     out = tmp_path / f"colour_normal.{fmt}"
     assert os.listdir(tmp_path) == [out.name]
+    if fmt == "ktx2":  # OpenImageIO has no KTX2 reader
+        assert read_ktx2(out.read_bytes())["vk_format"] == 141  # BC5 UNORM
+        return
     reader = oiio.ImageInput.open(str(out))
     try:
         assert reader.format_name() == FORMAT_NAMES[fmt]
@@ -441,6 +447,44 @@ def test_version_help_and_debug(capsys, tmp_path):
     assert main(["normal", str(tmp_path / "missing.png")]) == 1
 
 
+# -- texture outputs (.dds / .ktx2) ------------------------------------------------------------
+
+def _texture(colour_file, tmp_path, name, *argv):
+    out = tmp_path / name
+    assert main(["normal", str(colour_file[0]), "-o", str(out), "-q", *argv]) == 0
+    return read_ktx2(out.read_bytes()) if name.endswith(".ktx2") else read_dds(out.read_bytes())
+
+
+def test_texture_options_change_the_file(colour_file, tmp_path):
+    base = _texture(colour_file, tmp_path, "base.dds")
+    assert base["dxgi_format"] == 83 and base["mip_count"] > 1  # BC5 UNORM, full chain
+    assert _texture(colour_file, tmp_path, "rg8.dds", "--texture", "rg8")["format"] == "rg8"
+    assert _texture(colour_file, tmp_path, "one.dds", "--no-mipmaps")["mip_count"] == 1
+    assert _texture(colour_file, tmp_path, "leg.dds", "--legacy-dds")["fourcc"] == b"ATI2"
+    kaiser = _texture(colour_file, tmp_path, "kaiser.dds", "--mip-filter", "kaiser")
+    assert kaiser["levels"][0] == base["levels"][0]  # the base level is the map itself
+    assert kaiser["levels"][1] != base["levels"][1]
+    # edges matter where the filter reaches past them (the box of an even size does not)
+    clamp = _texture(colour_file, tmp_path, "clamp.dds", "--mip-filter", "kaiser",
+                     "--mip-edge", "clamp")
+    assert clamp["levels"][1] != kaiser["levels"][1]
+    fast = _texture(colour_file, tmp_path, "fast.dds", "--bc-quality", "fast")
+    assert fast["levels"][0] != base["levels"][0]
+    assert _texture(colour_file, tmp_path, "z.ktx2", "--zstd")["supercompression"] == 2
+
+
+def test_roughness_options_write_bc4_mips(colour_file, tmp_path):
+    files = {}
+    for method in ("vmf", "toksvig"):
+        rough = tmp_path / f"r_{method}.dds"
+        _texture(colour_file, tmp_path, f"n_{method}.dds", "--roughness", "0.3",
+                 "--roughness-method", method, "--roughness-out", str(rough))
+        files[method] = read_dds(rough.read_bytes())
+        assert files[method]["dxgi_format"] == 80 and files[method]["mip_count"] > 1  # BC4
+    assert files["vmf"]["levels"][0] == files["toksvig"]["levels"][0]  # the base roughness
+    assert files["vmf"]["levels"][-1] != files["toksvig"]["levels"][-1]
+
+
 # -- the table ---------------------------------------------------------------------------------
 
 #: command -> option (its longest spelling, or the positional's dest) -> the test that checks it
@@ -483,6 +527,17 @@ COVERAGE = {
         "--preview-light": "test_normal_preview_option_reaches_render",
         "--preview-albedo": "test_normal_preview_albedo",
         "--preview-background": "test_normal_preview_option_reaches_render",
+        "--like": "test_toolkit_cli::test_like_reuses_settings_explicit_options_win",
+        "--texture": "test_texture_options_change_the_file",
+        "--no-mipmaps": "test_texture_options_change_the_file",
+        "--mip-filter": "test_texture_options_change_the_file",
+        "--mip-edge": "test_texture_options_change_the_file",
+        "--bc-quality": "test_texture_options_change_the_file",
+        "--legacy-dds": "test_texture_options_change_the_file",
+        "--zstd": "test_texture_options_change_the_file",
+        "--roughness": "test_roughness_options_write_bc4_mips",
+        "--roughness-method": "test_roughness_options_write_bc4_mips",
+        "--roughness-out": "test_roughness_options_write_bc4_mips",
     },
     "preview": {
         "--help": "test_version_help_and_debug",
@@ -508,6 +563,8 @@ COVERAGE = {
         "--overwrite": "test_preview_overwrite_quiet_and_device",
         "--quiet": "test_preview_overwrite_quiet_and_device",
         "--device": "test_preview_overwrite_quiet_and_device",
+        "--ao": "test_maps_cli::test_preview_command_takes_the_ao",
+        "--mesh": "test_preview_mesh::test_cli_preview_mesh",
     },
 }
 
@@ -520,8 +577,10 @@ def test_every_option_has_a_test(command):
     stale = sorted(set(COVERAGE[command]) - options)
     assert not missing, f"'heightnorm {command}' options without a test in COVERAGE: {missing}"
     assert not stale, f"COVERAGE lists options 'heightnorm {command}' no longer has: {stale}"
-    for test in COVERAGE[command].values():
-        assert callable(globals().get(test)), test
+    for test in COVERAGE[command].values():  # "name" here, or "module::name" in tests/
+        module, _, name = test.rpartition("::")
+        where = vars(importlib.import_module(module)) if module else globals()
+        assert callable(where.get(name)), test
     # every table of library options names options that exist
     for table, sub in ((LIBRARY_OPTIONS, "normal"), (NORMAL_PREVIEW_OPTIONS, "normal"),
                        (PREVIEW_OPTIONS, "preview")):

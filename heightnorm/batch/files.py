@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..maps.height import height_from_image, height_weights, prepare_image
-from ..options import check_choice
+from ..validate import check_choice, check_int
 from ..formats.images import PNG_COMPRESSION, ImageReader, ImageWriter, image_extension_ok
 from ..maps.detail import DetailSettings
 from ..maps.normals import DEFAULT_STRENGTH, NormalSettings, check_bits, normal_map
@@ -274,11 +274,9 @@ def convert_file(input_path, output_path, *, bits: int = 8, alpha: str = "none",
     normal_options = dict(strength=strength, filter=filter, edge=edge, convention=convention,
                           invert_x=invert_x, invert_y=invert_y, blur=blur, detail=detail,
                           flatten=flatten, dequantize=dequantize)
-    if tile_rows is not None and (isinstance(tile_rows, bool) or not isinstance(tile_rows, int)
-                                  or tile_rows < 1):
-        raise ValueError(f"tile_rows must be a positive integer, not {tile_rows!r}")
-    if isinstance(max_memory, bool) or not isinstance(max_memory, int) or max_memory < 1:
-        raise ValueError(f"max_memory must be a positive number of bytes, not {max_memory!r}")
+    if tile_rows is not None:
+        check_int("tile_rows", tile_rows, low=1)
+    check_int("max_memory", max_memory, low=1)
     job = _Job(bits, alpha, dict(source=source, srgb=srgb, invert=invert), normal_options, device)
     check_output_path(input_path, output_path, overwrite=overwrite)
     name = os.fspath(input_path)
@@ -370,8 +368,7 @@ def convert_batch(pairs, *, jobs: int | None = None, skip_existing: bool = False
     """
     pairs = [(Path(i), Path(o)) for i, o in pairs]
     jobs = jobs or os.cpu_count() or 1
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs must be a positive integer, not {jobs!r}")
+    check_int("jobs", jobs, low=1)
     cancel = cancel or threading.Event()
     result = BatchResult([], [], [])
     overwrite = options.get("overwrite", False)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import os
 import signal
 import sys
@@ -20,8 +19,12 @@ from ..maps.detail import DETAIL_SIGMAS, MAX_SIGMA
 from ..errors import HeightnormError
 from ..batch.files import ALPHA_MODES, DEFAULT_MAX_MEMORY
 from ..maps.height import SOURCES
-from ..formats.images import PNG_COMPRESSION, WRITE_BITS
+from ..formats.images import PNG_COMPRESSION, WRITE_BITS, check_fps
 from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
+from ..preview.settings import MAX_FRAMES, MAX_SIZE
+from ..validate import (arg_type, check_finite, check_int, check_sigma, check_vector3,
+                        check_weights, parse_byte_size, parse_colour, parse_int, parse_real,
+                        parse_reals, parse_size)
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -43,79 +46,33 @@ class Terminated(Exception):
     """Raised in the main thread on SIGTERM, so cleanup (temporary files) runs as on Ctrl-C."""
 
 
-def finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
-    return value
+# argparse types: parse the text, then the library's own checks (heightnorm.validate).
+finite_float = arg_type(parse_real)
 
 
 def integer_in(low: int, high: int | None = None):
     """An argparse type: an integer from ``low`` to ``high`` (no upper bound if None)."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = None
-        if value is None or value < low or (high is not None and value > high):
-            wanted = "a positive integer" if (low, high) == (1, None) else \
-                f"an integer {low}-{high}" if high is not None else f"an integer >= {low}"
-            raise argparse.ArgumentTypeError(f"must be {wanted}, not {text!r}")
-        return value
-    return parse
+    def integer(text: str) -> int:
+        return check_int(None, parse_int(text), low=low, high=high)
+    return arg_type(integer)
 
 
 positive_int = integer_in(1)
 zlib_level = integer_in(0, 9)
-frame_count = integer_in(1, 1000)
+frame_count = integer_in(1, MAX_FRAMES)
+byte_size = arg_type(parse_byte_size)
 
 
-def byte_size(text: str) -> int:
-    """'2G', '512M', '64k' or a plain number of bytes."""
-    units = {"": 1, "B": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
-    body = text.strip().upper().removesuffix("IB").removesuffix("B")
-    unit = body[-1:] if body[-1:] in units else ""
-    try:
-        value = float(body[:-1] if unit else body) * units[unit]
-    except ValueError:
-        value = 0
-    if not math.isfinite(value) or value < 1:
-        raise argparse.ArgumentTypeError(f"must be a size such as 512M or 2G, not {text!r}")
-    return int(value)
-
-
+@arg_type
 def sigma_pixels(text: str) -> float:
     """A Gaussian sigma in pixels: a finite number 0..MAX_SIGMA (0 is off)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value) or not 0.0 <= value <= MAX_SIGMA:
-        raise argparse.ArgumentTypeError(f"must be a sigma in pixels from 0 to {MAX_SIGMA:g}, "
-                                         f"not {text!r}")
-    return value
+    return check_sigma(None, parse_real(text), maximum=MAX_SIGMA)
 
 
+@arg_type
 def band_weights(text: str) -> tuple[float, float, float, float]:
     """Four comma-separated finite weights, fine to large: 'W0,W1,W2,W3'."""
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) != 4:
-        raise argparse.ArgumentTypeError(f"must be 4 comma-separated weights W0,W1,W2,W3 "
-                                         f"(fine to large), not {text!r}")
-    weights = []
-    for part in parts:
-        try:
-            value = float(part)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {part!r} in {text!r}") from None
-        if not math.isfinite(value) or abs(value) > 1e6:
-            raise argparse.ArgumentTypeError(f"weights must be finite numbers with |w| <= 1e6, "
-                                             f"not {part!r} in {text!r}")
-        weights.append(value)
-    return tuple(weights)
+    return check_weights(None, parse_reals(text, 4, "W0,W1,W2,W3 (fine to large)"), count=4)
 
 
 def detail_options(args) -> dict:
@@ -124,48 +81,20 @@ def detail_options(args) -> dict:
                 dequantize=args.dequantize)
 
 
+@arg_type
 def light_direction(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
-    try:
-        xyz = tuple(float(part) for part in parts)
-    except ValueError:
-        xyz = ()
-    if len(xyz) != 3 or not all(math.isfinite(c) for c in xyz):
-        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z (toward the light; +x "
-                                         f"right, +y up, +z toward the viewer), not {text!r}")
-    if not any(xyz):
-        raise argparse.ArgumentTypeError(f"the light direction must not be zero, not {text!r}")
-    return xyz
+    """X,Y,Z toward the light (+x right, +y up, +z toward the viewer), not zero."""
+    xyz = parse_reals(text, 3, "X,Y,Z (toward the light; +x right, +y up, +z toward the viewer)")
+    return check_vector3(None, xyz, unit=False)
 
 
-def background_colour(text: str) -> tuple[int, int, int]:
-    """``R,G,B`` (0-255 each, sRGB) or ``#rrggbb``."""
-    value = text.strip()
-    try:
-        if value.startswith("#") and len(value) == 7:
-            rgb = tuple(int(value[i:i + 2], 16) for i in (1, 3, 5))
-        else:
-            rgb = tuple(int(part) for part in value.split(","))
-    except ValueError:
-        rgb = ()
-    if len(rgb) != 3 or not all(0 <= c <= 255 for c in rgb):
-        raise argparse.ArgumentTypeError(f"expected a colour R,G,B of integers 0-255 (sRGB) or "
-                                         f"#rrggbb, not {text!r}")
-    return rgb
+background_colour = arg_type(parse_colour)
 
 
+@arg_type
 def image_size(text: str) -> tuple[int, int]:
-    parts = text.lower().split("x")
-    try:
-        values = tuple(int(part) for part in parts)
-    except ValueError:
-        values = ()
-    if len(values) == 1:
-        values = values * 2
-    if len(values) != 2 or not all(1 <= v <= 16384 for v in values):
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (or one number for a square), "
-                                         f"each 1 to 16384, not {text!r}")
-    return values
+    """WIDTHxHEIGHT, or one number for a square."""
+    return parse_size(text, maximum=MAX_SIZE)
 
 
 def _add_preview_parser(sub) -> None:
@@ -544,8 +473,6 @@ def _frame_paths(output: Path, frames: int, png_frames: bool) -> list[Path]:
 
 
 def _cmd_preview(args) -> int:
-    import numpy as np
-
     from ..batch.files import check_output_path, default_output_path
     from ..formats.images import read_image, write_animation, write_image
     from ..preview.render import PreviewSettings, render_preview_frames
@@ -571,8 +498,7 @@ def _cmd_preview(args) -> int:
         if args.png_frames:
             raise ValueError("--png-frames: needs --frames N")
         targets = [output]
-    if args.fps < 0.1 or args.fps > 100:
-        raise ValueError(f"--fps: must be in [0.1, 100], not {args.fps:g}")
+    check_fps("--fps", args.fps)
     for target in targets:
         for other in (source, args.albedo):
             if other is not None:
@@ -582,8 +508,8 @@ def _cmd_preview(args) -> int:
         raise ValueError(f"{source}: a normal map needs 2 to 4 channels, this image has 1")
     albedo = read_image(args.albedo) if args.albedo is not None else None
     for name, image in ((source, normal_map), (args.albedo, albedo)):
-        if image is not None and image.dtype.kind == "f" and not np.isfinite(image).all():
-            raise ValueError(f"{name}: contains NaN or infinite values")
+        if image is not None:
+            check_finite(f"{name}:", image)
     images = render_preview_frames(
         normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
         albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",

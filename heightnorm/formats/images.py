@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
+from ..validate import check_int, check_real
+
 __all__ = ["READ_EXTENSIONS", "WRITE_BITS", "ImageReader", "ImageWriter", "image_extension_ok",
            "read_image", "write_animation", "write_image"]
 
@@ -30,6 +32,8 @@ PNG_COMPRESSION = 1
 #: instead of trying all five per row, which is 3-4x faster (a 2048^2 normal map: ~85 ms
 #: instead of ~290 ms) for ~4% larger files. Higher levels keep libpng's adaptive choice.
 PNG_FAST_FILTER_MAX_LEVEL = 3
+#: Frames per second an animation accepts (GIF stores delays in 1/100 s).
+FPS_RANGE = (0.1, 100.0)
 _PNG_FILTER_UP = 0x20
 
 _READ_TYPES = {oiio.UINT8: "uint8", oiio.UINT16: "uint16", oiio.HALF: "half", oiio.FLOAT: "float"}
@@ -38,6 +42,11 @@ _UMASK = os.umask(0o022)  # read once: os.umask can only be read by setting it
 os.umask(_UMASK)
 _DTYPE_BITS = {np.dtype(np.uint8): 8, np.dtype(np.uint16): 16, np.dtype(np.float16): 16,
                np.dtype(np.float32): 32, np.dtype(np.float64): 32}
+
+
+def check_fps(name: str, fps) -> float:
+    """Frames per second of an animation: a number in ``FPS_RANGE``, for the library and CLI."""
+    return check_real(name, fps, low=FPS_RANGE[0], high=FPS_RANGE[1])
 
 
 def _unassociated_config() -> "oiio.ImageSpec":
@@ -287,8 +296,7 @@ class ImageWriter:
             raise ValueError(f"{path}: image must be at least 1x1 with 1 to 4 channels, not "
                              f"{width}x{height} with {channels}")
         self.bits = _choose_bits(path, dtype, bits)
-        if not isinstance(png_compression, int) or not 0 <= png_compression <= 9:
-            raise ValueError(f"png_compression must be an integer 0-9, not {png_compression!r}")
+        check_int("png_compression", png_compression, low=0, high=9)
         self._overwrite = overwrite
         self.height, self.width, self.channels = height, width, channels
         ext = Path(path).suffix.lower()
@@ -457,10 +465,8 @@ def write_animation(path, frames, *, fps: float = 12.0, loop: int = 0,
                              f"{getattr(first, 'shape', None)}, not "
                              f"{getattr(frame, 'dtype', type(frame).__name__)} "
                              f"{getattr(frame, 'shape', '')}")
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0.1 <= fps <= 100:
-        raise ValueError(f"fps must be a number in [0.1, 100], not {fps!r}")
-    if isinstance(loop, bool) or not isinstance(loop, int) or not 0 <= loop <= 65535:
-        raise ValueError(f"loop must be an integer in [0, 65535], not {loop!r}")
+    fps = check_fps("fps", fps)
+    loop = check_int("loop", loop, low=0, high=65535)
     height, width = first.shape[:2]
     spec = oiio.ImageSpec(width, height, 3, "uint8")
     spec.attribute("oiio:ColorSpace", "sRGB")

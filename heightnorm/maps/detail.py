@@ -31,14 +31,14 @@ than the normals filter's radius to give the same result as the whole image.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import pyopencl as cl
 
-from ..options import EDGES, check_choice
+from ..cl.constants import EDGES
+from ..validate import check_bool, check_choice, check_sigma, check_weights
 from ..cl.runtime import Runtime, get_runtime
 
 __all__ = ["DEQUANTIZE_RADIUS", "DEQUANTIZE_SCHEDULE", "DETAIL_SIGMAS", "MAX_SIGMA",
@@ -61,21 +61,8 @@ FLOAT_LEVEL = 1.0 / 255.0
 
 
 
-def _real(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, not {type(value).__name__}")
-    return float(value)
-
-
 def _sigma(name: str, value, *, allow_none: bool) -> float | None:
-    if value is None and allow_none:
-        return None
-    sigma = _real(name, value)
-    if not math.isfinite(sigma) or not 0.0 <= sigma <= MAX_SIGMA:
-        off = " (or None for off)" if allow_none else ""
-        raise ValueError(f"{name} must be a finite sigma in pixels, 0 <= {name} <= {MAX_SIGMA:g}"
-                         f"{off}, not {value!r}")
-    return sigma
+    return check_sigma(name, value, maximum=MAX_SIGMA, allow_none=allow_none)
 
 
 @lru_cache(maxsize=64)
@@ -146,22 +133,11 @@ class DetailSettings:
         object.__setattr__(self, "flatten", flatten or None)
         weights = self.detail
         if weights is not None:
-            if isinstance(weights, (str, bytes)) or not hasattr(weights, "__len__"):
-                raise TypeError(f"detail must be a sequence of 4 weights (fine to large) or "
-                                f"None, not {type(weights).__name__}")
-            if len(weights) != 4:
-                raise ValueError(f"detail must have 4 weights (fine to large), not "
-                                 f"{len(weights)}: {tuple(weights)!r}")
-            weights = tuple(_real("detail weight", w) for w in weights)
-            if not all(math.isfinite(w) and abs(w) <= 1e6 for w in weights):
-                raise ValueError(f"detail weights must be finite with |w| <= 1e6, not "
-                                 f"{weights!r}")
+            weights = check_weights("detail", weights, count=4)
             if weights == (1.0, 1.0, 1.0, 1.0):
                 weights = None
         object.__setattr__(self, "detail", weights)
-        if not isinstance(self.dequantize, (bool, np.bool_)):
-            raise TypeError(f"dequantize must be True or False, not {self.dequantize!r}")
-        object.__setattr__(self, "dequantize", bool(self.dequantize))
+        object.__setattr__(self, "dequantize", check_bool("dequantize", self.dequantize))
 
     @property
     def active(self) -> bool:

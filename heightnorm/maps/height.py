@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from ..options import check_choice
+from ..validate import check_choice
 from ..cl.runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["SOURCES", "height_from_image"]

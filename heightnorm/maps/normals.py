@@ -8,7 +8,6 @@ normalised so a ramp ``a*column + b*row`` gives exactly ``(a, b)``). OpenGL (Y+)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +16,8 @@ import pyopencl as cl
 from ..batch.daskarray import is_dask_array, lazy_normals
 from .detail import FLOAT_LEVEL, DetailSettings, enqueue_detail
 from .height import SOURCES, ImageData, enqueue_height, height_weights, prepare_image
-from ..options import EDGES, check_choice
+from ..cl.constants import EDGES
+from ..validate import check_choice, check_real
 from ..cl.runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["CONVENTIONS", "DEFAULT_STRENGTH", "EDGES", "FILTERS", "height_to_normal",
@@ -62,13 +62,8 @@ class NormalSettings:
     invert_y: bool = False
 
     def __post_init__(self):
-        if isinstance(self.strength, bool) or not isinstance(self.strength, (int, float, np.number)):
-            raise TypeError(f"strength must be a real number, not {type(self.strength).__name__}")
-        strength = float(self.strength)
-        if not math.isfinite(strength) or abs(strength) > 1e6:
-            raise ValueError(f"strength must be a finite number with |strength| <= 1e6, "
-                             f"not {self.strength!r}")
-        object.__setattr__(self, "strength", strength)
+        object.__setattr__(self, "strength", check_real("strength", self.strength, low=-1e6,
+                                                        high=1e6))
         check_choice("filter", self.filter, tuple(FILTERS))
         check_choice("edge", self.edge, tuple(EDGES))
         check_choice("convention", self.convention, CONVENTIONS)

@@ -9,357 +9,32 @@ the exact formula).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import numpy as np
-import pyopencl as cl
 
-from ..options import check_choice
-from ..mesh.primitives import Mesh, cube_mesh, quad_mesh, sphere_mesh
-from ..maps.normals import CONVENTIONS, DEFAULT_STRENGTH, check_bits, launch_normal_map
-from ..cl.runtime import Runtime, get_runtime
+from ..cl.runtime import get_runtime
+from ..maps.normals import DEFAULT_STRENGTH, check_bits, launch_normal_map
+from ..validate import check_bool, check_int
+from .scene import _mesh_for, _orbit, _Scene
+from .settings import (_OPTION_NAMES, DEFAULT_AMBIENT, DEFAULT_BACKGROUND, DEFAULT_LIGHT,
+                       DEFAULT_SHININESS, DEFAULT_SIZE, DEFAULT_SPECULAR, FLOAT_ENCODINGS,
+                       MAX_FRAMES, SHAPES, PreviewSettings)
+from .textures import _albedo_texture, _normal_texture, _Texture
 
 __all__ = ["DEFAULT_LIGHT", "FLOAT_ENCODINGS", "SHAPES", "normal_map_with_preview",
            "render_preview", "render_preview_frames"]
-
-SHAPES = ("quad", "sphere", "cube")
-#: Float normal maps: "unit" components in [-1, 1] (height_to_normal, unpack_normals), or
-#: "packed" (n + 1) / 2 in [0, 1] (normal_map(bits=32), float image files).
-FLOAT_ENCODINGS = ("unit", "packed")
-#: Toward the light, camera space: upper left, in front.
-DEFAULT_LIGHT = (-0.5, 0.5, 1.0)
-DEFAULT_AMBIENT = 0.08
-DEFAULT_SPECULAR = 0.2
-DEFAULT_SHININESS = 40.0
-DEFAULT_BACKGROUND = (38, 40, 44)
-DEFAULT_SIZE = (512, 512)
-MAX_SIZE = 16384
-MAX_FRAMES = 1000
-
-#: Eye on the +z axis at this distance; the field of view frames each shape's radius at FILL of
-#: the smaller image side.
-EYE_DISTANCE = 5.0
-FILL = 0.9
-
-_SC_COUNT = 41  # kernels/preview/preview.cl SC_COUNT
-_LANES = 8  # kernels/preview/preview.cl PV_LANES: pixels per work-item
-_INTEGER_TYPES = {np.dtype(np.uint8): ("u8", 255.0), np.dtype(np.uint16): ("u16", 65535.0)}
-
-
-# -- validation ---------------------------------------------------------------------------------
-
-def _real(name: str, value, *, low=-math.inf, high=math.inf, low_open=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a real number, not {type(value).__name__}")
-    value = float(value)
-    bad = not math.isfinite(value) or value > high or value < low or (low_open and value == low)
-    if bad:
-        lo = "(" if low_open else "["
-        raise ValueError(f"{name} must be a finite number in {lo}{low:g}, {high:g}], "
-                         f"not {value!r}")
-    return value
-
-
-def _vector3(name: str, value) -> tuple[float, float, float]:
-    try:
-        items = tuple(value)
-    except TypeError:
-        raise TypeError(f"{name} must be a sequence of 3 numbers, not "
-                        f"{type(value).__name__}") from None
-    if len(items) != 3:
-        raise ValueError(f"{name} must have 3 components (x, y, z), not {len(items)}")
-    xyz = tuple(_real(f"{name}[{i}]", c) for i, c in enumerate(items))
-    length = math.sqrt(sum(c * c for c in xyz))
-    if length == 0 or not math.isfinite(length):
-        raise ValueError(f"{name} must be a non-zero direction, not {value!r}")
-    return tuple(c / length for c in xyz)
-
-
-def _size(value) -> tuple[int, int]:
-    try:
-        items = tuple(value)
-    except TypeError:
-        raise TypeError(f"size must be a (width, height) pair, not {type(value).__name__}") \
-            from None
-    if len(items) != 2 or any(isinstance(v, bool) or not isinstance(v, (int, np.integer))
-                              for v in items):
-        raise ValueError(f"size must be a (width, height) pair of integers, not {value!r}")
-    width, height = (int(v) for v in items)
-    if not (1 <= width <= MAX_SIZE and 1 <= height <= MAX_SIZE):
-        raise ValueError(f"size must be (width, height) with each in [1, {MAX_SIZE}], "
-                         f"not {value!r}")
-    return width, height
-
-
-def _background(value) -> tuple[int, int, int]:
-    try:
-        items = tuple(value)
-    except TypeError:
-        items = ()
-    if len(items) != 3 or any(isinstance(v, bool) or not isinstance(v, (int, np.integer))
-                              or not 0 <= v <= 255 for v in items):
-        raise ValueError(f"background must be 3 integers in [0, 255] (sRGB), not {value!r}")
-    return tuple(int(v) for v in items)
-
-
-@dataclass(frozen=True)
-class PreviewSettings:
-    """Validated options of one preview (see :func:`render_preview`)."""
-
-    shape: str = "quad"
-    light: tuple = DEFAULT_LIGHT
-    yaw: float = 0.0
-    pitch: float = 0.0
-    roll: float = 0.0
-    size: tuple = DEFAULT_SIZE
-    convention: str = "opengl"
-    strength: float = 1.0
-    ambient: float = DEFAULT_AMBIENT
-    specular: float = DEFAULT_SPECULAR
-    shininess: float = DEFAULT_SHININESS
-    background: tuple = DEFAULT_BACKGROUND
-
-    def __post_init__(self):
-        check_choice("shape", self.shape, SHAPES)
-        check_choice("convention", self.convention, CONVENTIONS)
-        fix = object.__setattr__
-        fix(self, "light", _vector3("light", self.light))
-        for name in ("yaw", "pitch", "roll"):
-            fix(self, name, _real(name, getattr(self, name), low=-1e6, high=1e6))
-        fix(self, "size", _size(self.size))
-        fix(self, "strength", _real("strength", self.strength, low=-1e4, high=1e4))
-        fix(self, "ambient", _real("ambient", self.ambient, low=0.0, high=1.0))
-        fix(self, "specular", _real("specular", self.specular, low=0.0, high=1e3))
-        fix(self, "shininess", _real("shininess", self.shininess, low=0.0, high=1e4,
-                                     low_open=True))
-        fix(self, "background", _background(self.background))
-
-    def world_matrix(self) -> np.ndarray:
-        """Rotation: yaw about +y, then pitch about +x, then roll about +z (float64 3x3)."""
-        y, p, r = (math.radians(a) for a in (self.yaw, self.pitch, self.roll))
-        ry = np.array([[math.cos(y), 0, math.sin(y)], [0, 1, 0], [-math.sin(y), 0, math.cos(y)]])
-        rx = np.array([[1, 0, 0], [0, math.cos(p), -math.sin(p)], [0, math.sin(p), math.cos(p)]])
-        rz = np.array([[math.cos(r), -math.sin(r), 0], [math.sin(r), math.cos(r), 0], [0, 0, 1]])
-        return rz @ rx @ ry
-
-
-_OPTION_NAMES = ("shape", "light", "yaw", "pitch", "roll", "size", "convention", "strength",
-                 "ambient", "specular", "shininess", "background")
-
-
-@dataclass(frozen=True)
-class _Texture:
-    """A 2-D image as the preview kernels read it: a host array, or a device buffer."""
-
-    type_name: str  #: "u8", "u16" or "f32"
-    shape: tuple  #: (H, W)
-    channels: int
-    scale: float  #: value = raw * scale + bias
-    bias: float = 0.0
-    array: np.ndarray | None = None
-    buffer: "cl.Buffer | None" = None
-
-
-def _image_array(name: str, value, channels: tuple) -> np.ndarray:
-    if not isinstance(value, np.ndarray):
-        raise TypeError(f"{name} must be a numpy array, not {type(value).__name__}")
-    if value.ndim == 2 and 1 in channels:
-        value = value[:, :, None]
-    if value.ndim != 3 or value.shape[2] not in channels:
-        wanted = ", ".join(f"(H, W, {c})" for c in channels)
-        raise ValueError(f"{name} must have shape {wanted}, not {value.shape}")
-    if value.shape[0] == 0 or value.shape[1] == 0:
-        raise ValueError(f"{name} has no pixels (shape {value.shape})")
-    if value.shape[0] * value.shape[1] >= 2**29:
-        raise ValueError(f"{name} has {value.shape[0] * value.shape[1]} pixels; the preview "
-                         f"takes at most 2**29 - 1")
-    dtype = value.dtype.newbyteorder("=")
-    if dtype not in _INTEGER_TYPES and dtype.kind != "f":
-        raise TypeError(f"{name} must be uint8, uint16 or float, not {value.dtype}")
-    if dtype.kind == "f":
-        value = np.ascontiguousarray(value, np.float32)
-        if not np.isfinite(value).all():
-            raise ValueError(f"{name} contains NaN or infinite values")
-    else:
-        value = np.ascontiguousarray(value, dtype)
-    return value
-
-
-def _normal_texture(normal_map, float_encoding: str) -> _Texture | None:
-    check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
-    if normal_map is None:
-        return None
-    array = _image_array("normal_map", normal_map, (2, 3, 4))
-    if array.dtype.kind == "f":
-        if float_encoding == "unit":
-            return _Texture("f32", array.shape[:2], array.shape[2], 1.0, 0.0, array)
-        return _Texture("f32", array.shape[:2], array.shape[2], 2.0, -1.0, array)
-    type_name, top = _INTEGER_TYPES[array.dtype]
-    return _Texture(type_name, array.shape[:2], array.shape[2], 2.0 / top, -1.0, array)
-
-
-def _albedo_texture(albedo) -> _Texture | None:
-    if albedo is None:
-        return None
-    array = _image_array("albedo", albedo, (1, 2, 3, 4))
-    if array.dtype.kind == "f":
-        return _Texture("f32", array.shape[:2], array.shape[2], 1.0, 0.0, array)
-    type_name, top = _INTEGER_TYPES[array.dtype]
-    return _Texture(type_name, array.shape[:2], array.shape[2], 1.0 / top, 0.0, array)
-
-
-def _mesh_for(shape: str, aspect: float) -> Mesh:
-    if shape == "quad":
-        return quad_mesh(aspect=float(aspect))
-    if shape == "sphere":
-        return sphere_mesh()
-    return cube_mesh()
-
-
-# -- device work --------------------------------------------------------------------------------
-
-class _Scene:
-    """Prepared textures and mesh buffers on one device, rendered with any light."""
-
-    def __init__(self, rt: Runtime, settings: PreviewSettings, normal: _Texture | None,
-                 albedo: _Texture | None, albedo_srgb: bool, mesh: Mesh, wait_for=None):
-        self.rt = rt
-        self.settings = settings
-        self.mesh = mesh
-        self.events = []
-        self._keep = []  # buffers and the host arrays they wrap, alive until the scene goes
-        self.normal = self._normal(normal, settings, wait_for)
-        self.flat = self._flat_normal()
-        self.albedo = self._albedo(albedo, albedo_srgb)
-        self.mesh_buffers = [self._input(a) for a in (mesh.positions, mesh.normals,
-                                                          mesh.tangents, mesh.uvs,
-                                                          mesh.triangles)]
-
-    def _hold(self, buffer: "cl.Buffer") -> "cl.Buffer":
-        """Keep ``buffer`` alive as long as the scene: kernels do not own their arguments."""
-        self._keep.append(buffer)
-        return buffer
-
-    def _input(self, array: np.ndarray) -> "cl.Buffer":
-        self._keep.append(array)  # zero-copy buffers wrap the array
-        return self._hold(self.rt.input_buffer(array))
-
-    def _source(self, tex: _Texture) -> "cl.Buffer":
-        return tex.buffer if tex.buffer is not None else self._input(tex.array)
-
-    def _normal(self, tex, settings, wait_for):
-        if tex is None:
-            return None
-        h, w = tex.shape
-        dst = self._hold(self.rt.scratch_buffer(h * w * 16))
-        s = settings.strength
-        sy = s if settings.convention == "opengl" else -s
-        kernel = self.rt.kernel("preview/preview", f"normal_texture_{tex.type_name}")
-        kernel.set_args(self._source(tex), dst, np.int32(tex.channels), np.float32(tex.scale),
-                        np.float32(tex.bias), np.float32(s), np.float32(sy))
-        self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (h * w,), None,
-                                                      wait_for=wait_for))
-        return dst, w, h
-
-    def _flat_normal(self):
-        return self._input(np.array([0.0, 0.0, 1.0, 0.0], np.float32)), 1, 1
-
-    def _albedo(self, tex, srgb):
-        if tex is None:
-            return self._input(np.array([1.0, 1.0, 1.0, 0.0], np.float32)), 1, 1
-        h, w = tex.shape
-        dst = self._hold(self.rt.scratch_buffer(h * w * 16))
-        kernel = self.rt.kernel("preview/preview", f"albedo_texture_{tex.type_name}")
-        kernel.set_args(self._source(tex), dst, np.int32(tex.channels), np.float32(tex.scale),
-                        np.int32(bool(srgb)))
-        self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (4 * h * w,),
-                                                      None))
-        return dst, w, h
-
-    def scene_array(self, light) -> np.ndarray:
-        s = self.settings
-        world = s.world_matrix()
-        inverse = np.linalg.inv(world)
-        width, height = s.size
-        eye = np.array([0.0, 0.0, EYE_DISTANCE])
-        r = min(self.mesh.frame_radius, 0.99 * EYE_DISTANCE)
-        tan_half = r / math.sqrt(EYE_DISTANCE**2 - r * r) / FILL
-        scene = np.zeros(_SC_COUNT, np.float32)
-        scene[0:9] = inverse.ravel()
-        scene[9:18] = world.ravel()
-        scene[18:27] = inverse.T.ravel()
-        scene[27:30] = inverse @ eye
-        scene[30] = EYE_DISTANCE
-        scene[31] = tan_half / min(width, height)  # pixel offsets are doubled in the kernel
-        scene[32:35] = light
-        scene[35] = s.ambient
-        scene[36] = s.specular
-        scene[37] = s.shininess
-        scene[38:41] = s.background
-        return scene
-
-    def enqueue(self, out: np.ndarray, *, light, flat: bool = False) -> tuple:
-        """Render into ``out`` (H, W, 3 uint8); returns (buffer, event) for reading back."""
-        width, height = self.settings.size
-        normal = self.flat if (flat or self.normal is None) else self.normal
-        scene = self._input(self.scene_array(light))
-        dst = self._hold(self.rt.output_buffer(out))
-        kernel = self.rt.kernel("preview/preview", f"preview_{self.mesh.kind}")
-        kernel.set_args(dst, np.int32(width), np.int32(height), scene,
-                        normal[0], np.int32(normal[1]), np.int32(normal[2]),
-                        self.albedo[0], np.int32(self.albedo[1]), np.int32(self.albedo[2]),
-                        *self.mesh_buffers, np.int32(self.mesh.rings),
-                        np.int32(self.mesh.segments))
-        groups = (width + _LANES - 1) // _LANES
-        event = cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (groups, height), None,
-                                           wait_for=self.events or None)
-        return dst, event
-
-    def render(self, lights, *, compare: bool) -> list[np.ndarray]:
-        width, height = self.settings.size
-        jobs = []
-        for light in lights:
-            panels = []
-            for flat in ((True, False) if compare else (False,)):
-                out = np.empty((height, width, 3), np.uint8)
-                panels.append((out, *self.enqueue(out, light=light, flat=flat)))
-            jobs.append(panels)
-        images = []
-        for panels in jobs:
-            for out, dst, event in panels:
-                self.rt.read_into(out, dst, wait_for=[event])
-            images.append(panels[0][0] if len(panels) == 1
-                          else np.concatenate([p[0] for p in panels], axis=1))
-        return images
-
-
-def _orbit(light: tuple, frames: int) -> list[tuple]:
-    """``light`` turned about the view axis (z) in ``frames`` equal steps, counter-clockwise."""
-    x, y, z = light
-    lights = []
-    for k in range(frames):
-        a = 2.0 * math.pi * k / frames
-        c, s = math.cos(a), math.sin(a)
-        lights.append((c * x - s * y, s * x + c * y, z))
-    return lights
 
 
 def _prepare(normal_map, albedo, albedo_srgb, float_encoding, options) -> tuple:
     settings = PreviewSettings(**options)
     normal = _normal_texture(normal_map, float_encoding)
     tex = _albedo_texture(albedo)
-    if not isinstance(albedo_srgb, (bool, np.bool_)):
-        raise TypeError(f"albedo_srgb must be True or False, not {albedo_srgb!r}")
+    check_bool("albedo_srgb", albedo_srgb)
     shape = normal.shape if normal is not None else (tex.shape if tex is not None else (1, 1))
     return settings, normal, tex, _mesh_for(settings.shape, shape[1] / shape[0])
 
 
 def _check_frames(frames) -> int:
-    if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) \
-            or not 1 <= frames <= MAX_FRAMES:
-        raise ValueError(f"frames must be an integer in [1, {MAX_FRAMES}], not {frames!r}")
-    return int(frames)
+    return check_int("frames", frames, low=1, high=MAX_FRAMES)
 
 
 # -- public API ---------------------------------------------------------------------------------
@@ -460,8 +135,7 @@ def render_preview(normal_map, *, albedo=None, shape: str = "quad",
     options = dict(shape=shape, light=light, yaw=yaw, pitch=pitch, roll=roll, size=size,
                    convention=convention, strength=strength, ambient=ambient, specular=specular,
                    shininess=shininess, background=background)
-    if not isinstance(compare, (bool, np.bool_)):
-        raise TypeError(f"compare must be True or False, not {compare!r}")
+    check_bool("compare", compare)
     settings, normal, tex, mesh = _prepare(normal_map, albedo, albedo_srgb, float_encoding,
                                            options)
     scene = _Scene(get_runtime(device), settings, normal, tex, albedo_srgb, mesh)
@@ -501,8 +175,7 @@ def render_preview_frames(normal_map, *, frames: int = 24, compare: bool = False
     (4, (32, 32, 3))
     """
     frames = _check_frames(frames)
-    if not isinstance(compare, (bool, np.bool_)):
-        raise TypeError(f"compare must be True or False, not {compare!r}")
+    check_bool("compare", compare)
     extra = {k: options.pop(k) for k in ("albedo", "albedo_srgb", "float_encoding", "device")
              if k in options}
     unknown = sorted(set(options) - set(_OPTION_NAMES))
@@ -568,16 +241,14 @@ def normal_map_with_preview(image, *, bits: int = 8, source: str = "luminance",
     albedo = options.pop("albedo", None)
     albedo_srgb = options.pop("albedo_srgb", True)
     compare = options.pop("compare", False)
-    if not isinstance(compare, (bool, np.bool_)):
-        raise TypeError(f"compare must be True or False, not {compare!r}")
+    check_bool("compare", compare)
     unknown = sorted(set(options) - set(_OPTION_NAMES))
     if unknown:
         raise TypeError(f"preview has unknown option(s): {', '.join(unknown)}")
     options["convention"] = convention
     settings = PreviewSettings(**options)
     tex = _albedo_texture(albedo)
-    if not isinstance(albedo_srgb, (bool, np.bool_)):
-        raise TypeError(f"albedo_srgb must be True or False, not {albedo_srgb!r}")
+    check_bool("albedo_srgb", albedo_srgb)
     output, _ = check_bits(bits)
     rt, packed, buffer, events, check = launch_normal_map(
         image, bits=bits, source=source, srgb=srgb, invert=invert, strength=strength,

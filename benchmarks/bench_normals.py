@@ -54,7 +54,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import pyopencl as cl  # noqa: E402
 
 import heightnorm as hn  # noqa: E402
-from heightnorm.maps import normals as hn_normals  # noqa: E402
+from heightnorm.maps import normals_launch as hn_normals  # noqa: E402
+from heightnorm.maps import pipeline as hn_pipeline  # noqa: E402
+from heightnorm.settings import MapSettings  # noqa: E402
 from heightnorm.maps.height import prepare_image  # noqa: E402
 from heightnorm.cl.runtime import get_runtime  # noqa: E402
 
@@ -340,9 +342,8 @@ class Bench:
                         bytes=(in_bytes + 3) * npix)
             ms = interleaved_ms(
                 {"copy": self.copy_enqueue(copy_kind, src, dst, npix),
-                 "kernel": lambda: hn_normals.enqueue_normal_map(
-                     rt, data, src, dst, output="u8", source="luminance", srgb=False,
-                     invert=False, settings=settings),
+                 "kernel": lambda: hn_pipeline.enqueue_normal_map(
+                     rt, data, src, dst, MapSettings.from_options(strength=STRENGTH)),
                  "float kernel": float_kernel},
                 {"e2e": lambda: hn.normal_map(image, strength=STRENGTH,
                                               device=self.args.device),

@@ -13,7 +13,7 @@ import pytest
 
 import heightnorm as hn
 import reference as ref
-from heightnorm.maps import normals
+from heightnorm.maps import normals_launch as normals
 
 FILTERS = list(hn.FILTERS)
 EDGES = list(hn.EDGES)
@@ -175,7 +175,7 @@ _GUARD_SCRIPT = r"""
 import ctypes, mmap
 import numpy as np
 import heightnorm as hn
-from heightnorm.maps import normals
+from heightnorm.maps import normals_launch as normals
 
 PAGE = mmap.PAGESIZE
 libc = ctypes.CDLL(None)

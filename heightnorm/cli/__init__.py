@@ -22,6 +22,7 @@ from ..maps.height import SOURCES
 from ..formats.images import PNG_COMPRESSION, WRITE_BITS, check_fps
 from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
 from ..preview.settings import MAX_FRAMES, MAX_SIZE
+from ..settings import MapSettings
 from ..validate import (arg_type, check_finite, check_int, check_sigma, check_vector3,
                         check_weights, parse_byte_size, parse_colour, parse_int, parse_real,
                         parse_reals, parse_size)
@@ -75,10 +76,10 @@ def band_weights(text: str) -> tuple[float, float, float, float]:
     return check_weights(None, parse_reals(text, 4, "W0,W1,W2,W3 (fine to large)"), count=4)
 
 
-def detail_options(args) -> dict:
-    """The detail-stage keyword arguments of normal_map / convert_file from parsed ``args``."""
-    return dict(blur=args.blur, detail=args.detail, flatten=args.flatten,
-                dequantize=args.dequantize)
+def map_settings(args) -> MapSettings:
+    """The :class:`MapSettings` of parsed ``args`` (each option's ``dest`` is its field name)."""
+    return MapSettings.from_options(**{name: getattr(args, name)
+                                       for name in MapSettings.option_names()})
 
 
 @arg_type
@@ -185,7 +186,8 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                         "image is its own height)")
     g.add_argument("--srgb", action="store_true",
                    help="decode sRGB-encoded colour to linear before combining channels")
-    g.add_argument("--invert-height", action="store_true", help="dark is high (h -> 1 - h)")
+    g.add_argument("--invert-height", dest="invert", action="store_true",
+                   help="dark is high (h -> 1 - h)")
     g = p.add_argument_group("normals")
     g.add_argument("-s", "--strength", type=finite_float, default=DEFAULT_STRENGTH,
                    metavar="S", help="gain on the slopes, height units per pixel; negative "
@@ -362,12 +364,9 @@ def _cmd_normal(args, parser) -> int:
         if bar is not None:
             bar.update(1)
 
-    options = dict(bits=args.bits, alpha=args.alpha, overwrite=args.overwrite,
+    options = dict(settings=map_settings(args), overwrite=args.overwrite,
                    png_compression=args.png_compression, max_memory=args.max_memory,
-                   tile_rows=args.tile_rows, source=args.source, srgb=args.srgb,
-                   invert=args.invert_height, strength=args.strength, filter=args.filter,
-                   edge=args.edge, convention=args.convention, invert_x=args.invert_x,
-                   invert_y=args.invert_y, device=args.device, **detail_options(args))
+                   tile_rows=args.tile_rows, device=args.device)
     preview = _normal_preview_hook(args, parser)
     if preview is not None and pairs:
         try:

@@ -31,51 +31,24 @@ than the normals filter's radius to give the same result as the whole image.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import pyopencl as cl
 
 from ..cl.constants import EDGES
-from ..validate import check_bool, check_choice, check_sigma, check_weights
+from ..settings import (DEQUANTIZE_RADIUS, DEQUANTIZE_SCHEDULE, DETAIL_SIGMAS, MAX_SIGMA,
+                        DetailSettings, gaussian_radius)
+from ..validate import check_choice, check_sigma
 from ..cl.runtime import Runtime, get_runtime
 
 __all__ = ["DEQUANTIZE_RADIUS", "DEQUANTIZE_SCHEDULE", "DETAIL_SIGMAS", "MAX_SIGMA",
            "DetailSettings", "blur_height", "enqueue_blur", "enqueue_detail", "filter_height",
            "gaussian_radius", "gaussian_weights"]
 
-#: Gaussian sigmas (pixels) separating the four detail bands, finest first.
-DETAIL_SIGMAS = (1.0, 2.0, 4.0, 8.0)
-#: Largest accepted blur / flatten sigma in pixels (radius 4000).
-MAX_SIGMA = 1000.0
-#: Gaussian truncation in sigmas, as scipy.ndimage's default.
-TRUNCATE = 4.0
-#: Dequantize iterations as (dilation, count): taps 4 pixels apart first for the long ramps, then
-#: 2 and 1 for the detail. 32 iterations in all.
-DEQUANTIZE_SCHEDULE = ((4, 8), (2, 8), (1, 16))
-#: Halo of the dequantize stage: each iteration reaches 2 * dilation pixels.
-DEQUANTIZE_RADIUS = sum(2 * dil * count for dil, count in DEQUANTIZE_SCHEDULE)
 #: Assumed quantisation step of float heights (8-bit sources are the usual staircases).
 FLOAT_LEVEL = 1.0 / 255.0
 
-
-
-def _sigma(name: str, value, *, allow_none: bool) -> float | None:
-    return check_sigma(name, value, maximum=MAX_SIGMA, allow_none=allow_none)
-
-
-@lru_cache(maxsize=64)
-def gaussian_radius(sigma: float) -> int:
-    """Half-width in pixels of the Gaussian of ``sigma``: ``int(4 * sigma + 0.5)`` (scipy's).
-
-    Examples
-    --------
-    >>> from heightnorm.maps.detail import gaussian_radius
-    >>> gaussian_radius(1.0), gaussian_radius(2.5), gaussian_radius(0.1)
-    (4, 10, 0)
-    """
-    return int(TRUNCATE * float(sigma) + 0.5)
 
 
 @lru_cache(maxsize=64)
@@ -96,72 +69,6 @@ def gaussian_weights(sigma: float) -> np.ndarray:
     w = (w / w.sum()).astype(np.float32)
     w.setflags(write=False)
     return w
-
-
-@dataclass(frozen=True)
-class DetailSettings:
-    """Validated options of the detail stage (see the module docstring for the exact math).
-
-    Parameters
-    ----------
-    blur : float
-        Gaussian sigma in pixels applied to the height; 0 is off.
-    detail : tuple of 4 floats or None
-        Weights of the bands finest to largest; None or (1, 1, 1, 1) is off (stored as None).
-    flatten : float or None
-        Sigma of the blurred copy subtracted from the height; None or 0 is off (stored as None).
-    dequantize : bool
-        Smooth the quantisation staircase within half a level per pixel.
-
-    Examples
-    --------
-    >>> from heightnorm.maps.detail import DetailSettings
-    >>> DetailSettings(blur=1.5, detail=(1, 1, 1, 1)).detail is None  # all ones: off
-    True
-    >>> DetailSettings(blur=2.0, flatten=16.0).radius  # halo: 8 + 64 pixels
-    72
-    """
-
-    blur: float = 0.0
-    detail: tuple[float, float, float, float] | None = None
-    flatten: float | None = None
-    dequantize: bool = False
-
-    def __post_init__(self):
-        object.__setattr__(self, "blur", _sigma("blur", self.blur, allow_none=False))
-        flatten = _sigma("flatten", self.flatten, allow_none=True)
-        object.__setattr__(self, "flatten", flatten or None)
-        weights = self.detail
-        if weights is not None:
-            weights = check_weights("detail", weights, count=4)
-            if weights == (1.0, 1.0, 1.0, 1.0):
-                weights = None
-        object.__setattr__(self, "detail", weights)
-        object.__setattr__(self, "dequantize", check_bool("dequantize", self.dequantize))
-
-    @property
-    def active(self) -> bool:
-        """False when every step is off (the height passes through untouched)."""
-        return (self.dequantize or self.flatten is not None or gaussian_radius(self.blur) > 0
-                or self.detail is not None)
-
-    @property
-    def band_terms(self) -> tuple[float, tuple[tuple[float, float], ...]]:
-        """``(c, ((sigma, c_s), ...))`` with ``h' = c h + sum c_s G_sigma(h)``, zero terms left out."""
-        w0, w1, w2, w3 = self.detail if self.detail is not None else (1.0, 1.0, 1.0, 1.0)
-        coeffs = (w1 - w0, w2 - w1, w3 - w2, 1.0 - w3)
-        return w0, tuple((s, c) for s, c in zip(DETAIL_SIGMAS, coeffs) if c != 0.0)
-
-    @property
-    def radius(self) -> int:
-        """Pixels of halo the detail stage needs on each side (on top of the normals radius)."""
-        r = DEQUANTIZE_RADIUS if self.dequantize else 0
-        if self.flatten is not None:
-            r += gaussian_radius(self.flatten)
-        r += gaussian_radius(self.blur)
-        if self.detail is not None:
-            r += max((gaussian_radius(s) for s, _ in self.band_terms[1]), default=0)
-        return r
 
 
 # -- launching --------------------------------------------------------------------------------
@@ -386,5 +293,5 @@ def blur_height(height, *, sigma: float, edge: str = "wrap", device=None) -> np.
     >>> bool(np.allclose(heightnorm.blur_height(h, sigma=3.0), 0.25))
     True
     """
-    return filter_height(height, blur=_sigma("sigma", sigma, allow_none=False), edge=edge,
+    return filter_height(height, blur=check_sigma("sigma", sigma, maximum=MAX_SIGMA), edge=edge,
                          device=device)

@@ -7,13 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
+from ..settings import SOURCES
 from ..validate import check_choice
 from ..cl.runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["SOURCES", "height_from_image"]
 
-#: Accepted values of ``source``.
-SOURCES = ("luminance", "average", "max", "min", "red", "green", "blue", "alpha")
 
 _LUMINANCE = (0.2126, 0.7152, 0.0722)  # Rec. 709 / sRGB primaries
 _TYPE_NAMES = {np.dtype(np.uint8): ("u8", 1.0 / 255.0), np.dtype(np.uint16): ("u16", 1.0 / 65535.0),

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..cl.runtime import get_runtime
-from ..maps.normals import DEFAULT_STRENGTH, check_bits, launch_normal_map
+from ..maps.pipeline import check_bits, launch_normal_map
+from ..settings import DEFAULT_STRENGTH, MapSettings
 from ..validate import check_bool, check_int
 from .scene import _mesh_for, _orbit, _Scene
 from .settings import (_OPTION_NAMES, DEFAULT_AMBIENT, DEFAULT_BACKGROUND, DEFAULT_LIGHT,
@@ -245,16 +246,17 @@ def normal_map_with_preview(image, *, bits: int = 8, source: str = "luminance",
     unknown = sorted(set(options) - set(_OPTION_NAMES))
     if unknown:
         raise TypeError(f"preview has unknown option(s): {', '.join(unknown)}")
+    map_settings = MapSettings.from_options(
+        bits=bits, source=source, srgb=srgb, invert=invert, strength=strength, filter=filter,
+        edge=edge, convention=convention, invert_x=invert_x, invert_y=invert_y, blur=blur,
+        detail=detail, flatten=flatten, dequantize=dequantize)
     options["convention"] = convention
     settings = PreviewSettings(**options)
     tex = _albedo_texture(albedo)
     check_bool("albedo_srgb", albedo_srgb)
     output, _ = check_bits(bits)
-    rt, packed, buffer, events, check = launch_normal_map(
-        image, bits=bits, source=source, srgb=srgb, invert=invert, strength=strength,
-        filter=filter, edge=edge, convention=convention, invert_x=invert_x, invert_y=invert_y,
-        blur=blur, detail=detail, flatten=flatten, dequantize=dequantize, device=device,
-        device_reads=True)
+    rt, packed, buffer, events, check = launch_normal_map(image, map_settings, device=device,
+                                                          device_reads=True)
     h, w = packed.shape[:2]
     scale = {"u8": 2.0 / 255.0, "u16": 2.0 / 65535.0, "f32": 2.0}[output]
     normal = _Texture(output, (h, w), 3, scale, -1.0, buffer=buffer)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..maps.normals import CONVENTIONS
+from ..settings import CONVENTIONS
 from ..validate import check_choice, check_real, check_rgb8, check_size, check_vector3
 
 __all__ = ["DEFAULT_AMBIENT", "DEFAULT_BACKGROUND", "DEFAULT_LIGHT", "DEFAULT_SHININESS",

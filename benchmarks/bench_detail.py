@@ -59,7 +59,7 @@ def main() -> None:
           f"{'max |diff|':>11}")
     for sigma in (float(s) for s in args.sigmas.split(",")):
         def device_blur():
-            events = enqueue_blur(rt, src, dst, (n, n), sigma, args.edge)
+            _, events = enqueue_blur(rt, src, dst, (n, n), sigma, args.edge)
             cl.wait_for_events(events)
 
         t_dev = _median_time(device_blur, args.repeat)

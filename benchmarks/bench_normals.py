@@ -126,7 +126,10 @@ def environment(rt) -> dict:
 
 # -- timing -------------------------------------------------------------------------------------
 
-def _events_ms(events) -> float:
+def _events_ms(result) -> float:
+    """Milliseconds from the first event's start to the last's end; ``result`` is a list of
+    events or an enqueue function's ``(buffer, events)``."""
+    events = result[1] if isinstance(result, tuple) else result
     cl.wait_for_events(events)
     return (max(e.profile.end for e in events) - min(e.profile.start for e in events)) * 1e-6
 
@@ -282,7 +285,7 @@ class Bench:
         extra = nonfinite_args(rt)  # as normal_map() launches them
         run_kernel = lambda: hn_normals.enqueue_normals(rt, src, dst, (size, size), settings,  # noqa: E731
                                                         "u8", **extra)
-        cl.wait_for_events(run_kernel())
+        cl.wait_for_events(run_kernel()[1])
         rt.read_into(out, dst)
         e2e_out = hn.normal_map(h, strength=STRENGTH, filter=filt, edge=edge,
                                 device=self.args.device)
@@ -378,7 +381,7 @@ class Bench:
                 rt, src, dst, (size, size), settings, kind, **extra)
             e2e = lambda bits=bits: hn.normal_map(h, strength=STRENGTH, bits=bits,  # noqa: E731
                                                   device=self.args.device)
-            cl.wait_for_events(run())
+            cl.wait_for_events(run()[1])
             rt.read_into(out, dst)
             if not np.array_equal(out, e2e()):
                 raise AssertionError(f"kernel-only and normal_map() {name} outputs differ")

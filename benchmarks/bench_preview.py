@@ -31,10 +31,10 @@ from heightnorm.cl.runtime import get_runtime  # noqa: E402
 
 def kernel_ms(scene, out, runs: int) -> list[float]:
     light = scene.settings.light
-    scene.enqueue(out, light=light)[1].wait()  # warm-up (builds the work-group function)
+    scene.enqueue(out, light=light)[1][0].wait()  # warm-up (builds the work-group function)
     times = []
     for _ in range(runs):
-        event = scene.enqueue(out, light=light)[1]
+        event = scene.enqueue(out, light=light)[1][0]
         event.wait()
         times.append((event.profile.end - event.profile.start) * 1e-6)
     return times

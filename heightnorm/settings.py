@@ -19,7 +19,7 @@ import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .cl.constants import EDGES
+from .cl.constants import EDGES, FILTERS
 from .validate import check_bool, check_choice, check_real, check_sigma, check_weights
 
 __all__ = ["ALPHA_MODES", "BITS", "CONVENTIONS", "DEFAULT_STRENGTH", "DETAIL_SIGMAS", "EDGES",
@@ -143,8 +143,6 @@ class DetailSettings:
 
 # -- normals ------------------------------------------------------------------------------------
 
-#: Filter name -> radius in pixels.
-FILTERS = {"central": 1, "sobel3": 1, "scharr3": 1, "prewitt3": 1, "sobel5": 2, "prewitt5": 2}
 CONVENTIONS = ("opengl", "directx")
 #: Default gain on the slope. An 8-bit photo texture's neighbouring pixels differ by a few levels,
 #: slopes of ~0.01-0.03 per pixel; 8 tilts those by ~5-15 degrees, the look of the GIMP plugin's

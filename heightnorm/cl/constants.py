@@ -1,8 +1,112 @@
-"""Numbers the host and the kernels must agree on, owned here and passed as ``-D`` defines."""
+"""Numbers the host and the kernels must agree on, owned here and passed as ``-D`` defines.
+
+:meth:`heightnorm.cl.runtime.Runtime.program` builds every program with
+:func:`program_defines` of its name, so a kernel never writes one of these numbers itself: it
+only guards it with ``#ifndef NAME`` / ``#error``, and where its code is written for one value
+(a ``float8`` holds eight lanes) it says so with ``#if NAME != value`` / ``#error``. The test
+``tests/test_kernel_constants.py`` fails when a kernel defines one of these names itself, or
+cannot be built with them.
+"""
 
 from __future__ import annotations
 
-__all__ = ["EDGES"]
+__all__ = ["COLOUR_GROUP", "EDGES", "FILTERS", "FILTER_LANES", "FOLDED_NORMS", "ITEM_ROWS", "PREVIEW_LANES",
+           "PROGRAM_CONSTANTS", "SCENE_LAYOUT", "VECTOR_GROUP", "program_defines"]
 
 #: Edge name -> the kernels' EDGE_* value (kernels/common.h), for the normals and the blurs.
 EDGES = {"wrap": 0, "clamp": 1, "mirror": 2}
+#: Derivative filter name -> its radius in pixels (RADIUS_<filter> in the vector kernels).
+FILTERS = {"central": 1, "sobel3": 1, "scharr3": 1, "prewitt3": 1, "sobel5": 2, "prewitt5": 2}
+
+# -- kernels/maps/normals_vec.cl -----------------------------------------------------------------
+
+#: Output rows per work-item of the 16-pixel kernels (their tap rows are shared down the rows).
+ITEM_ROWS = 8
+#: Work-group size (chunks of 16 columns, blocks of ITEM_ROWS rows) of the fused colour kernels,
+#: which convert a tile of heights into local memory first (TILE_CHUNKS, TILE_BLOCKS).
+COLOUR_GROUP = (16, 2)
+#: Work-items per work-group along x for the 16-pixel kernels: fixed, so that PoCL compiles one
+#: work-group function for every image size (host only: the kernels work with any size).
+VECTOR_GROUP = 64
+#: Filters whose normaliser is a power of two, which the vector kernels fold into kx, ky for
+#: packed outputs (FOLD_<filter> = 1); the others are applied in the kernel.
+FOLDED_NORMS = {"central": 0.5, "sobel3": 1 / 8, "scharr3": 1 / 32, "sobel5": 1 / 128}
+
+# -- kernels/maps/filters.cl ---------------------------------------------------------------------
+
+#: Pixels per work-item of the ``*_interior`` blur and dequantize kernels (one float8).
+FILTER_LANES = 8
+
+# -- kernels/preview/preview.cl ------------------------------------------------------------------
+
+#: Horizontally adjacent pixels per work-item of the preview kernels (one float8).
+PREVIEW_LANES = 8
+#: Layout of the preview's ``scene`` float array: name -> (offset, length).
+SCENE_LAYOUT = {
+    "SC_OBJECT": 9,      # 3x3 row-major: world direction -> object direction (inverse world)
+    "SC_WORLD": 9,       # 3x3: object tangent -> world (the world matrix)
+    "SC_NORMAL": 9,      # 3x3: object normal -> world (inverse-transpose of the world matrix)
+    "SC_EYE_OBJ": 3,     # eye position in object space
+    "SC_EYE_Z": 1,       # eye position in world space is (0, 0, eye_z)
+    "SC_PIXEL": 1,       # tan(half field of view) / min(width, height)
+    "SC_LIGHT": 3,       # unit direction toward the light, world = camera space
+    "SC_AMBIENT": 1,
+    "SC_SPECULAR": 1,
+    "SC_SHININESS": 1,
+    "SC_BACKGROUND": 3,  # sRGB 8-bit background colour (integral values)
+}
+
+
+def scene_offsets() -> dict[str, int]:
+    """``SCENE_LAYOUT``'s offsets, and ``SC_COUNT`` (the array's length).
+
+    Examples
+    --------
+    >>> offsets = scene_offsets()
+    >>> offsets["SC_WORLD"], offsets["SC_COUNT"]
+    (9, 41)
+    """
+    offsets, at = {}, 0
+    for name, length in SCENE_LAYOUT.items():
+        offsets[name] = at
+        at += length
+    offsets["SC_COUNT"] = at
+    return offsets
+
+
+def _common() -> dict[str, int]:
+    return {f"EDGE_{name.upper()}": code for name, code in EDGES.items()}
+
+
+#: Program (path under kernels/ without .cl) -> its constants, besides common.h's edge codes.
+PROGRAM_CONSTANTS: dict[str, dict[str, int]] = {
+    "maps/normals_vec": {
+        "ITEM_ROWS": ITEM_ROWS, "TILE_CHUNKS": COLOUR_GROUP[0], "TILE_BLOCKS": COLOUR_GROUP[1],
+        **{f"RADIUS_{name}": radius for name, radius in FILTERS.items()},
+        **{f"FOLD_{name}": int(name in FOLDED_NORMS) for name in FILTERS},
+    },
+    "maps/filters": {"LANES": FILTER_LANES},
+    "preview/preview": {"PV_LANES": PREVIEW_LANES, **scene_offsets()},
+}
+
+
+def program_constants(program: str) -> dict[str, int]:
+    """Every constant ``kernels/<program>.cl`` is built with (common.h's included).
+
+    Examples
+    --------
+    >>> program_constants("maps/filters")["LANES"]
+    8
+    """
+    return {**_common(), **PROGRAM_CONSTANTS.get(program, {})}
+
+
+def program_defines(program: str) -> tuple[str, ...]:
+    """The ``NAME=VALUE`` defines of :func:`program_constants`, for the build options.
+
+    Examples
+    --------
+    >>> program_defines("maps/height")
+    ('EDGE_WRAP=0', 'EDGE_CLAMP=1', 'EDGE_MIRROR=2')
+    """
+    return tuple(f"{name}={value}" for name, value in program_constants(program).items())

@@ -36,7 +36,8 @@ from functools import lru_cache
 import numpy as np
 import pyopencl as cl
 
-from ..cl.constants import EDGES
+from ..cl.constants import EDGES, FILTER_LANES
+from ..cl.launch import enqueue, split_rects, typed_kernel
 from ..settings import (DEQUANTIZE_RADIUS, DEQUANTIZE_SCHEDULE, DETAIL_SIGMAS, MAX_SIGMA,
                         DetailSettings, gaussian_radius)
 from ..validate import check_choice, check_sigma
@@ -73,66 +74,57 @@ def gaussian_weights(sigma: float) -> np.ndarray:
 
 # -- launching --------------------------------------------------------------------------------
 
-#: Pixels per work-item of the ``*_interior`` kernels (LANES in kernels/maps/filters.cl).
-LANES = 8
 #: Work-group width of the ``*_interior`` launches (any device allows 32 x 1).
 GROUP = 32
+#: Scalar argument types (None: a buffer) of the filters.cl kernels, before the launch's own
+#: trailing arguments: (x_begin, x_end) for ``*_interior``, the edge code for ``*_border``.
+_BLUR_ARGS = (None, None, np.int32, np.int32, None, np.int32)  # src, dst, width, height, w, r
+_DEQUANTIZE_ARGS = (None, None, None, None, None, np.int32, np.int32, np.int32)
+_INTERIOR_TAIL = (np.int32, np.int32)
+_BORDER_TAIL = (np.int32,)
 
 
-def _rects(width: int, height: int, rx: int, ry: int):
-    """(interior, borders) for footprint half-widths rx, ry: the rectangle (x, y, w, h) whose
-    footprint stays inside the image, its width a multiple of LANES (or None), and the
-    rectangles covering the rest, including the interior's leftover columns."""
-    if width <= 2 * rx or height <= 2 * ry:
-        return None, [(0, 0, width, height)]
-    inner_w = width - 2 * rx
-    vec_w = inner_w - inner_w % LANES
-    borders = [(0, 0, width, ry), (0, height - ry, width, ry),
-               (0, ry, rx, height - 2 * ry), (rx + vec_w, ry, width - rx - vec_w, height - 2 * ry)]
-    borders = [b for b in borders if b[2] > 0 and b[3] > 0]
-    interior = (rx, ry, vec_w, height - 2 * ry) if vec_w > 0 else None
-    return interior, borders
-
-
-def _enqueue_split(rt: Runtime, name: str, args, edge: str, shape, rx: int, ry: int,
-                   wait_for) -> list["cl.Event"]:
-    """Launch ``name``_interior (LANES pixels per work-item) and ``name``_border over ``shape``."""
+def _enqueue_split(rt: Runtime, name: str, args, scalars, edge: str, shape, rx: int, ry: int,
+                   wait_for) -> list[cl.Event]:
+    """Launch ``name``_interior (FILTER_LANES pixels per work-item) and ``name``_border over
+    ``shape`` (see :func:`heightnorm.cl.launch.split_rects`)."""
     height, width = shape
-    interior, borders = _rects(width, height, rx, ry)
+    interior, borders = split_rects(width, height, rx, ry, lanes=FILTER_LANES)
     events = []
     if interior is not None:
-        kernel = rt.kernel("maps/filters", name + "_interior")
+        kernel = typed_kernel(rt, "maps/filters", name + "_interior", scalars + _INTERIOR_TAIL)
         x, y, w, h = interior
-        kernel.set_args(*args, np.int32(x), np.int32(x + w))
-        items = -(-(w // LANES) // GROUP) * GROUP  # rounded up; the kernel skips the excess
-        events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (items, h), (GROUP, 1),
-                                                 global_work_offset=(0, y), wait_for=wait_for))
-    kernel = rt.kernel("maps/filters", name + "_border")
-    kernel.set_args(*args, np.int32(EDGES[edge]))
+        items = -(-(w // FILTER_LANES) // GROUP) * GROUP  # rounded up; the kernel skips the rest
+        events.append(enqueue(rt, kernel, (*args, x, x + w), (items, h), (GROUP, 1),
+                              offset=(0, y), wait_for=wait_for))
+    kernel = typed_kernel(rt, "maps/filters", name + "_border", scalars + _BORDER_TAIL)
     for x, y, w, h in borders:
-        events.append(cl.enqueue_nd_range_kernel(rt.queue, kernel, (w, h), None,
-                                                 global_work_offset=(x, y), wait_for=wait_for))
+        events.append(enqueue(rt, kernel, (*args, EDGES[edge]), (w, h), offset=(x, y),
+                              wait_for=wait_for))
     return events
 
 
 def _enqueue_axpby(rt: Runtime, x, y, dst, a: float, b: float, npix: int, wait_for):
-    kernel = rt.kernel("maps/filters", "axpby")
-    kernel.set_args(x, y, dst, np.float32(a), np.float32(b))
-    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)]
+    kernel = typed_kernel(rt, "maps/filters", "axpby", (None, None, None, np.float32, np.float32))
+    return [enqueue(rt, kernel, (x, y, dst, a, b), (npix,), wait_for=wait_for)]
 
 
-def enqueue_blur(rt: Runtime, src: "cl.Buffer", dst: "cl.Buffer", shape: tuple[int, int],
-                 sigma: float, edge: str, wait_for=None) -> list["cl.Event"]:
-    """Gaussian of ``sigma`` from ``src`` into ``dst`` (H, W floats; must differ from ``src``)."""
+def enqueue_blur(rt: Runtime, src: cl.Buffer, dst: cl.Buffer, shape: tuple[int, int],
+                 sigma: float, edge: str, wait_for=None) -> tuple[cl.Buffer, list[cl.Event]]:
+    """Gaussian of ``sigma`` from ``src`` into ``dst`` (H, W floats; must differ from ``src``).
+
+    Returns ``(dst, events)``.
+    """
     height, width = shape
     weights = gaussian_weights(float(sigma))
     radius = (weights.size - 1) // 2
     wbuf = rt.input_buffer(weights)
     tmp = rt.scratch_buffer(height * width * 4)
-    common = (np.int32(width), np.int32(height), wbuf, np.int32(radius))
-    events = _enqueue_split(rt, "blur_rows", (src, tmp, *common), edge, shape, radius, 0,
-                            wait_for)
-    return _enqueue_split(rt, "blur_cols", (tmp, dst, *common), edge, shape, 0, radius, events)
+    common = (width, height, wbuf, radius)
+    events = _enqueue_split(rt, "blur_rows", (src, tmp, *common), _BLUR_ARGS, edge, shape,
+                            radius, 0, wait_for)
+    return dst, _enqueue_split(rt, "blur_cols", (tmp, dst, *common), _BLUR_ARGS, edge, shape,
+                               0, radius, events)
 
 
 def _enqueue_dequantize(rt: Runtime, heights, shape, edge: str, *, level: float, srgb: bool,
@@ -140,18 +132,18 @@ def _enqueue_dequantize(rt: Runtime, heights, shape, edge: str, *, level: float,
     height, width = shape
     npix = height * width
     lo, hi = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
-    kernel = rt.kernel("maps/filters", "dequantize_bounds")
-    kernel.set_args(heights, lo, hi, np.float32(level), np.int32(bool(srgb)),
-                    np.int32(bool(invert)))
-    events = [cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)]
+    kernel = typed_kernel(rt, "maps/filters", "dequantize_bounds",
+                          (None, None, None, np.float32, np.int32, np.int32))
+    events = [enqueue(rt, kernel, (heights, lo, hi, level, int(srgb), int(invert)), (npix,),
+                      wait_for=wait_for)]
     ping, pong = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
     src = heights
     for dil, count in DEQUANTIZE_SCHEDULE:
         for _ in range(count):
             dst = ping if src is not ping else pong
-            args = (heights, lo, hi, src, dst, np.int32(width), np.int32(height), np.int32(dil))
-            events = _enqueue_split(rt, "dequantize", args, edge, shape, 2 * dil, 2 * dil,
-                                    events)
+            args = (heights, lo, hi, src, dst, width, height, dil)
+            events = _enqueue_split(rt, "dequantize", args, _DEQUANTIZE_ARGS, edge, shape,
+                                    2 * dil, 2 * dil, events)
             src = dst
     return src, events
 
@@ -180,19 +172,19 @@ def enqueue_detail(rt: Runtime, heights: "cl.Buffer", shape: tuple[int, int],
                                           invert=invert, wait_for=events)
     if settings.flatten is not None:
         low, out = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
-        events = enqueue_blur(rt, cur, low, shape, settings.flatten, edge, events)
+        _, events = enqueue_blur(rt, cur, low, shape, settings.flatten, edge, events)
         events = _enqueue_axpby(rt, cur, low, out, 1.0, -1.0, npix, events)
         cur = out
     if gaussian_radius(settings.blur) > 0:
         out = rt.scratch_buffer(npix * 4)
-        events = enqueue_blur(rt, cur, out, shape, settings.blur, edge, events)
+        _, events = enqueue_blur(rt, cur, out, shape, settings.blur, edge, events)
         cur = out
     if settings.detail is not None:
         c0, terms = settings.band_terms
         out, low = rt.scratch_buffer(npix * 4), rt.scratch_buffer(npix * 4)
         first = True
         for sigma, c in terms:
-            events = enqueue_blur(rt, cur, low, shape, sigma, edge, events)
+            _, events = enqueue_blur(rt, cur, low, shape, sigma, edge, events)
             if first:
                 events = _enqueue_axpby(rt, cur, low, out, c0, c, npix, events)
                 first = False

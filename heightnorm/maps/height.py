@@ -9,6 +9,7 @@ import pyopencl as cl
 
 from ..settings import SOURCES
 from ..validate import check_choice
+from ..cl.launch import enqueue, typed_kernel
 from ..cl.runtime import Runtime, get_runtime, host_empty
 
 __all__ = ["SOURCES", "height_from_image"]
@@ -95,17 +96,22 @@ def height_weights(channels: int, source: str) -> tuple[tuple[float, float, floa
     return (*weights, 0.0), 0
 
 
-def enqueue_height(rt: Runtime, data: ImageData, src: "cl.Buffer", dst: "cl.Buffer", *,
-                   source: str, srgb: bool, invert: bool, wait_for=None) -> "cl.Event":
-    """Launch the height kernel for ``data`` (already in ``src``) writing float heights to ``dst``."""
+#: Scalar argument types of the height kernels: src, dst, scale, four weights, mode, srgb, invert.
+_HEIGHT_ARGS = (None, None) + (np.float32,) * 5 + (np.int32,) * 3
+
+
+def enqueue_height(rt: Runtime, data: ImageData, src: cl.Buffer, dst: cl.Buffer, *,
+                   source: str, srgb: bool, invert: bool,
+                   wait_for=None) -> tuple[cl.Buffer, list[cl.Event]]:
+    """Launch the height kernel for ``data`` (already in ``src``) writing float heights to
+    ``dst``; returns ``(dst, events)``."""
     weights, mode = height_weights(data.channels, source)
     name = f"height_{data.type_name}_c{data.channels}" + ("" if srgb else "_linear")
-    kernel = rt.kernel("maps/height", name, (f"HN_TYPE_{data.type_name}",
-                                        f"HN_CHANNELS={data.channels}"))
+    kernel = typed_kernel(rt, "maps/height", name, _HEIGHT_ARGS,
+                          (f"HN_TYPE_{data.type_name}", f"HN_CHANNELS={data.channels}"))
     npix = data.shape[0] * data.shape[1]
-    kernel.set_args(src, dst, np.float32(data.scale), *(np.float32(w) for w in weights),
-                    np.int32(mode), np.int32(bool(srgb)), np.int32(bool(invert)))
-    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)
+    args = (src, dst, data.scale, *weights, mode, int(srgb), int(invert))
+    return dst, [enqueue(rt, kernel, args, (npix,), wait_for=wait_for)]
 
 
 def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
@@ -146,6 +152,6 @@ def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
     out = host_empty(data.shape, np.float32)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
-    event = enqueue_height(rt, data, src, dst, source=source, srgb=srgb, invert=invert)
-    rt.read_into(out, dst, wait_for=[event])
+    _, events = enqueue_height(rt, data, src, dst, source=source, srgb=srgb, invert=invert)
+    rt.read_into(out, dst, wait_for=events)
     return out

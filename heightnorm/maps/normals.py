@@ -115,8 +115,8 @@ def normals_from_height(height, settings: MapSettings, *, device=None) -> np.nda
     flag = _nonfinite_flag(rt)
     heights, waits = enqueue_detail(rt, src, height.shape, settings.detail,
                                     edge=settings.normals.edge, level=FLOAT_LEVEL)
-    events = enqueue_normals(rt, heights, dst, height.shape, settings.normals, "normals",
-                             wait_for=waits, nonfinite=flag)
+    dst, events = enqueue_normals(rt, heights, dst, height.shape, settings.normals, "normals",
+                                  wait_for=waits, nonfinite=flag)
     rt.read_into(out, dst, wait_for=events)
     _check_finite(rt, flag, height, "height")
     return out

@@ -16,43 +16,36 @@ from __future__ import annotations
 import numpy as np
 import pyopencl as cl
 
-from ..cl.constants import EDGES
+from ..cl.constants import COLOUR_GROUP, EDGES, FOLDED_NORMS, ITEM_ROWS, VECTOR_GROUP
+from ..cl.launch import enqueue, split_rects, typed_kernel
 from ..cl.runtime import Runtime
 from ..settings import NormalSettings
 from .height import ImageData
 
 __all__ = ["KERNEL_LAYOUT", "enqueue_normals"]
 
-#: Filters whose normaliser is a power of two, which the vector kernels fold into kx, ky for
-#: packed outputs (FOLD_* in kernels/maps/normals_vec.cl).
-_FOLDED_NORMS = {"central": 0.5, "sobel3": 1 / 8, "scharr3": 1 / 32, "sobel5": 1 / 128}
-
 #: Which kernels run: "auto" uses the 16-pixels-per-work-item kernels of normals_vec.cl on CPU
 #: devices (several times faster on PoCL) and the per-pixel kernels of normals.cl on others;
 #: "vector" and "pixel" force one layout (the tests run both). Results are identical.
 KERNEL_LAYOUT = "auto"
-#: Work-items per work-group along x for the vector kernels (16 pixels each), fixed so that
-#: PoCL compiles one work-group function for every image size.
-_VECTOR_GROUP = 64
-#: Work-group size of the fused colour kernels (TILE_CHUNKS, TILE_BLOCKS in
-#: kernels/maps/normals_vec.cl).
-_COLOUR_GROUP = (16, 2)
-#: Output rows per work-item of the vector kernels (ITEM_ROWS in kernels/maps/normals_vec.cl).
-_ITEM_ROWS = 8
 
-
-def _border_rects(width: int, height: int, r: int) -> list[tuple[int, int, int, int]]:
-    """(x, y, w, h) rectangles covering the pixels whose footprint leaves the image."""
-    if width <= 2 * r or height <= 2 * r:
-        return [(0, 0, width, height)]
-    return [(0, 0, width, r), (0, height - r, width, r),
-            (0, r, r, height - 2 * r), (width - r, r, r, height - 2 * r)]
+#: Scalar argument types of the kernels (None: a buffer), declared once for typed_kernel.
+#: Both layouts start (src, out, width, height, kx, ky); the vector kernels and the per-pixel
+#: border kernels take the edge code next, and the vector kernels then their source's arguments.
+_PIXEL_ARGS = (None, None, np.int32, np.int32, np.float32, np.float32)
+_BORDER_ARGS = _PIXEL_ARGS + (np.int32,)
+_SOURCE_ARGS = {
+    "f32": (None,),  # the non-finite flag
+    "u8": (np.float32, np.int32),  # scale, invert
+    "u16": (np.float32, np.int32),
+    "colour": (np.float32,) * 5 + (np.int32,),  # scale, four channel weights, invert
+}
 
 
 def _vector_gains(settings: NormalSettings, output: str) -> tuple[float, float] | None:
     """kx, ky as the vector kernels take them, or None where they cannot give the same bits."""
     kx, ky = (np.float32(g) for g in settings.gains)
-    norm = _FOLDED_NORMS.get(settings.filter)
+    norm = FOLDED_NORMS.get(settings.filter)
     if norm is None or output == "normals":
         return kx, ky
     tiny = np.finfo(np.float32).tiny
@@ -72,9 +65,9 @@ def _vector_layout(rt: Runtime, settings: NormalSettings, output: str) -> bool:
     return rt.little_endian and _vector_gains(settings, output) is not None
 
 
-def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tuple,
-                    out: "cl.Buffer", shape: tuple[int, int], settings: NormalSettings,
-                    output: str, wait_for=None, nonfinite=None) -> list["cl.Event"]:
+def _enqueue_vector(rt: Runtime, source: str, src: cl.Buffer, source_args: tuple,
+                    out: cl.Buffer, shape: tuple[int, int], settings: NormalSettings,
+                    output: str, wait_for=None, nonfinite=None) -> tuple[cl.Buffer, list]:
     """Launch normals_vec.cl's kernels for ``source`` ("f32" heights, or a "u8"/"u16" grey
     image with ``source_args`` = (scale, invert)) over ``shape`` (H, W)."""
     if nonfinite is not None:
@@ -89,48 +82,51 @@ def _enqueue_vector(rt: Runtime, source: str, src: "cl.Buffer", source_args: tup
     if source != "f32":
         defines += (f"HN_SOURCE_{source}",)
     base = f"normals_{settings.filter}_{output}_{source}"
-    args = (src, out, np.int32(width), np.int32(height), kx, ky,
-            np.int32(EDGES[settings.edge])) + tuple(source_args)
+    args = (src, out, width, height, kx, ky, EDGES[settings.edge], *source_args)
+    scalars = _BORDER_ARGS + _SOURCE_ARGS[source]
     if width < 16:  # narrower than one vector: one pixel per work-item
-        kernel = rt.kernel("maps/normals_vec", base + "_edge", defines)
-        kernel.set_args(*args)
-        return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (width, height), None,
-                                           wait_for=wait_for)]
-    kernel = rt.kernel("maps/normals_vec", base + "_x16", defines)
-    kernel.set_args(*args)
+        kernel = typed_kernel(rt, "maps/normals_vec", base + "_edge", scalars, defines)
+        return out, [enqueue(rt, kernel, args, (width, height), wait_for=wait_for)]
+    kernel = typed_kernel(rt, "maps/normals_vec", base + "_x16", scalars, defines)
     chunks = -(-width // 16)
-    group = _VECTOR_GROUP
-    rows = -(-height // _ITEM_ROWS)
-    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // group) * group, rows),
-                                       (group, 1), wait_for=wait_for)]
+    rows = -(-height // ITEM_ROWS)
+    return out, [enqueue(rt, kernel, args, (-(-chunks // VECTOR_GROUP) * VECTOR_GROUP, rows),
+                         (VECTOR_GROUP, 1), wait_for=wait_for)]
 
 
-def _enqueue_colour(rt: Runtime, data: ImageData, src: "cl.Buffer", weights, invert: bool,
-                    out: "cl.Buffer", settings: NormalSettings, output: str) -> list["cl.Event"]:
+def _enqueue_colour(rt: Runtime, data: ImageData, src: cl.Buffer, weights, invert: bool,
+                    out: cl.Buffer, settings: NormalSettings,
+                    output: str) -> tuple[cl.Buffer, list]:
     """Launch normals_vec.cl's fused colour kernel: an 8/16-bit RGB(A) image's weighted-sum
     height (height.cl's, without sRGB decoding) and the normals in one pass."""
     height, width = data.shape
     kx, ky = _vector_gains(settings, output)
     source = f"{data.type_name}c{data.channels}"
-    kernel = rt.kernel("maps/normals_vec", f"normals_{settings.filter}_{output}_{source}_x16",
-                       (f"HN_FILTER={settings.filter}", f"HN_OUTPUT={output}",
-                        f"HN_SOURCE_{source}"))
-    kernel.set_args(src, out, np.int32(width), np.int32(height), kx, ky,
-                    np.int32(EDGES[settings.edge]), np.float32(data.scale),
-                    *(np.float32(w) for w in weights), np.int32(bool(invert)))
-    chunks, blocks = -(-width // 16), -(-height // _ITEM_ROWS)
-    gx, gy = _COLOUR_GROUP
-    return [cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-chunks // gx) * gx,
-                                                          -(-blocks // gy) * gy), (gx, gy))]
+    kernel = typed_kernel(rt, "maps/normals_vec",
+                          f"normals_{settings.filter}_{output}_{source}_x16",
+                          _BORDER_ARGS + _SOURCE_ARGS["colour"],
+                          (f"HN_FILTER={settings.filter}", f"HN_OUTPUT={output}",
+                           f"HN_SOURCE_{source}"))
+    args = (src, out, width, height, kx, ky, EDGES[settings.edge], data.scale, *weights,
+            int(invert))
+    chunks, blocks = -(-width // 16), -(-height // ITEM_ROWS)
+    gx, gy = COLOUR_GROUP
+    return out, [enqueue(rt, kernel, args, (-(-chunks // gx) * gx, -(-blocks // gy) * gy),
+                         (gx, gy))]
 
 
-def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: tuple[int, int],
+def enqueue_normals(rt: Runtime, heights: cl.Buffer, out: cl.Buffer, shape: tuple[int, int],
                     settings: NormalSettings, output: str, wait_for=None,
-                    nonfinite=None) -> list["cl.Event"]:
+                    nonfinite=None) -> tuple[cl.Buffer, list]:
     """Launch the normals kernels over ``shape`` (H, W); ``output`` is normals/u8/u16/f32.
 
     ``nonfinite``, an optional 4-byte buffer, ends up non-zero when the heights may hold NaN or
     infinity; the caller then checks them on the host (see :func:`_check_finite`).
+
+    Returns
+    -------
+    (buffer, events)
+        ``out`` and the events after which it holds the normals.
     """
     if _vector_layout(rt, settings, output):
         return _enqueue_vector(rt, "f32", heights, (), out, shape, settings, output, wait_for,
@@ -142,28 +138,26 @@ def enqueue_normals(rt: Runtime, heights: "cl.Buffer", out: "cl.Buffer", shape: 
     r = settings.radius
     kx, ky = settings.gains
     base = f"normals_{settings.filter}_{output}"
-    args = (heights, out, np.int32(width), np.int32(height), np.float32(kx), np.float32(ky))
+    args = (heights, out, width, height, kx, ky)
+    interior, borders = split_rects(width, height, r, r)
     events = []
-    if width > 2 * r and height > 2 * r:
-        kernel = rt.kernel("maps/normals", base + "_interior")
-        kernel.set_args(*args)
-        events.append(cl.enqueue_nd_range_kernel(
-            rt.queue, kernel, (width - 2 * r, height - 2 * r), None, global_work_offset=(r, r),
-            wait_for=wait_for))
-    kernel = rt.kernel("maps/normals", base + "_border")
-    kernel.set_args(*args, np.int32(EDGES[settings.edge]))
-    for x, y, w, h in _border_rects(width, height, r):
-        events.append(cl.enqueue_nd_range_kernel(
-            rt.queue, kernel, (w, h), None, global_work_offset=(x, y), wait_for=wait_for))
-    return events
+    if interior is not None:
+        kernel = typed_kernel(rt, "maps/normals", base + "_interior", _PIXEL_ARGS)
+        x, y, w, h = interior
+        events.append(enqueue(rt, kernel, args, (w, h), offset=(x, y), wait_for=wait_for))
+    kernel = typed_kernel(rt, "maps/normals", base + "_border", _BORDER_ARGS)
+    for x, y, w, h in borders:
+        events.append(enqueue(rt, kernel, (*args, EDGES[settings.edge]), (w, h),
+                              offset=(x, y), wait_for=wait_for))
+    return out, events
 
 
-def _nonfinite_flag(rt: Runtime) -> "cl.Buffer":
+def _nonfinite_flag(rt: Runtime) -> cl.Buffer:
     """This thread's 4-byte buffer for the ``nonfinite`` argument of the enqueue functions."""
     return rt.reusable_buffer("nonfinite", 4)
 
 
-def _check_finite(rt: Runtime, flag: "cl.Buffer", array: np.ndarray, name: str) -> None:
+def _check_finite(rt: Runtime, flag: cl.Buffer, array: np.ndarray, name: str) -> None:
     """After the kernels: raise if ``flag`` is set and ``array`` holds NaN or infinity."""
     value = np.zeros(1, np.int32)
     cl.enqueue_copy(rt.queue, value, flag, is_blocking=True)

@@ -30,7 +30,7 @@ def check_bits(bits) -> tuple[str, np.dtype]:
 
 
 def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.Buffer",
-                       settings: MapSettings, nonfinite=None) -> list["cl.Event"]:
+                       settings: MapSettings, nonfinite=None) -> tuple[cl.Buffer, list]:
     """Image in ``src`` -> packed normals in ``out`` (``settings.output.bits``): height, detail
     and normals kernels, on the device.
 
@@ -40,6 +40,7 @@ def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.
     heights into local memory first (both the same float operations as kernels/maps/height.cl);
     float32 grey heights are read as they are. ``nonfinite`` as for
     :func:`~heightnorm.maps.normals_launch.enqueue_normals` (it concerns float images only).
+    Returns ``(out, events)``.
     """
     output = check_bits(settings.output.bits)[0]
     source, srgb, invert = settings.height.source, settings.height.srgb, settings.height.invert
@@ -63,15 +64,15 @@ def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.
     if nonfinite is not None:  # the height pass does not check: leave it to the host
         wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(1), 0, 4)]
     heights = rt.reusable_buffer("heights", data.shape[0] * data.shape[1] * 4)
-    event = enqueue_height(rt, data, src, heights, source=source, srgb=srgb, invert=invert,
-                           wait_for=wait_for)
-    waits = [event]
+    heights, waits = enqueue_height(rt, data, src, heights, source=source, srgb=srgb,
+                                    invert=invert, wait_for=wait_for)
+    first = waits
     if detail.active:
         level = data.scale if data.type_name in ("u8", "u16") else FLOAT_LEVEL
         heights, waits = enqueue_detail(rt, heights, data.shape, detail, edge=normals.edge,
                                         level=level, srgb=srgb, invert=invert, wait_for=waits)
-    return [event] + enqueue_normals(rt, heights, out, data.shape, normals, output,
-                                     wait_for=waits)
+    out, events = enqueue_normals(rt, heights, out, data.shape, normals, output, wait_for=waits)
+    return out, first + events
 
 
 def launch_normal_map(image, settings: MapSettings, *, device=None, device_reads: bool = False):
@@ -92,7 +93,7 @@ def launch_normal_map(image, settings: MapSettings, *, device=None, device_reads
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out, device_reads=device_reads)
     flag = _nonfinite_flag(rt) if data.array.dtype.kind == "f" else None
-    events = enqueue_normal_map(rt, data, src, dst, settings, nonfinite=flag)
+    dst, events = enqueue_normal_map(rt, data, src, dst, settings, nonfinite=flag)
 
     def check() -> None:
         if flag is not None:

@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pyopencl as cl
 
+from ..cl.constants import PREVIEW_LANES, SCENE_LAYOUT, scene_offsets
+from ..cl.launch import enqueue, typed_kernel
 from ..cl.runtime import Runtime
 from ..mesh.primitives import Mesh, cube_mesh, quad_mesh, sphere_mesh
 from .settings import PreviewSettings
@@ -17,8 +19,15 @@ from .textures import _Texture
 EYE_DISTANCE = 5.0
 FILL = 0.9
 
-_SC_COUNT = 41  # kernels/preview/preview.cl SC_COUNT
-_LANES = 8  # kernels/preview/preview.cl PV_LANES: pixels per work-item
+#: Offsets into the kernel's ``scene`` array (heightnorm.cl.constants.SCENE_LAYOUT).
+_SC = scene_offsets()
+#: Scalar argument types (None: a buffer) of the preview kernels.
+_NORMAL_TEXTURE_ARGS = (None, None, np.int32, np.float32, np.float32, np.float32, np.float32)
+_ALBEDO_TEXTURE_ARGS = (None, None, np.int32, np.float32, np.int32)
+#: dst, width, height, scene, normal map (buffer, width, height), albedo (the same), five mesh
+#: buffers, rings, segments.
+_PREVIEW_ARGS = ((None, np.int32, np.int32, None) + (None, np.int32, np.int32) * 2
+                 + (None,) * 5 + (np.int32, np.int32))
 
 
 def _mesh_for(shape: str, aspect: float) -> Mesh:
@@ -66,11 +75,10 @@ class _Scene:
         dst = self._hold(self.rt.scratch_buffer(h * w * 16))
         s = settings.strength
         sy = s if settings.convention == "opengl" else -s
-        kernel = self.rt.kernel("preview/preview", f"normal_texture_{tex.type_name}")
-        kernel.set_args(self._source(tex), dst, np.int32(tex.channels), np.float32(tex.scale),
-                        np.float32(tex.bias), np.float32(s), np.float32(sy))
-        self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (h * w,), None,
-                                                      wait_for=wait_for))
+        kernel = typed_kernel(self.rt, "preview/preview", f"normal_texture_{tex.type_name}",
+                              _NORMAL_TEXTURE_ARGS)
+        args = (self._source(tex), dst, tex.channels, tex.scale, tex.bias, s, sy)
+        self.events.append(enqueue(self.rt, kernel, args, (h * w,), wait_for=wait_for))
         return dst, w, h
 
     def _flat_normal(self):
@@ -81,11 +89,10 @@ class _Scene:
             return self._input(np.array([1.0, 1.0, 1.0, 0.0], np.float32)), 1, 1
         h, w = tex.shape
         dst = self._hold(self.rt.scratch_buffer(h * w * 16))
-        kernel = self.rt.kernel("preview/preview", f"albedo_texture_{tex.type_name}")
-        kernel.set_args(self._source(tex), dst, np.int32(tex.channels), np.float32(tex.scale),
-                        np.int32(bool(srgb)))
-        self.events.append(cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (4 * h * w,),
-                                                      None))
+        kernel = typed_kernel(self.rt, "preview/preview", f"albedo_texture_{tex.type_name}",
+                              _ALBEDO_TEXTURE_ARGS)
+        args = (self._source(tex), dst, tex.channels, tex.scale, int(srgb))
+        self.events.append(enqueue(self.rt, kernel, args, (4 * h * w,)))
         return dst, w, h
 
     def scene_array(self, light) -> np.ndarray:
@@ -96,36 +103,39 @@ class _Scene:
         eye = np.array([0.0, 0.0, EYE_DISTANCE])
         r = min(self.mesh.frame_radius, 0.99 * EYE_DISTANCE)
         tan_half = r / math.sqrt(EYE_DISTANCE**2 - r * r) / FILL
-        scene = np.zeros(_SC_COUNT, np.float32)
-        scene[0:9] = inverse.ravel()
-        scene[9:18] = world.ravel()
-        scene[18:27] = inverse.T.ravel()
-        scene[27:30] = inverse @ eye
-        scene[30] = EYE_DISTANCE
-        scene[31] = tan_half / min(width, height)  # pixel offsets are doubled in the kernel
-        scene[32:35] = light
-        scene[35] = s.ambient
-        scene[36] = s.specular
-        scene[37] = s.shininess
-        scene[38:41] = s.background
+        scene = np.zeros(_SC["SC_COUNT"], np.float32)
+
+        def put(name: str, values) -> None:
+            values = np.ravel(values)
+            assert values.size == SCENE_LAYOUT[name], name
+            scene[_SC[name]:_SC[name] + values.size] = values
+
+        put("SC_OBJECT", inverse)
+        put("SC_WORLD", world)
+        put("SC_NORMAL", inverse.T)
+        put("SC_EYE_OBJ", inverse @ eye)
+        put("SC_EYE_Z", EYE_DISTANCE)
+        put("SC_PIXEL", tan_half / min(width, height))  # pixel offsets are doubled in the kernel
+        put("SC_LIGHT", light)
+        put("SC_AMBIENT", s.ambient)
+        put("SC_SPECULAR", s.specular)
+        put("SC_SHININESS", s.shininess)
+        put("SC_BACKGROUND", s.background)
         return scene
 
     def enqueue(self, out: np.ndarray, *, light, flat: bool = False) -> tuple:
-        """Render into ``out`` (H, W, 3 uint8); returns (buffer, event) for reading back."""
+        """Render into ``out`` (H, W, 3 uint8); returns ``(buffer, events)`` for reading back."""
         width, height = self.settings.size
         normal = self.flat if (flat or self.normal is None) else self.normal
         scene = self._input(self.scene_array(light))
         dst = self._hold(self.rt.output_buffer(out))
-        kernel = self.rt.kernel("preview/preview", f"preview_{self.mesh.kind}")
-        kernel.set_args(dst, np.int32(width), np.int32(height), scene,
-                        normal[0], np.int32(normal[1]), np.int32(normal[2]),
-                        self.albedo[0], np.int32(self.albedo[1]), np.int32(self.albedo[2]),
-                        *self.mesh_buffers, np.int32(self.mesh.rings),
-                        np.int32(self.mesh.segments))
-        groups = (width + _LANES - 1) // _LANES
-        event = cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (groups, height), None,
-                                           wait_for=self.events or None)
-        return dst, event
+        kernel = typed_kernel(self.rt, "preview/preview", f"preview_{self.mesh.kind}",
+                              _PREVIEW_ARGS)
+        args = (dst, width, height, scene, *normal, *self.albedo, *self.mesh_buffers,
+                self.mesh.rings, self.mesh.segments)
+        groups = (width + PREVIEW_LANES - 1) // PREVIEW_LANES
+        event = enqueue(self.rt, kernel, args, (groups, height), wait_for=self.events or None)
+        return dst, [event]
 
     def render(self, lights, *, compare: bool) -> list[np.ndarray]:
         width, height = self.settings.size
@@ -138,8 +148,8 @@ class _Scene:
             jobs.append(panels)
         images = []
         for panels in jobs:
-            for out, dst, event in panels:
-                self.rt.read_into(out, dst, wait_for=[event])
+            for out, dst, events in panels:
+                self.rt.read_into(out, dst, wait_for=events)
             images.append(panels[0][0] if len(panels) == 1
                           else np.concatenate([p[0] for p in panels], axis=1))
         return images

@@ -29,8 +29,8 @@ MAX_READ_BYTES = 8 << 30
 #: Default PNG zlib level: 1 writes several times faster than zlib's 6 for a few % more bytes.
 PNG_COMPRESSION = 1
 #: PNG row filter for zlib levels up to this one: libpng's single "up" filter (PNG_FILTER_UP)
-#: instead of trying all five per row, which is 3-4x faster (a 2048^2 normal map: ~85 ms
-#: instead of ~290 ms) for ~4% larger files. Higher levels keep libpng's adaptive choice.
+#: instead of trying all five per row, several times faster for ~4% larger files
+#: (benchmarks/RESULTS.md, "PNG row filter"). Higher levels keep libpng's adaptive choice.
 PNG_FAST_FILTER_MAX_LEVEL = 3
 #: Frames per second an animation accepts (GIF stores delays in 1/100 s).
 FPS_RANGE = (0.1, 100.0)

@@ -11,10 +11,12 @@
  * packing the float normals on the host up to float32 rounding of a tie. */
 #pragma OPENCL FP_CONTRACT OFF
 
-/* Edge modes; the values are the ones heightnorm.normals passes as the `edge` argument. */
-#define EDGE_WRAP 0   /* tileable: index -1 is n - 1 */
-#define EDGE_CLAMP 1  /* border pixel repeated */
-#define EDGE_MIRROR 2 /* reflected about the border pixel, which is not repeated: -1 -> 1 */
+/* Edge modes, the values of the `edge` argument: EDGE_WRAP tileable (index -1 is n - 1),
+ * EDGE_CLAMP the border pixel repeated, EDGE_MIRROR reflected about the border pixel, which is
+ * not repeated (-1 -> 1). */
+#if !defined(EDGE_WRAP) || !defined(EDGE_CLAMP) || !defined(EDGE_MIRROR)
+#error "EDGE_WRAP, EDGE_CLAMP, EDGE_MIRROR: defined by the host (heightnorm/cl/constants.py)"
+#endif
 
 /* Map any index i onto [0, n) by the edge rule. */
 inline int edge_index(int i, int n, int edge)

@@ -30,6 +30,7 @@ import numpy as np
 import pyopencl as cl
 
 from ..errors import KernelBuildError, OpenCLUnavailableError
+from .constants import program_defines
 
 __all__ = ["DeviceInfo", "Runtime", "get_runtime", "host_empty", "list_devices", "resolve_device"]
 
@@ -314,7 +315,7 @@ class Runtime:
             prog = self._programs.get(key)
             if prog is None:
                 source = _kernel_source(name)
-                options = [f"-D{d}" for d in defines]
+                options = [f"-D{d}" for d in program_defines(name) + tuple(defines)]
                 try:
                     prog = _build(self.context, source, options)
                 except cl.Error as exc:

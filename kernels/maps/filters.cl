@@ -21,7 +21,12 @@
  */
 #include "common.h"
 
-#define LANES 8
+#if !defined(LANES)
+#error "LANES: defined by the host (heightnorm/cl/constants.py)"
+#endif
+#if LANES != 8
+#error "LANES: the interior kernels hold their pixels in one float8"
+#endif
 #define LOAD8(q) ((float8)((q)[0], (q)[1], (q)[2], (q)[3], (q)[4], (q)[5], (q)[6], (q)[7]))
 #define STORE8(q, v)                                                                            \
     (q)[0] = (v).s0; (q)[1] = (v).s1; (q)[2] = (v).s2; (q)[3] = (v).s3;                         \

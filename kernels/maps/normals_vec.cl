@@ -27,7 +27,8 @@
  * inverse length is hn_inv_length of common.h (a Newton step from vrsqrt14 on AVX-512, else
  * clang's inline square root where there is one), and the 16 pixels' packed bytes are
  * interleaved by one byte shuffle and written with two stores. On PoCL this runs ~10x faster than
- * normals.cl; GPUs get the per-pixel kernels of normals.cl (heightnorm.normals.KERNEL_LAYOUT).
+ * normals.cl; GPUs get the per-pixel kernels of normals.cl
+ * (heightnorm.maps.normals_launch.KERNEL_LAYOUT).
  *
  * Sources (`SRC` in the names): `f32` float heights; `u8`, `u16` a one-channel image whose
  * height is value * scale, or 1 - value * scale when `invert` is non-zero (height.cl's result for
@@ -266,7 +267,12 @@ inline float hn_height1(float value, float scale, int invert)
     GRADV_5x5(LD, 1.0f, 1.0f, 1.0f, 1.0f, 2.0f, A, B, C, D, E, GX, GY)
 
 /* The ITEM_ROWS output rows of a work-item: tap rows 0..9 (radius 1) or 0..11 (radius 2). */
-#define ITEM_ROWS 8
+#if !defined(ITEM_ROWS)
+#error "ITEM_ROWS: defined by the host (heightnorm/cl/constants.py)"
+#endif
+#if ITEM_ROWS != 8
+#error "ITEM_ROWS: GRADROWS_R1/R2 below are written out for 8 rows"
+#endif
 #define GRADROWS_R1(FILT, LD)                                                                   \
     GRADV_##FILT(LD, 0, 1, 2, gx0, gy0) GRADV_##FILT(LD, 1, 2, 3, gx1, gy1)                     \
     GRADV_##FILT(LD, 2, 3, 4, gx2, gy2) GRADV_##FILT(LD, 3, 4, 5, gx3, gy3)                     \
@@ -372,24 +378,21 @@ inline int hn_column(int i, int width, int edge)
  * power of two, so kx * (g * norm) == (kx * norm) * g exactly; the host checks that kx * norm
  * does not underflow). Not for `normals`, whose output would show the difference when g * norm
  * underflows; packed values cannot (such slopes pack like zero). */
-#define FOLD_central 1
-#define FOLD_sobel3 1
-#define FOLD_scharr3 1
-#define FOLD_prewitt3 0
-#define FOLD_sobel5 1
-#define FOLD_prewitt5 0
+#if !defined(FOLD_central) || !defined(FOLD_sobel3) || !defined(FOLD_scharr3) || \
+    !defined(FOLD_prewitt3) || !defined(FOLD_sobel5) || !defined(FOLD_prewitt5)
+#error "FOLD_*: defined by the host (heightnorm/cl/constants.py)"
+#endif
 #define PACKED_normals 0
 #define PACKED_u8 1
 #define PACKED_u16 1
 #define PACKED_f32 1
 #define FOLDED(FILT, OUT) (FOLD_##FILT && PACKED_##OUT)
 
-#define RADIUS_central 1
-#define RADIUS_sobel3 1
-#define RADIUS_scharr3 1
-#define RADIUS_prewitt3 1
-#define RADIUS_sobel5 2
-#define RADIUS_prewitt5 2
+/* RADIUS_<filter>: the filter's half-width in pixels (heightnorm.cl.constants.FILTERS). */
+#if !defined(RADIUS_central) || !defined(RADIUS_sobel3) || !defined(RADIUS_scharr3) || \
+    !defined(RADIUS_prewitt3) || !defined(RADIUS_sobel5) || !defined(RADIUS_prewitt5)
+#error "RADIUS_*: defined by the host (heightnorm/cl/constants.py)"
+#endif
 
 /* ---- stores of 16 pixels: out[3 * i + c] for lanes skip..15 ----------------------------- */
 
@@ -681,8 +684,9 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
  * Global size: ceil(width / 16) x ceil(height / ITEM_ROWS), each rounded up to the work-group
  * size (extra
  * work-items help convert and store nothing). Needs width >= 16. */
-#define TILE_CHUNKS 16
-#define TILE_BLOCKS 2
+#if !defined(TILE_CHUNKS) || !defined(TILE_BLOCKS)
+#error "TILE_CHUNKS, TILE_BLOCKS: defined by the host (heightnorm/cl/constants.py)"
+#endif
 /* Tile column of image column c: the group's first chunk starts at tile column 16, so chunk
  * stores are 64-byte aligned; the rad <= 2 columns on either side fit the 16 of padding. */
 #define TILE_WIDTH (16 * TILE_CHUNKS + 32)

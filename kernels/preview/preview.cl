@@ -1,6 +1,6 @@
 /* Lighting preview: a normal map on a lit, normal-mapped triangle mesh (quad, UV sphere, cube).
  *
- * Texture preparation (once per map, see heightnorm/preview.py), one work-item per texel:
+ * Texture preparation (once per map, see heightnorm/preview/scene.py), one work-item per texel:
  *   normal_texture_*  packed or float normals -> 4 floats (s*x, sy*y, z, 0) per texel, where
  *                     (x, y, z) = scale * p + bias is 2p - 1 for packed maps (the normal before
  *                     its normalisation), s is the preview strength and sy = s, or -s for DirectX
@@ -52,7 +52,12 @@
 #define PV_INLINE inline
 #endif
 
-#define PV_LANES 8
+#if !defined(PV_LANES)
+#error "PV_LANES: defined by the host (heightnorm/cl/constants.py)"
+#endif
+#if PV_LANES != 8
+#error "PV_LANES: vf and vi are float8 and int8"
+#endif
 typedef float8 vf;
 typedef int8 vi;
 #define LANE_INDEX ((vi)(0, 1, 2, 3, 4, 5, 6, 7))
@@ -87,19 +92,14 @@ typedef int8 vi;
 #define GATHER_I(p, i) GATHER_AS(vi, p, i)
 #endif
 
-/* Layout of the `scene` array (floats), filled by heightnorm/preview.py. */
-#define SC_OBJECT 0     /* 3x3 row-major: world direction -> object direction (inverse world) */
-#define SC_WORLD 9      /* 3x3: object tangent -> world (the world matrix) */
-#define SC_NORMAL 18    /* 3x3: object normal -> world (inverse-transpose of the world matrix) */
-#define SC_EYE_OBJ 27   /* eye position in object space (3) */
-#define SC_EYE_Z 30     /* eye position in world space is (0, 0, eye_z) */
-#define SC_PIXEL 31     /* tan(half field of view) / min(width, height) */
-#define SC_LIGHT 32     /* unit direction toward the light, world = camera space (3) */
-#define SC_AMBIENT 35
-#define SC_SPECULAR 36
-#define SC_SHININESS 37
-#define SC_BACKGROUND 38 /* sRGB 8-bit background colour (3, integral values) */
-#define SC_COUNT 41
+/* Offsets into the `scene` array (floats): the layout is heightnorm/cl/constants.py's
+ * SCENE_LAYOUT, which documents each entry, filled by heightnorm/preview/scene.py. */
+#if !defined(SC_OBJECT) || !defined(SC_WORLD) || !defined(SC_NORMAL) || !defined(SC_EYE_OBJ) || \
+    !defined(SC_EYE_Z) || !defined(SC_PIXEL) || !defined(SC_LIGHT) || !defined(SC_AMBIENT) || \
+    !defined(SC_SPECULAR) || !defined(SC_SHININESS) || !defined(SC_BACKGROUND) || \
+    !defined(SC_COUNT)
+#error "SC_*: defined by the host (heightnorm/cl/constants.py)"
+#endif
 
 /* Slack on barycentric tests, so rays through a shared edge never fall between triangles. */
 #define BARY_EPS 1e-5f
@@ -541,7 +541,7 @@ PV_INLINE vf approx_acos(vf x)
     return x < (vf)(0.0f) ? 3.14159265f - r : r;
 }
 
-/* Index of cell (r, s)'s triangle in heightnorm.mesh.sphere_mesh's list (see
+/* Index of cell (r, s)'s triangle in heightnorm.mesh.primitives.sphere_mesh's list (see
  * sphere_triangle_index there); `second` picks the second triangle of a two-triangle cell. */
 PV_INLINE vi sphere_triangle(vi r, vi s, int second, int rings, int segments)
 {

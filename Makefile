@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test bench clean
+.PHONY: demo lint test bench clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,7 +16,10 @@ demo: $(STAMP)
 	$(BIN)/heightnorm normal examples/gravel.png -o out/gravel_normal.png --overwrite \
 	    --preview out/gravel_preview.png --preview-albedo input
 
-test: $(STAMP)
+lint: $(STAMP)
+	$(BIN)/ruff check heightnorm tests benchmarks docs
+
+test: lint
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

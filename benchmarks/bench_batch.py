@@ -55,7 +55,8 @@ def main() -> None:
             mpix = args.files * args.size**2 / 1e6 / results[jobs]
             print(f"  --jobs {jobs}: {results[jobs]:6.2f} s  ({args.files / results[jobs]:5.1f} "
                   f"files/s, {mpix:6.1f} Mpix/s)")
-        print(f"  speed-up --jobs {args.jobs} over --jobs 1: {results[1] / results[args.jobs]:.2f}x")
+        speedup = results[1] / results[args.jobs]
+        print(f"  speed-up --jobs {args.jobs} over --jobs 1: {speedup:.2f}x")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

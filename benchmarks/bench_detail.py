@@ -19,8 +19,8 @@ import numpy as np
 import pyopencl as cl
 from scipy import ndimage
 
-from heightnorm.maps.detail import DetailSettings, enqueue_blur, enqueue_detail
 from heightnorm.cl.runtime import get_runtime
+from heightnorm.maps.detail import DetailSettings, enqueue_blur, enqueue_detail
 
 MODES = {"wrap": "wrap", "clamp": "nearest", "mirror": "mirror"}
 

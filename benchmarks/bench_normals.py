@@ -54,11 +54,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import pyopencl as cl  # noqa: E402
 
 import heightnorm as hn  # noqa: E402
+from heightnorm.cl.runtime import get_runtime  # noqa: E402
 from heightnorm.maps import normals_launch as hn_normals  # noqa: E402
 from heightnorm.maps import pipeline as hn_pipeline  # noqa: E402
-from heightnorm.settings import MapSettings  # noqa: E402
 from heightnorm.maps.height import prepare_image  # noqa: E402
-from heightnorm.cl.runtime import get_runtime  # noqa: E402
+from heightnorm.settings import MapSettings  # noqa: E402
 
 STRENGTH = 8.0
 

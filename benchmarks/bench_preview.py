@@ -23,10 +23,11 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
-import heightnorm as hn  # noqa: E402
 import preview_reference  # noqa: E402
-from heightnorm.preview import render as pv  # noqa: E402
+
+import heightnorm as hn  # noqa: E402
 from heightnorm.cl.runtime import get_runtime  # noqa: E402
+from heightnorm.preview import render as pv  # noqa: E402
 
 
 def kernel_ms(scene, out, runs: int) -> list[float]:

@@ -10,15 +10,22 @@ Examples
 (64, 64, 3)
 """
 
-from .maps.detail import DETAIL_SIGMAS, DetailSettings, blur_height, filter_height
-from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
-from .maps.height import SOURCES, height_from_image
-from .formats.images import read_image, write_image
-from .mesh.tangents import compute_tangents
-from .maps.normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
-from .maps.pack import pack_normals, unpack_normals
-from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 from .cl.runtime import list_devices
+from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
+from .formats.images import read_image, write_image
+from .maps.detail import DETAIL_SIGMAS, DetailSettings, blur_height, filter_height
+from .maps.height import SOURCES, height_from_image
+from .maps.normals import (
+    CONVENTIONS,
+    DEFAULT_STRENGTH,
+    EDGES,
+    FILTERS,
+    height_to_normal,
+    normal_map,
+)
+from .maps.pack import pack_normals, unpack_normals
+from .mesh.tangents import compute_tangents
+from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 
 __version__ = "0.1.0"
 

@@ -124,10 +124,10 @@ class DetailSettings:
 
     @property
     def band_terms(self) -> tuple[float, tuple[tuple[float, float], ...]]:
-        """``(c, ((sigma, c_s), ...))`` with ``h' = c h + sum c_s G_sigma(h)``, zero terms left out."""
+        """``(c, ((sigma, c_s), ...))``: ``h' = c h + sum c_s G_sigma(h)``, zero terms left out."""
         w0, w1, w2, w3 = self.detail if self.detail is not None else (1.0, 1.0, 1.0, 1.0)
         coeffs = (w1 - w0, w2 - w1, w3 - w2, 1.0 - w3)
-        return w0, tuple((s, c) for s, c in zip(DETAIL_SIGMAS, coeffs) if c != 0.0)
+        return w0, tuple((s, c) for s, c in zip(DETAIL_SIGMAS, coeffs, strict=True) if c != 0.0)
 
     @property
     def radius(self) -> int:

@@ -57,8 +57,8 @@ def slopes(h: np.ndarray, filt: str, edge: str) -> tuple[np.ndarray, np.ndarray]
     H, W = h.shape
     dx = np.zeros((H, W))
     dy = np.zeros((H, W))
-    for j, s in zip(range(-rs, rs + 1), smooth):
-        for i, d in zip(range(-r, r + 1), deriv):
+    for j, s in zip(range(-rs, rs + 1), smooth, strict=True):
+        for i, d in zip(range(-r, r + 1), deriv, strict=True):
             if d == 0:
                 continue
             dx += s * d * hp[r + j:r + j + H, r + i:r + i + W]

@@ -12,7 +12,6 @@ import heightnorm as hn
 from heightnorm.cli import main
 
 
-
 def test_default_output_and_refusal(sample, capsys):
     assert main(["normal", str(sample)]) == 0
     out = sample.with_name("gravel_normal.png")

@@ -4,12 +4,16 @@ import os
 
 import numpy as np
 import pytest
+import reference as ref
 
 import heightnorm as hn
-import reference as ref
 from heightnorm.cli import main
-from heightnorm.maps.detail import (DEQUANTIZE_RADIUS, DetailSettings, gaussian_radius,
-                               gaussian_weights)
+from heightnorm.maps.detail import (
+    DEQUANTIZE_RADIUS,
+    DetailSettings,
+    gaussian_radius,
+    gaussian_weights,
+)
 
 EDGES = list(hn.EDGES)
 # Interior and border code paths, a width that is not a multiple of 8, and images smaller than
@@ -136,8 +140,9 @@ def test_dequantize_matches_reference(rng, edge, shape):
 def dequantize_on_device(h, *, srgb, invert, edge):
     """The dequantize stage as normal_map runs it for an 8-bit image with ``srgb`` / ``invert``."""
     import pyopencl as cl
-    from heightnorm.maps.detail import enqueue_detail
+
     from heightnorm.cl.runtime import get_runtime
+    from heightnorm.maps.detail import enqueue_detail
     rt = get_runtime()
     out = np.empty_like(h)
     src, dst = rt.input_buffer(h), rt.output_buffer(out)

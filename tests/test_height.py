@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+import reference as ref
 
 import heightnorm as hn
-import reference as ref
 
 
 def _image(rng, dtype, channels):

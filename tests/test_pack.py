@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
+import reference as ref
 
 import heightnorm as hn
-import reference as ref
 
 
 def test_flat_values():

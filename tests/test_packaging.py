@@ -20,7 +20,8 @@ def test_wheel_contains_kernels(tmp_path):
     wheel = next(p for p in os.listdir(tmp_path) if p.endswith(".whl"))
     names = set(zipfile.ZipFile(tmp_path / wheel).namelist())
     folder = pathlib.Path(ROOT, "kernels")
-    kernels = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.suffix in (".cl", ".h")}
+    kernels = {p.relative_to(folder).as_posix() for p in folder.rglob("*")
+               if p.suffix in (".cl", ".h")}
     assert len(kernels) >= 6
     assert {f"heightnorm/kernels/{n}" for n in kernels} <= names
     assert "heightnorm/cli/__init__.py" in names

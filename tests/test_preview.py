@@ -7,14 +7,14 @@ import shutil
 
 import numpy as np
 import OpenImageIO as oiio
+import preview_reference as ref
 import pytest
 
 import heightnorm as hn
-import preview_reference as ref
+from heightnorm.cl.runtime import get_runtime
+from heightnorm.cli import main
 from heightnorm.mesh import primitives as hm
 from heightnorm.preview import render as pv
-from heightnorm.cli import main
-from heightnorm.cl.runtime import get_runtime
 
 SAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "gravel.png")
 
@@ -593,7 +593,7 @@ def test_cli_preview_numbered_frames(files, gravel, capsys):
     names = [files / f"f_{k:02d}.png" for k in range(3)]
     assert capsys.readouterr().out.split() == [str(n) for n in names]
     want = hn.render_preview_frames(packed, frames=3, size=(24, 24))
-    for name, frame in zip(names, want):
+    for name, frame in zip(names, want, strict=True):
         np.testing.assert_array_equal(hn.read_image(name), frame)
     assert main(["preview", str(files / "n.png"), "--frames", "2", "--png-frames", "--size",
                  "24", "-q"]) == 0

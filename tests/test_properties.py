@@ -1,12 +1,12 @@
 """Property-based tests (hypothesis) over shapes, dtypes and parameters."""
 
 import numpy as np
+import reference as ref
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import heightnorm as hn
-import reference as ref
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

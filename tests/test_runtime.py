@@ -82,7 +82,7 @@ def test_threads_give_serial_results():
         t.start()
     for t in threads:
         t.join()
-    for a, b in zip(results, serial):
+    for a, b in zip(results, serial, strict=True):
         np.testing.assert_array_equal(a, b)
 
 

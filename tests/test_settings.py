@@ -10,10 +10,21 @@ import pytest
 import heightnorm as hn
 from heightnorm.cli import build_parser
 from heightnorm.cli.common import map_settings
-from heightnorm.settings import (DetailSettings, HeightSettings, MapSettings, NormalSettings,
-                                 OutputSettings)
-from heightnorm.validate import (check_bool, check_int, check_real, check_size, check_vector3,
-                                 check_weights)
+from heightnorm.settings import (
+    DetailSettings,
+    HeightSettings,
+    MapSettings,
+    NormalSettings,
+    OutputSettings,
+)
+from heightnorm.validate import (
+    check_bool,
+    check_int,
+    check_real,
+    check_size,
+    check_vector3,
+    check_weights,
+)
 
 #: Every option with a value other than its default.
 CHANGED = dict(source="max", srgb=True, invert=True, blur=1.5, detail=(1.0, 2.0, 3.0, 4.0),

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import heightnorm as hn
-from heightnorm.cli import main
 from heightnorm.batch.files import convert_file
+from heightnorm.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
-"""The CPU vector kernels (kernels/maps/normals_vec.cl) against the per-pixel kernels and references.
+"""The CPU vector kernels (kernels/maps/normals_vec.cl) against the per-pixel kernels and
+references.
 
 Both layouts must give the same bits for every filter, edge mode, output and size, in particular
 widths around the 16-pixel vector width, heights around the 8 rows a work-item computes, and
@@ -10,9 +11,9 @@ import sys
 
 import numpy as np
 import pytest
+import reference as ref
 
 import heightnorm as hn
-import reference as ref
 from heightnorm.maps import normals_launch as normals
 
 FILTERS = list(hn.FILTERS)

@@ -117,7 +117,7 @@ def convert_file(input_path, output_path, *, settings: MapSettings | None = None
     device : pyopencl.Device or str, optional
         OpenCL device, see :func:`heightnorm.normal_map`.
     **options
-        The keyword options of :meth:`MapSettings.from_options <heightnorm.settings.MapSettings.from_options>`:
+        The keyword options of :meth:`heightnorm.settings.MapSettings.from_options`:
         ``bits``, ``alpha`` and those of :func:`heightnorm.normal_map` (``source``,
         ``strength``, ``filter``, ``edge``, ``blur``, ...).
 

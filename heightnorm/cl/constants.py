@@ -10,8 +10,9 @@ cannot be built with them.
 
 from __future__ import annotations
 
-__all__ = ["COLOUR_GROUP", "EDGES", "FILTERS", "FILTER_LANES", "FOLDED_NORMS", "ITEM_ROWS", "PREVIEW_LANES",
-           "PROGRAM_CONSTANTS", "SCENE_LAYOUT", "VECTOR_GROUP", "program_defines"]
+__all__ = ["COLOUR_GROUP", "EDGES", "FILTERS", "FILTER_LANES", "FOLDED_NORMS", "ITEM_ROWS",
+           "PREVIEW_LANES", "PROGRAM_CONSTANTS", "SCENE_LAYOUT", "VECTOR_GROUP",
+           "program_constants", "program_defines", "scene_offsets"]
 
 #: Edge name -> the kernels' EDGE_* value (kernels/common.h), for the normals and the blurs.
 EDGES = {"wrap": 0, "clamp": 1, "mirror": 2}

@@ -67,7 +67,7 @@ def _platforms() -> list:
     return platforms
 
 
-def _all_devices() -> list[tuple[int, int, "cl.Device"]]:
+def _all_devices() -> list[tuple[int, int, cl.Device]]:
     found = []
     for p_index, platform in enumerate(_platforms()):
         try:
@@ -80,7 +80,7 @@ def _all_devices() -> list[tuple[int, int, "cl.Device"]]:
     return found
 
 
-def _device_type(dev: "cl.Device") -> str:
+def _device_type(dev: cl.Device) -> str:
     for flag, name in ((cl.device_type.GPU, "GPU"), (cl.device_type.CPU, "CPU"),
                        (cl.device_type.ACCELERATOR, "ACCELERATOR")):
         if dev.type & flag:
@@ -122,7 +122,7 @@ def list_devices() -> list[DeviceInfo]:
     ]
 
 
-def _device_from_spec(spec: str) -> "cl.Device":
+def _device_from_spec(spec: str) -> cl.Device:
     text = spec.strip()
     devices = _all_devices()
     low = text.lower()
@@ -152,7 +152,7 @@ def _device_from_spec(spec: str) -> "cl.Device":
                      f"'P:D' indices or part of a name from 'heightnorm devices'")
 
 
-def resolve_device(device: "cl.Device | str | None" = None) -> "cl.Device":
+def resolve_device(device: cl.Device | str | None = None) -> cl.Device:
     """Pick the OpenCL device for ``device`` (see the module docstring for the order).
 
     Parameters
@@ -238,7 +238,7 @@ def binary_cache_dir() -> str | None:
 _CHEAP_BUILD_S = 0.25
 
 
-def _build(context: "cl.Context", source: str, options: list[str]) -> "cl.Program":
+def _build(context: cl.Context, source: str, options: list[str]) -> cl.Program:
     """Build ``source`` for the context's device, through a cache of program binaries.
 
     pyopencl leaves its binary cache out for PoCL, whose own cache of source builds still costs
@@ -280,7 +280,7 @@ class Runtime:
     Get one with :func:`get_runtime`; do not construct it per call.
     """
 
-    def __init__(self, device: "cl.Device"):
+    def __init__(self, device: cl.Device):
         self.device = device
         self.context = cl.Context([device])
         #: True where device memory is host memory (PoCL CPU): buffers wrap numpy arrays.
@@ -296,7 +296,7 @@ class Runtime:
         return f"<heightnorm.Runtime {self.device.name.strip()!r}>"
 
     @property
-    def queue(self) -> "cl.CommandQueue":
+    def queue(self) -> cl.CommandQueue:
         """This thread's in-order command queue (created on first use)."""
         q = getattr(self._local, "queue", None)
         if q is None:
@@ -304,7 +304,7 @@ class Runtime:
                 self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
         return q
 
-    def program(self, name: str, defines: tuple[str, ...] = ()) -> "cl.Program":
+    def program(self, name: str, defines: tuple[str, ...] = ()) -> cl.Program:
         """The built program ``kernels/<name>.cl``, built once per context and ``defines``.
 
         ``defines`` are preprocessor definitions (``"NAME"`` or ``"NAME=VALUE"``) that choose
@@ -327,7 +327,7 @@ class Runtime:
                 self._programs[key] = prog
             return prog
 
-    def kernel(self, program: str, name: str, defines: tuple[str, ...] = ()) -> "cl.Kernel":
+    def kernel(self, program: str, name: str, defines: tuple[str, ...] = ()) -> cl.Kernel:
         """This thread's :class:`pyopencl.Kernel` ``name`` from ``program`` (not shared)."""
         cache = getattr(self._local, "kernels", None)
         if cache is None:
@@ -340,18 +340,18 @@ class Runtime:
 
     # -- host buffers -----------------------------------------------------------------------
 
-    def input_buffer(self, array: np.ndarray) -> "cl.Buffer":
+    def input_buffer(self, array: np.ndarray) -> cl.Buffer:
         """A read-only buffer holding ``array`` (wrapping it without a copy where possible)."""
         array = np.ascontiguousarray(array)
         flags = cl.mem_flags.READ_ONLY
         flags |= cl.mem_flags.USE_HOST_PTR if self.zero_copy else cl.mem_flags.COPY_HOST_PTR
         return cl.Buffer(self.context, flags, hostbuf=array)
 
-    def scratch_buffer(self, nbytes: int) -> "cl.Buffer":
+    def scratch_buffer(self, nbytes: int) -> cl.Buffer:
         """A device-only buffer of ``nbytes`` for intermediate results."""
         return cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=max(int(nbytes), 1))
 
-    def reusable_buffer(self, tag: str, nbytes: int) -> "cl.Buffer":
+    def reusable_buffer(self, tag: str, nbytes: int) -> cl.Buffer:
         """A device-only buffer of at least ``nbytes``, kept for this thread and ``tag``.
 
         For intermediate results: later calls on this thread get the same buffer back (grown
@@ -367,7 +367,7 @@ class Runtime:
             buf = cache[tag] = cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=nbytes)
         return buf
 
-    def output_buffer(self, array: np.ndarray, *, device_reads: bool = False) -> "cl.Buffer":
+    def output_buffer(self, array: np.ndarray, *, device_reads: bool = False) -> cl.Buffer:
         """A write buffer for ``array``; read it back with :meth:`read_into`.
 
         ``device_reads=True`` makes it read-write, for results that later kernels also read.
@@ -377,7 +377,7 @@ class Runtime:
             return cl.Buffer(self.context, access | cl.mem_flags.USE_HOST_PTR, hostbuf=array)
         return cl.Buffer(self.context, access, size=max(array.nbytes, 1))
 
-    def read_into(self, array: np.ndarray, buffer: "cl.Buffer", wait_for=None) -> None:
+    def read_into(self, array: np.ndarray, buffer: cl.Buffer, wait_for=None) -> None:
         """Make ``array`` hold the contents of ``buffer`` (a map on zero-copy devices)."""
         if self.zero_copy:
             mapped, event = cl.enqueue_map_buffer(
@@ -469,7 +469,7 @@ _runtimes: dict[int, Runtime] = {}
 _runtimes_lock = threading.Lock()
 
 
-def get_runtime(device: "cl.Device | str | None" = None) -> Runtime:
+def get_runtime(device: cl.Device | str | None = None) -> Runtime:
     """The shared :class:`Runtime` for ``device`` (created on first use).
 
     Examples

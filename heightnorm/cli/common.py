@@ -15,10 +15,19 @@ import sys
 from ..errors import HeightnormError
 from ..preview.settings import MAX_FRAMES, MAX_SIZE
 from ..settings import MAX_SIGMA, MapSettings
-from ..validate import (arg_type, check_int, check_sigma, check_vector3, check_weights,
-                        parse_byte_size, parse_colour, parse_int, parse_real, parse_reals,
-                        parse_size)
-
+from ..validate import (
+    arg_type,
+    check_int,
+    check_sigma,
+    check_vector3,
+    check_weights,
+    parse_byte_size,
+    parse_colour,
+    parse_int,
+    parse_real,
+    parse_reals,
+    parse_size,
+)
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2

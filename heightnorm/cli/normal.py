@@ -11,10 +11,27 @@ from ..batch.files import DEFAULT_MAX_MEMORY
 from ..formats.images import PNG_COMPRESSION, WRITE_BITS
 from ..preview.settings import SHAPES
 from ..settings import ALPHA_MODES, DEFAULT_STRENGTH, DETAIL_SIGMAS, EDGES, FILTERS, SOURCES
-from .common import (USER_ERRORS, EXIT_FAILED, background_colour, band_weights, byte_size,
-                     device_parent, directx_parent, error, finite_float, image_size,
-                     light_direction, map_settings, note, overwrite_parent, positive_int,
-                     progress, quiet_parent, sigma_pixels, zlib_level)
+from .common import (
+    EXIT_FAILED,
+    USER_ERRORS,
+    background_colour,
+    band_weights,
+    byte_size,
+    device_parent,
+    directx_parent,
+    error,
+    finite_float,
+    image_size,
+    light_direction,
+    map_settings,
+    note,
+    overwrite_parent,
+    positive_int,
+    progress,
+    quiet_parent,
+    sigma_pixels,
+    zlib_level,
+)
 
 
 def add_parser(subparsers) -> None:

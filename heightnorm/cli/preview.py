@@ -5,11 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..formats.images import check_fps
-from ..preview.settings import (DEFAULT_AMBIENT, DEFAULT_BACKGROUND, DEFAULT_LIGHT,
-                                DEFAULT_SHININESS, DEFAULT_SIZE, DEFAULT_SPECULAR, SHAPES)
+from ..preview import settings as preview
 from ..validate import check_finite
-from .common import (background_colour, device_parent, directx_parent, finite_float,
-                     frame_count, image_size, light_direction, overwrite_parent, quiet_parent)
+from .common import (
+    background_colour,
+    device_parent,
+    directx_parent,
+    finite_float,
+    frame_count,
+    image_size,
+    light_direction,
+    overwrite_parent,
+    quiet_parent,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -27,33 +35,35 @@ def add_parser(subparsers) -> None:
     p.add_argument("--albedo", metavar="IMAGE",
                    help="colour texture multiplied into the shading (integer images are "
                         "sRGB-decoded, float images taken as linear)")
-    p.add_argument("--shape", choices=SHAPES, default="quad",
+    p.add_argument("--shape", choices=preview.SHAPES, default="quad",
                    help="mesh: a camera-facing quad, a UV sphere or a cube "
                         "(default: %(default)s)")
-    p.add_argument("--light", type=light_direction, default=DEFAULT_LIGHT, metavar="X,Y,Z",
+    light = ",".join(f"{c:g}" for c in preview.DEFAULT_LIGHT)
+    p.add_argument("--light", type=light_direction, default=preview.DEFAULT_LIGHT, metavar="X,Y,Z",
                    help="direction toward the light in camera space: +x right, +y up, +z toward "
-                        "the viewer (default: %s)" % ",".join(f"{c:g}" for c in DEFAULT_LIGHT))
+                        f"the viewer (default: {light})")
     for name, what in (("yaw", "about the vertical axis (positive shows the left side)"),
                        ("pitch", "about the horizontal axis (positive shows the top)"),
                        ("roll", "about the view axis (positive is counter-clockwise)")):
         p.add_argument(f"--{name}", type=finite_float, default=0.0, metavar="DEG",
                        help=f"turn the object {what}, degrees (default: 0)")
-    p.add_argument("--size", type=image_size, default=DEFAULT_SIZE, metavar="WxH",
-                   help="image size in pixels, width x height (default: %dx%d)" % DEFAULT_SIZE)
+    p.add_argument("--size", type=image_size, default=preview.DEFAULT_SIZE, metavar="WxH",
+                   help="image size in pixels, width x height (default: "
+                        f"{preview.DEFAULT_SIZE[0]}x{preview.DEFAULT_SIZE[1]})")
     p.add_argument("--strength", type=finite_float, default=1.0, metavar="S",
                    help="scale the map's tilt: 1 as stored, 0 flat, 2 exaggerated "
                         "(default: %(default)g)")
-    p.add_argument("--ambient", type=finite_float, default=DEFAULT_AMBIENT, metavar="A",
+    p.add_argument("--ambient", type=finite_float, default=preview.DEFAULT_AMBIENT, metavar="A",
                    help="fraction of the albedo lit where the light does not reach, 0-1 "
                         "(default: %(default)g)")
-    p.add_argument("--specular", type=finite_float, default=DEFAULT_SPECULAR, metavar="K",
+    p.add_argument("--specular", type=finite_float, default=preview.DEFAULT_SPECULAR, metavar="K",
                    help="Blinn-Phong highlight intensity (default: %(default)g)")
-    p.add_argument("--shininess", type=finite_float, default=DEFAULT_SHININESS, metavar="N",
+    p.add_argument("--shininess", type=finite_float, default=preview.DEFAULT_SHININESS, metavar="N",
                    help="Blinn-Phong exponent (default: %(default)g)")
-    p.add_argument("--background", type=background_colour, default=DEFAULT_BACKGROUND,
+    p.add_argument("--background", type=background_colour, default=preview.DEFAULT_BACKGROUND,
                    metavar="R,G,B",
-                   help="colour where the object is not, sRGB 0-255 or #rrggbb (default: %s)"
-                        % ",".join(str(c) for c in DEFAULT_BACKGROUND))
+                   help="colour where the object is not, sRGB 0-255 or #rrggbb (default: "
+                        f"{','.join(str(c) for c in preview.DEFAULT_BACKGROUND)})")
     p.add_argument("--compare", action="store_true",
                    help="two panels side by side: the shape lit without the normal map (left) "
                         "and with it (right)")
@@ -129,7 +139,7 @@ def run(args) -> int:
     if animated_gif:
         write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
     else:
-        for target, image in zip(targets, images):
+        for target, image in zip(targets, images, strict=True):
             write_image(target, image, srgb=True, overwrite=args.overwrite)
     if not args.quiet:
         for target in targets:

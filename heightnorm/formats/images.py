@@ -49,7 +49,7 @@ def check_fps(name: str, fps) -> float:
     return check_real(name, fps, low=FPS_RANGE[0], high=FPS_RANGE[1])
 
 
-def _unassociated_config() -> "oiio.ImageSpec":
+def _unassociated_config() -> oiio.ImageSpec:
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
     return config

@@ -21,8 +21,8 @@ The chain, each step optional, runs in this order between height extraction and 
    bit for bit.
 
 ``G_s`` is the separable Gaussian ``scipy.ndimage.gaussian_filter(h, s, truncate=4)`` computes:
-weights ``exp(-k^2 / (2 s^2))`` for ``|k| <= radius = int(4 s + 0.5)``, normalised to sum 1, with the
-normals' edge rule (``wrap`` = scipy's ``"wrap"``, ``clamp`` = ``"nearest"``, ``mirror`` =
+weights ``exp(-k^2 / (2 s^2))`` for ``|k| <= radius = int(4 s + 0.5)``, normalised to sum 1, with
+the normals' edge rule (``wrap`` = scipy's ``"wrap"``, ``clamp`` = ``"nearest"``, ``mirror`` =
 ``"mirror"``) for any image size.
 
 Tiled or streamed processing needs :attr:`DetailSettings.radius` more halo pixels on each side
@@ -38,10 +38,16 @@ import pyopencl as cl
 
 from ..cl.constants import EDGES, FILTER_LANES
 from ..cl.launch import enqueue, split_rects, typed_kernel
-from ..settings import (DEQUANTIZE_RADIUS, DEQUANTIZE_SCHEDULE, DETAIL_SIGMAS, MAX_SIGMA,
-                        DetailSettings, gaussian_radius)
-from ..validate import check_choice, check_sigma
 from ..cl.runtime import Runtime, get_runtime
+from ..settings import (
+    DEQUANTIZE_RADIUS,
+    DEQUANTIZE_SCHEDULE,
+    DETAIL_SIGMAS,
+    MAX_SIGMA,
+    DetailSettings,
+    gaussian_radius,
+)
+from ..validate import check_choice, check_sigma
 
 __all__ = ["DEQUANTIZE_RADIUS", "DEQUANTIZE_SCHEDULE", "DETAIL_SIGMAS", "MAX_SIGMA",
            "DetailSettings", "blur_height", "enqueue_blur", "enqueue_detail", "filter_height",
@@ -148,7 +154,7 @@ def _enqueue_dequantize(rt: Runtime, heights, shape, edge: str, *, level: float,
     return src, events
 
 
-def enqueue_detail(rt: Runtime, heights: "cl.Buffer", shape: tuple[int, int],
+def enqueue_detail(rt: Runtime, heights: cl.Buffer, shape: tuple[int, int],
                    settings: DetailSettings, *, edge: str, level: float = FLOAT_LEVEL,
                    srgb: bool = False, invert: bool = False, wait_for=None):
     """Run the detail chain on the float heights in ``heights`` (not modified).

@@ -1,4 +1,4 @@
-"""Image -> height: validation of image arrays and the height-extraction kernels (kernels/maps/height.cl)."""
+"""Image -> height: validation of image arrays and the height kernels (kernels/maps/height.cl)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from ..settings import SOURCES
-from ..validate import check_choice
 from ..cl.launch import enqueue, typed_kernel
 from ..cl.runtime import Runtime, get_runtime, host_empty
+from ..settings import SOURCES
+from ..validate import check_choice
 
 __all__ = ["SOURCES", "height_from_image"]
 
@@ -75,7 +75,7 @@ def prepare_image(image, *, name: str = "image", check_finite: bool = True) -> I
 
 
 def height_weights(channels: int, source: str) -> tuple[tuple[float, float, float, float], int]:
-    """Per-channel weights and mode (0 sum, 1 max, 2 min) for ``source`` on ``channels`` channels."""
+    """Per-channel weights and mode (0 sum, 1 max, 2 min) of ``source`` on ``channels`` channels."""
     check_choice("source", source, SOURCES)
     has_alpha = channels in (2, 4)
     if source == "alpha":

@@ -1,9 +1,8 @@
-"""Height -> tangent-space normals (kernels/maps/normals.cl), and the fused image -> packed map pipeline.
+"""The public normal-map functions: height -> unit normals, image -> packed map (numpy or dask).
 
-Contract: dx, dy estimate dh/dcolumn and dh/drow in height units per pixel (every filter is
-normalised so a ramp ``a*column + b*row`` gives exactly ``(a, b)``). OpenGL (Y+):
-``n = normalize(-s*dx, +s*dy, 1)``; DirectX (Y-): ``normalize(-s*dx, -s*dy, 1)``; ``invert_x`` and
-``invert_y`` then negate x and y. The host folds all of that into two gains ``kx``, ``ky``.
+Each builds its :class:`~heightnorm.settings.MapSettings` once from its keyword options and
+hands it to the device work (:mod:`.pipeline`, :mod:`.normals_launch`, whose docstring states
+the exact contract) or, for dask arrays, to :mod:`heightnorm.batch.daskarray`.
 """
 
 from __future__ import annotations

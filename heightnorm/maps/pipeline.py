@@ -14,8 +14,14 @@ from ..cl.runtime import Runtime, get_runtime, host_empty
 from ..settings import MapSettings
 from .detail import FLOAT_LEVEL, enqueue_detail
 from .height import ImageData, enqueue_height, height_weights, prepare_image
-from .normals_launch import (_check_finite, _enqueue_colour, _enqueue_vector, _nonfinite_flag,
-                             _vector_layout, enqueue_normals)
+from .normals_launch import (
+    _check_finite,
+    _enqueue_colour,
+    _enqueue_vector,
+    _nonfinite_flag,
+    _vector_layout,
+    enqueue_normals,
+)
 
 __all__ = ["check_bits", "enqueue_normal_map", "launch_normal_map"]
 
@@ -29,7 +35,7 @@ def check_bits(bits) -> tuple[str, np.dtype]:
     return _BITS[bits]
 
 
-def enqueue_normal_map(rt: Runtime, data: ImageData, src: "cl.Buffer", out: "cl.Buffer",
+def enqueue_normal_map(rt: Runtime, data: ImageData, src: cl.Buffer, out: cl.Buffer,
                        settings: MapSettings, nonfinite=None) -> tuple[cl.Buffer, list]:
     """Image in ``src`` -> packed normals in ``out`` (``settings.output.bits``): height, detail
     and normals kernels, on the device.

@@ -1,4 +1,4 @@
-"""Triangle meshes for the lighting preview: a quad, a UV sphere, a cube (tangents: :mod:`.tangents`).
+"""Triangle meshes for the lighting preview: a quad, a UV sphere, a cube (tangents: .tangents).
 
 Mesh preparation runs on the host in numpy: it is a few thousand vertices, computed once.
 

@@ -1,4 +1,4 @@
-"""Lighting preview: a normal map rendered on a lit quad, UV sphere or cube (kernels/preview/preview.cl).
+"""Lighting preview: a normal map rendered on a lit quad, UV sphere or cube (kernels/preview/).
 
 The camera sits on the +z axis looking at the origin (perspective, +x right, +y up, +z toward
 the viewer); the object is rotated by yaw, pitch and roll and lit by one directional light given
@@ -16,9 +16,19 @@ from ..maps.pipeline import check_bits, launch_normal_map
 from ..settings import DEFAULT_STRENGTH, MapSettings
 from ..validate import check_bool, check_int
 from .scene import _mesh_for, _orbit, _Scene
-from .settings import (_OPTION_NAMES, DEFAULT_AMBIENT, DEFAULT_BACKGROUND, DEFAULT_LIGHT,
-                       DEFAULT_SHININESS, DEFAULT_SIZE, DEFAULT_SPECULAR, FLOAT_ENCODINGS,
-                       MAX_FRAMES, SHAPES, PreviewSettings)
+from .settings import (
+    _OPTION_NAMES,
+    DEFAULT_AMBIENT,
+    DEFAULT_BACKGROUND,
+    DEFAULT_LIGHT,
+    DEFAULT_SHININESS,
+    DEFAULT_SIZE,
+    DEFAULT_SPECULAR,
+    FLOAT_ENCODINGS,
+    MAX_FRAMES,
+    SHAPES,
+    PreviewSettings,
+)
 from .textures import _albedo_texture, _normal_texture, _Texture
 
 __all__ = ["DEFAULT_LIGHT", "FLOAT_ENCODINGS", "SHAPES", "normal_map_with_preview",

@@ -56,16 +56,16 @@ class _Scene:
                                                           mesh.tangents, mesh.uvs,
                                                           mesh.triangles)]
 
-    def _hold(self, buffer: "cl.Buffer") -> "cl.Buffer":
+    def _hold(self, buffer: cl.Buffer) -> cl.Buffer:
         """Keep ``buffer`` alive as long as the scene: kernels do not own their arguments."""
         self._keep.append(buffer)
         return buffer
 
-    def _input(self, array: np.ndarray) -> "cl.Buffer":
+    def _input(self, array: np.ndarray) -> cl.Buffer:
         self._keep.append(array)  # zero-copy buffers wrap the array
         return self._hold(self.rt.input_buffer(array))
 
-    def _source(self, tex: _Texture) -> "cl.Buffer":
+    def _source(self, tex: _Texture) -> cl.Buffer:
         return tex.buffer if tex.buffer is not None else self._input(tex.array)
 
     def _normal(self, tex, settings, wait_for):

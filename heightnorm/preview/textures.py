@@ -23,7 +23,7 @@ class _Texture:
     scale: float  #: value = raw * scale + bias
     bias: float = 0.0
     array: np.ndarray | None = None
-    buffer: "cl.Buffer | None" = None
+    buffer: cl.Buffer | None = None
 
 
 def _image_array(name: str, value, channels: tuple) -> np.ndarray:

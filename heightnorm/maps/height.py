@@ -9,7 +9,7 @@ import pyopencl as cl
 
 from ..cl.launch import enqueue, typed_kernel
 from ..cl.runtime import Runtime, get_runtime, host_empty
-from ..settings import SOURCES
+from ..settings import SOURCES, HeightSettings
 from ..validate import check_choice
 
 __all__ = ["SOURCES", "height_from_image"]
@@ -100,11 +100,11 @@ def height_weights(channels: int, source: str) -> tuple[tuple[float, float, floa
 _HEIGHT_ARGS = (None, None) + (np.float32,) * 5 + (np.int32,) * 3
 
 
-def enqueue_height(rt: Runtime, data: ImageData, src: cl.Buffer, dst: cl.Buffer, *,
-                   source: str, srgb: bool, invert: bool,
-                   wait_for=None) -> tuple[cl.Buffer, list[cl.Event]]:
+def enqueue_height(rt: Runtime, data: ImageData, src: cl.Buffer, dst: cl.Buffer,
+                   settings: HeightSettings, wait_for=None) -> tuple[cl.Buffer, list[cl.Event]]:
     """Launch the height kernel for ``data`` (already in ``src``) writing float heights to
     ``dst``; returns ``(dst, events)``."""
+    source, srgb, invert = settings.source, settings.srgb, settings.invert
     weights, mode = height_weights(data.channels, source)
     name = f"height_{data.type_name}_c{data.channels}" + ("" if srgb else "_linear")
     kernel = typed_kernel(rt, "maps/height", name, _HEIGHT_ARGS,
@@ -147,11 +147,12 @@ def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
     0.7152
     """
     data = prepare_image(image)
+    settings = HeightSettings(source, srgb, invert)
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
     out = host_empty(data.shape, np.float32)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
-    _, events = enqueue_height(rt, data, src, dst, source=source, srgb=srgb, invert=invert)
+    _, events = enqueue_height(rt, data, src, dst, settings)
     rt.read_into(out, dst, wait_for=events)
     return out

@@ -70,8 +70,7 @@ def enqueue_normal_map(rt: Runtime, data: ImageData, src: cl.Buffer, out: cl.Buf
     if nonfinite is not None:  # the height pass does not check: leave it to the host
         wait_for = [cl.enqueue_fill_buffer(rt.queue, nonfinite, np.int32(1), 0, 4)]
     heights = rt.reusable_buffer("heights", data.shape[0] * data.shape[1] * 4)
-    heights, waits = enqueue_height(rt, data, src, heights, source=source, srgb=srgb,
-                                    invert=invert, wait_for=wait_for)
+    heights, waits = enqueue_height(rt, data, src, heights, settings.height, wait_for=wait_for)
     first = waits
     if detail.active:
         level = data.scale if data.type_name in ("u8", "u16") else FLOAT_LEVEL

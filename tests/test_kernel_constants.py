@@ -32,7 +32,10 @@ def test_kernels_do_not_define_the_hosts_constants(program):
 @pytest.mark.parametrize("program", PROGRAMS)
 def test_kernels_require_their_constants(program):
     source = _kernel_source(program)
-    for name in constants.program_constants(program):
+    required = dict(constants.PROGRAM_CONSTANTS.get(program, {}))
+    if "HEIGHTNORM_COMMON_H" in source:  # common.h inlined: its edge codes
+        required.update(constants.program_constants(program))
+    for name in required:
         assert re.search(rf"!defined\({name}\)", source), \
             f"kernels/{program}.cl does not require {name} (#if !defined({name}) / #error)"
 

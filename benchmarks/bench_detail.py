@@ -19,8 +19,8 @@ import numpy as np
 import pyopencl as cl
 from scipy import ndimage
 
-from heightnorm.maps.detail import DetailSettings, enqueue_blur, enqueue_detail
 from heightnorm.cl.runtime import get_runtime
+from heightnorm.maps.detail import DetailSettings, enqueue_blur, enqueue_detail
 
 MODES = {"wrap": "wrap", "clamp": "nearest", "mirror": "mirror"}
 
@@ -59,7 +59,7 @@ def main() -> None:
           f"{'max |diff|':>11}")
     for sigma in (float(s) for s in args.sigmas.split(",")):
         def device_blur():
-            events = enqueue_blur(rt, src, dst, (n, n), sigma, args.edge)
+            _, events = enqueue_blur(rt, src, dst, (n, n), sigma, args.edge)
             cl.wait_for_events(events)
 
         t_dev = _median_time(device_blur, args.repeat)

@@ -54,9 +54,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import pyopencl as cl  # noqa: E402
 
 import heightnorm as hn  # noqa: E402
-from heightnorm.maps import normals as hn_normals  # noqa: E402
-from heightnorm.maps.height import prepare_image  # noqa: E402
 from heightnorm.cl.runtime import get_runtime  # noqa: E402
+from heightnorm.maps import normals_launch as hn_normals  # noqa: E402
+from heightnorm.maps import pipeline as hn_pipeline  # noqa: E402
+from heightnorm.maps.height import prepare_image  # noqa: E402
+from heightnorm.settings import MapSettings  # noqa: E402
 
 STRENGTH = 8.0
 
@@ -124,7 +126,10 @@ def environment(rt) -> dict:
 
 # -- timing -------------------------------------------------------------------------------------
 
-def _events_ms(events) -> float:
+def _events_ms(result) -> float:
+    """Milliseconds from the first event's start to the last's end; ``result`` is a list of
+    events or an enqueue function's ``(buffer, events)``."""
+    events = result[1] if isinstance(result, tuple) else result
     cl.wait_for_events(events)
     return (max(e.profile.end for e in events) - min(e.profile.start for e in events)) * 1e-6
 
@@ -280,7 +285,7 @@ class Bench:
         extra = nonfinite_args(rt)  # as normal_map() launches them
         run_kernel = lambda: hn_normals.enqueue_normals(rt, src, dst, (size, size), settings,  # noqa: E731
                                                         "u8", **extra)
-        cl.wait_for_events(run_kernel())
+        cl.wait_for_events(run_kernel()[1])
         rt.read_into(out, dst)
         e2e_out = hn.normal_map(h, strength=STRENGTH, filter=filt, edge=edge,
                                 device=self.args.device)
@@ -340,9 +345,8 @@ class Bench:
                         bytes=(in_bytes + 3) * npix)
             ms = interleaved_ms(
                 {"copy": self.copy_enqueue(copy_kind, src, dst, npix),
-                 "kernel": lambda: hn_normals.enqueue_normal_map(
-                     rt, data, src, dst, output="u8", source="luminance", srgb=False,
-                     invert=False, settings=settings),
+                 "kernel": lambda: hn_pipeline.enqueue_normal_map(
+                     rt, data, src, dst, MapSettings.from_options(strength=STRENGTH)),
                  "float kernel": float_kernel},
                 {"e2e": lambda: hn.normal_map(image, strength=STRENGTH,
                                               device=self.args.device),
@@ -377,7 +381,7 @@ class Bench:
                 rt, src, dst, (size, size), settings, kind, **extra)
             e2e = lambda bits=bits: hn.normal_map(h, strength=STRENGTH, bits=bits,  # noqa: E731
                                                   device=self.args.device)
-            cl.wait_for_events(run())
+            cl.wait_for_events(run()[1])
             rt.read_into(out, dst)
             if not np.array_equal(out, e2e()):
                 raise AssertionError(f"kernel-only and normal_map() {name} outputs differ")

@@ -23,18 +23,19 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
-import heightnorm as hn  # noqa: E402
 import preview_reference  # noqa: E402
-from heightnorm.preview import render as pv  # noqa: E402
+
+import heightnorm as hn  # noqa: E402
 from heightnorm.cl.runtime import get_runtime  # noqa: E402
+from heightnorm.preview import render as pv  # noqa: E402
 
 
 def kernel_ms(scene, out, runs: int) -> list[float]:
     light = scene.settings.light
-    scene.enqueue(out, light=light)[1].wait()  # warm-up (builds the work-group function)
+    scene.enqueue(out, light=light)[1][0].wait()  # warm-up (builds the work-group function)
     times = []
     for _ in range(runs):
-        event = scene.enqueue(out, light=light)[1]
+        event = scene.enqueue(out, light=light)[1][0]
         event.wait()
         times.append((event.profile.end - event.profile.start) * 1e-6)
     return times

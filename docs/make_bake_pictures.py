@@ -18,8 +18,9 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "benchmarks"))
 
-import heightnorm as hn  # noqa: E402
 from bench_bake import uv_sphere  # noqa: E402
+
+import heightnorm as hn  # noqa: E402
 from heightnorm.mesh.loading import TriangleMesh  # noqa: E402
 
 GAP = 4

@@ -10,25 +10,32 @@ Examples
 (64, 64, 3)
 """
 
-from .maps.detail import DETAIL_SIGMAS, DetailSettings, blur_height, filter_height
-from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
-from .maps.height import SOURCES, height_from_image
-from .formats.images import read_image, write_image
-from .mesh.primitives import compute_tangents
-from .mesh.loading import TriangleMesh, load_mesh
-from .mesh.mikktspace import mikktspace_tangents
 from .bake import BAKE_MAPS, BakeResult, bake
-from .maps.normals import CONVENTIONS, DEFAULT_STRENGTH, EDGES, FILTERS, height_to_normal, normal_map
-from .maps.pack import pack_normals, unpack_normals
-from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 from .cl.runtime import list_devices
+from .errors import HeightnormError, KernelBuildError, OpenCLUnavailableError
+from .formats.gltf import write_gltf
+from .formats.images import read_image, write_image
+from .maps.ao import ambient_occlusion, cavity
 from .maps.blend import BLEND_METHODS, blend_normals
 from .maps.convention import ConventionGuess, detect_convention
 from .maps.convert import change_bits, flip_green, rebuild_z, renormalize
-from .maps.integrate import normal_to_height
-from .maps.ao import ambient_occlusion, cavity
 from .maps.curvature import concavity, convexity, curvature
-from .formats.gltf import write_gltf
+from .maps.detail import DETAIL_SIGMAS, DetailSettings, blur_height, filter_height
+from .maps.height import SOURCES, height_from_image
+from .maps.integrate import normal_to_height
+from .maps.normals import (
+    CONVENTIONS,
+    DEFAULT_STRENGTH,
+    EDGES,
+    FILTERS,
+    height_to_normal,
+    normal_map,
+)
+from .maps.pack import pack_normals, unpack_normals
+from .mesh.loading import TriangleMesh, load_mesh
+from .mesh.mikktspace import mikktspace_tangents
+from .mesh.tangents import compute_tangents
+from .preview.render import SHAPES, normal_map_with_preview, render_preview, render_preview_frames
 from .texture.bc import decode_bc4, decode_bc5, encode_bc4, encode_bc5
 from .texture.mips import normal_mips
 from .texture.roughness import roughness_mips

@@ -19,8 +19,8 @@ import pytest
 
 import heightnorm as hn
 from heightnorm.cli import build_parser, main
-from heightnorm.formats.images import ImageWriter
 from heightnorm.formats.dds import read_dds
+from heightnorm.formats.images import ImageWriter
 from heightnorm.formats.ktx2 import read_ktx2
 
 PREVIEW_SIZE = (48, 40)  # small previews keep each render a few milliseconds

@@ -15,9 +15,9 @@ are checked.
 
 import numpy as np
 import pytest
+import reference as ref
 
 import heightnorm as hn
-import reference as ref
 from heightnorm.maps import normals
 
 BIG = np.float32(3e38)

@@ -96,7 +96,7 @@ CASES = [
     {},
     {"strength": 3.5, "filter": "sobel5", "edge": "clamp", "convention": "directx"},
     {"strength": -2, "invert_x": True, "invert_y": True, "source": "max", "srgb": True,
-     "invert_height": True},
+     "invert": True},
     {"blur": 1.5, "flatten": 12, "detail": [0.5, 1, 1.5, 2], "dequantize": True,
      "filter": "scharr3", "edge": "mirror"},
 ]
@@ -127,7 +127,7 @@ def test_render_equals_the_library(server, image_path, tmp_path, settings, quali
 @pytest.mark.parametrize("quality", ["full", "draft"])
 def test_height_view_is_filter_height(server, image_path, tmp_path, quality):
     from heightnorm.studio.api import stretch_to_grey
-    settings = {"blur": 1.5, "flatten": 8, "source": "max", "invert_height": True}
+    settings = {"blur": 1.5, "flatten": 8, "source": "max", "invert": True}
     status, _, body = call(server, "POST", "/api/render", {
         "settings": settings, "quality": quality, "view": {"input": "height"}})
     assert status == 200, body
@@ -246,7 +246,7 @@ def test_every_control_is_a_cli_option_with_its_default():
     for control in controls:
         assert control["default"] == parser_defaults[control["dest"]]
         assert control["help"] and "%(" not in control["help"]
-    wanted = {"source", "srgb", "invert_height", "strength", "filter", "edge", "convention",
+    wanted = {"source", "srgb", "invert", "strength", "filter", "edge", "convention",
               "invert_x", "invert_y", "dequantize", "flatten", "blur", "detail", "bits"}
     assert {c["dest"] for c in controls} == wanted
 

@@ -1,4 +1,5 @@
-"""The CPU vector kernels (kernels/maps/normals_vec.cl) against the per-pixel kernels and references.
+"""The CPU vector kernels (kernels/maps/normals_vec.cl) against the per-pixel kernels and
+references.
 
 Both layouts must give the same bits for every filter, edge mode, output and size, in particular
 widths around the 16-pixel vector width, heights around the 8 rows a work-item computes, and
@@ -10,11 +11,11 @@ import sys
 
 import numpy as np
 import pytest
+import reference as ref
 
 import heightnorm as hn
-import reference as ref
 from heightnorm.cl.runtime import get_runtime
-from heightnorm.maps import normals
+from heightnorm.maps import normals_launch as normals
 
 FILTERS = list(hn.FILTERS)
 EDGES = list(hn.EDGES)
@@ -176,7 +177,7 @@ _GUARD_SCRIPT = r"""
 import ctypes, mmap
 import numpy as np
 import heightnorm as hn
-from heightnorm.maps import normals
+from heightnorm.maps import normals_launch as normals
 
 PAGE = mmap.PAGESIZE
 libc = ctypes.CDLL(None)

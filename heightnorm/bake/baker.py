@@ -28,7 +28,7 @@ from ..cl.runtime import get_runtime
 from ..maps.pack import pack_normals
 from ..mesh.bvh import build_bvh
 from ..mesh.loading import TriangleMesh, load_mesh
-from ..options import check_choice
+from ..validate import check_choice
 from .fill import dilate_mask, fill_fronts
 from .raster import rasterize_uvs
 

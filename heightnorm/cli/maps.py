@@ -14,8 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
-from . import band_weights, finite_float, image_size, integer_in, sigma_pixels
-from .common import device_parent, error, overwrite_parent, quiet_parent
+from .common import (
+    band_weights,
+    device_parent,
+    error,
+    finite_float,
+    image_size,
+    integer_in,
+    overwrite_parent,
+    quiet_parent,
+    sigma_pixels,
+)
 
 #: Every map the command can write, in the order it writes them.
 MAP_NAMES = ("normal", "height", "ao", "curvature", "convexity", "concavity", "cavity")
@@ -79,7 +88,8 @@ def add_parser(subparsers) -> None:
                    help="how colour channels become height (default: %(default)s)")
     g.add_argument("--srgb", action="store_true",
                    help="decode sRGB-encoded colour to linear before combining channels")
-    g.add_argument("--invert-height", action="store_true", help="dark is high (h -> 1 - h)")
+    g.add_argument("--invert-height", dest="invert", action="store_true",
+                   help="dark is high (h -> 1 - h)")
     g.add_argument("--dequantize", action="store_true",
                    help="smooth the staircase of 8-bit heights")
     g.add_argument("--flatten", type=sigma_pixels, default=None, metavar="SIGMA",
@@ -160,7 +170,7 @@ def filtered_height(image: np.ndarray, args) -> np.ndarray:
     from ..cl.runtime import get_runtime
     from ..maps.detail import FLOAT_LEVEL, DetailSettings, enqueue_detail
     height = hn.height_from_image(image, source=args.source, srgb=args.srgb,
-                                  invert=args.invert_height, device=args.device)
+                                  invert=args.invert, device=args.device)
     settings = DetailSettings(args.blur, args.detail, args.flatten, args.dequantize)
     if not settings.active:
         return height
@@ -170,7 +180,7 @@ def filtered_height(image: np.ndarray, args) -> np.ndarray:
     src = rt.input_buffer(height)
     dst = rt.output_buffer(out)
     result, events = enqueue_detail(rt, src, height.shape, settings, edge=args.edge,
-                                    level=level, srgb=args.srgb, invert=args.invert_height)
+                                    level=level, srgb=args.srgb, invert=args.invert)
     copy = cl.enqueue_copy(rt.queue, dst, result, byte_count=out.nbytes, wait_for=events)
     rt.read_into(out, dst, wait_for=[copy])
     return out

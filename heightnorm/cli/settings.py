@@ -16,7 +16,7 @@ __all__ = ["NORMAL_SETTINGS", "add_like_argument", "apply_like", "normal_metadat
            "normal_settings"]
 
 #: argparse destinations of ``heightnorm normal`` that are recorded (and restored by --like).
-NORMAL_SETTINGS = ("bits", "alpha", "source", "srgb", "invert_height", "strength", "filter",
+NORMAL_SETTINGS = ("bits", "alpha", "source", "srgb", "invert", "strength", "filter",
                    "edge", "convention", "invert_x", "invert_y", "blur", "detail", "flatten",
                    "dequantize")
 _TUPLES = ("detail",)

@@ -10,7 +10,7 @@ from .common import device_parent, error
 
 
 def add_parser(subparsers) -> None:
-    from . import byte_size, integer_in
+    from .common import byte_size, integer_in
     p = subparsers.add_parser(
         "studio", parents=[device_parent()],
         help="live filter window: every option, a lit preview and the command line",

@@ -25,7 +25,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--edge", choices=("wrap", "clamp"), default="wrap",
                    help="edge rule of the mip filter: wrap for tiling maps (default: "
                         "%(default)s)")
-    add_texture_options(p, for_normal=False)
+    add_texture_options(p)
 
 
 def run(args) -> int:

@@ -34,13 +34,8 @@ def roughness_value(text: str):
     return value
 
 
-def add_texture_options(parser: argparse.ArgumentParser, *, for_normal: bool = True) -> None:
-    """Add the texture options to ``parser`` (an argument group "texture (.dds, .ktx2)").
-
-    With ``for_normal`` (the ``normal`` command), the parser's ``--format`` also accepts dds and
-    ktx2, and ``--bits`` defaults to None so that :func:`texture_settings` can tell whether it
-    was given (it sets 8 back).
-    """
+def add_texture_options(parser: argparse.ArgumentParser) -> None:
+    """Add the texture options to ``parser`` (an argument group "texture (.dds, .ktx2)")."""
     g = parser.add_argument_group(
         "texture (.dds, .ktx2 outputs)",
         "An output ending in .dds or .ktx2 is a GPU texture: BC5 (x in red, y in green; engines "
@@ -72,27 +67,20 @@ def add_texture_options(parser: argparse.ArgumentParser, *, for_normal: bool = T
     g.add_argument("--roughness-out", metavar="FILE",
                    help="the roughness texture (.dds or .ktx2; default: beside the output, "
                         "'<output stem>_roughness' with its extension)")
-    if for_normal:
-        for action in parser._actions:
-            if action.dest == "format" and action.choices is not None:
-                action.choices = sorted(set(action.choices) | {"dds", "ktx2"})
-            if action.dest == "bits":
-                action.default = None
-                action.help = (action.help or "").replace("%(default)s", "8") + \
-                    "; BC5 textures are 8-bit (refused with --bits)"
 
 
 def texture_settings(args, outputs=None) -> dict:
     """Check the texture options of parsed ``args`` and return ``convert_file``'s ``texture=``.
 
     ``outputs``: the output paths (or extensions) that will be written, to refuse ``--bits``
-    with a block-compressed texture and ``--roughness-out`` with several outputs. Sets
-    ``args.bits`` to 8 where it was not given.
+    with a block-compressed texture and ``--roughness-out`` with several outputs.
     """
     from pathlib import Path
-    bits_given = getattr(args, "bits", None) is not None
-    if hasattr(args, "bits") and args.bits is None:
-        args.bits = 8
+    line = getattr(args, "command_line", None)
+    if line is not None:  # as main() parsed it: was --bits typed?
+        bits_given = any(a == "--bits" or a.startswith("--bits=") for a in line)
+    else:
+        bits_given = getattr(args, "bits", 8) != 8
     fmt = getattr(args, "format", None)
     suffixes = {Path(str(o)).suffix.lower() for o in (outputs or [])}
     if fmt in ("dds", "ktx2"):

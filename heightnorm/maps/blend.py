@@ -22,7 +22,7 @@ import numpy as np
 import pyopencl as cl
 
 from ..cl.runtime import get_runtime, host_empty
-from ..options import check_choice
+from ..validate import check_choice
 from .convert import FLOAT_ENCODINGS, check_normal_array, encode_like
 
 __all__ = ["BLEND_METHODS", "blend_normals"]

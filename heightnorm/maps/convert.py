@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..options import check_choice
+from ..validate import check_choice
 from .pack import pack_normals
 
 __all__ = ["FLOAT_ENCODINGS", "change_bits", "decode_normals", "encode_like", "flip_green",

@@ -18,8 +18,9 @@ from __future__ import annotations
 import numpy as np
 import pyopencl as cl
 
+from ..cl.constants import EDGES
 from ..cl.runtime import get_runtime, host_empty
-from ..options import EDGES, check_choice
+from ..validate import check_choice
 from .ao import check_real, check_strength
 from .detail import MAX_SIGMA, blur_height
 from .normals import DEFAULT_STRENGTH, _prepare_height

@@ -1,4 +1,4 @@
-"""Image -> height: validation of image arrays and the height-extraction kernels (kernels/maps/height.cl)."""
+"""Image -> height: validation of image arrays and the height kernels (kernels/maps/height.cl)."""
 
 from __future__ import annotations
 
@@ -7,13 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
-from ..options import check_choice
+from ..cl.launch import enqueue, typed_kernel
 from ..cl.runtime import Runtime, get_runtime, host_empty
+from ..settings import SOURCES, HeightSettings
+from ..validate import check_choice
 
 __all__ = ["SOURCES", "height_from_image"]
 
-#: Accepted values of ``source``.
-SOURCES = ("luminance", "average", "max", "min", "red", "green", "blue", "alpha")
 
 _LUMINANCE = (0.2126, 0.7152, 0.0722)  # Rec. 709 / sRGB primaries
 _TYPE_NAMES = {np.dtype(np.uint8): ("u8", 1.0 / 255.0), np.dtype(np.uint16): ("u16", 1.0 / 65535.0),
@@ -75,7 +75,7 @@ def prepare_image(image, *, name: str = "image", check_finite: bool = True) -> I
 
 
 def height_weights(channels: int, source: str) -> tuple[tuple[float, float, float, float], int]:
-    """Per-channel weights and mode (0 sum, 1 max, 2 min) for ``source`` on ``channels`` channels."""
+    """Per-channel weights and mode (0 sum, 1 max, 2 min) of ``source`` on ``channels`` channels."""
     check_choice("source", source, SOURCES)
     has_alpha = channels in (2, 4)
     if source == "alpha":
@@ -96,17 +96,22 @@ def height_weights(channels: int, source: str) -> tuple[tuple[float, float, floa
     return (*weights, 0.0), 0
 
 
-def enqueue_height(rt: Runtime, data: ImageData, src: "cl.Buffer", dst: "cl.Buffer", *,
-                   source: str, srgb: bool, invert: bool, wait_for=None) -> "cl.Event":
-    """Launch the height kernel for ``data`` (already in ``src``) writing float heights to ``dst``."""
+#: Scalar argument types of the height kernels: src, dst, scale, four weights, mode, srgb, invert.
+_HEIGHT_ARGS = (None, None) + (np.float32,) * 5 + (np.int32,) * 3
+
+
+def enqueue_height(rt: Runtime, data: ImageData, src: cl.Buffer, dst: cl.Buffer,
+                   settings: HeightSettings, wait_for=None) -> tuple[cl.Buffer, list[cl.Event]]:
+    """Launch the height kernel for ``data`` (already in ``src``) writing float heights to
+    ``dst``; returns ``(dst, events)``."""
+    source, srgb, invert = settings.source, settings.srgb, settings.invert
     weights, mode = height_weights(data.channels, source)
     name = f"height_{data.type_name}_c{data.channels}" + ("" if srgb else "_linear")
-    kernel = rt.kernel("maps/height", name, (f"HN_TYPE_{data.type_name}",
-                                        f"HN_CHANNELS={data.channels}"))
+    kernel = typed_kernel(rt, "maps/height", name, _HEIGHT_ARGS,
+                          (f"HN_TYPE_{data.type_name}", f"HN_CHANNELS={data.channels}"))
     npix = data.shape[0] * data.shape[1]
-    kernel.set_args(src, dst, np.float32(data.scale), *(np.float32(w) for w in weights),
-                    np.int32(mode), np.int32(bool(srgb)), np.int32(bool(invert)))
-    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (npix,), None, wait_for=wait_for)
+    args = (src, dst, data.scale, *weights, mode, int(srgb), int(invert))
+    return dst, [enqueue(rt, kernel, args, (npix,), wait_for=wait_for)]
 
 
 def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
@@ -142,11 +147,12 @@ def height_from_image(image, *, source: str = "luminance", srgb: bool = False,
     0.7152
     """
     data = prepare_image(image)
+    settings = HeightSettings(source, srgb, invert)
     height_weights(data.channels, source)  # validate before any OpenCL work
     rt = get_runtime(device)
     out = host_empty(data.shape, np.float32)
     src = rt.input_buffer(data.array)
     dst = rt.output_buffer(out)
-    event = enqueue_height(rt, data, src, dst, source=source, srgb=srgb, invert=invert)
-    rt.read_into(out, dst, wait_for=[event])
+    _, events = enqueue_height(rt, data, src, dst, settings)
+    rt.read_into(out, dst, wait_for=events)
     return out

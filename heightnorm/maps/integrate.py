@@ -30,7 +30,8 @@ import os
 
 import numpy as np
 
-from ..options import EDGES, check_choice
+from ..cl.constants import EDGES
+from ..validate import check_choice
 from .convert import FLOAT_ENCODINGS, check_normal_array
 from .normals import CONVENTIONS, DEFAULT_STRENGTH, FILTERS
 

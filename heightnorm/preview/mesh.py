@@ -23,13 +23,6 @@ from . import render
 
 __all__ = ["render_mesh_preview"]
 
-#: Offsets in the preview's scene array (heightnorm.preview.render._Scene.scene_array) that
-#: kernels/preview/mesh.cl reads; passed to it as defines.
-SCENE_OFFSETS = {"SC_OBJECT": 0, "SC_WORLD": 9, "SC_NORMAL": 18, "SC_EYE_OBJ": 27,
-                 "SC_PIXEL": 31, "SC_LIGHT": 32, "SC_AMBIENT": 35, "SC_SPECULAR": 36,
-                 "SC_SHININESS": 37, "SC_BACKGROUND": 38}
-
-
 def _preview_mesh(mesh: TriangleMesh) -> tuple[Mesh, object]:
     """Per-corner arrays centred on the bounding sphere and scaled to radius 1 (which the
     preview's camera frames), as a preview Mesh, and their hierarchy."""
@@ -57,7 +50,8 @@ class _MeshScene(render._Scene):
         super().__init__(rt, settings, normal, albedo, albedo_srgb, mesh)
         self.bvh = bvh
         self.bvh_buffers = [self._input(a) for a in (bvh.nodes, bvh.tris, bvh.tri_index)]
-        self.defines = (bvh.stack_define,) + tuple(f"{k}={v}" for k, v in SCENE_OFFSETS.items())
+        # the scene array's offsets come with every build (heightnorm.cl.constants)
+        self.defines = (bvh.stack_define,)
 
     def enqueue(self, out: np.ndarray, *, light, flat: bool = False) -> tuple:
         width, height = self.settings.size
@@ -71,7 +65,7 @@ class _MeshScene(render._Scene):
                         *self.mesh_buffers[:4], *self.bvh_buffers)
         event = cl.enqueue_nd_range_kernel(self.rt.queue, kernel, (width, height), None,
                                            wait_for=self.events or None)
-        return dst, event
+        return dst, [event]
 
 
 def _as_mesh(mesh) -> TriangleMesh:

@@ -23,7 +23,7 @@ __all__ = ["CONTROLS", "command_argv", "command_line", "default_settings", "desc
 CONTROLS: dict[str, dict] = {
     "source": {},
     "srgb": {},
-    "invert_height": {},
+    "invert": {},
     "strength": {"min": -32.0, "max": 32.0, "step": 0.1},
     "filter": {},
     "edge": {},
@@ -38,7 +38,7 @@ CONTROLS: dict[str, dict] = {
 }
 
 #: ``dest`` -> keyword of :func:`heightnorm.normal_map` where the names differ.
-_LIBRARY_NAMES = {"invert_height": "invert"}
+_LIBRARY_NAMES: dict[str, str] = {}
 #: Numbers for which 0 means "off", the same as leaving the option out (its default None).
 _ZERO_IS_OFF = {"flatten"}
 

@@ -12,7 +12,7 @@ import numpy as np
 import pyopencl as cl
 
 from ..cl.runtime import get_runtime
-from ..options import check_choice
+from ..validate import check_choice
 
 __all__ = ["BC_QUALITIES", "DEFAULT_BC_QUALITY", "decode_bc4", "decode_bc5", "encode_bc4",
            "encode_bc5", "exhaustive_bc"]

@@ -15,7 +15,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..maps.pack import unpack_normals
-from ..options import check_choice
+from ..validate import check_choice
 
 __all__ = ["MIP_EDGES", "MIP_FILTERS", "as_unit_normals", "downsample", "mip_sizes",
            "mips_of_unit", "normal_mips", "unit_normals_on_device"]

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..options import check_choice
+from ..validate import check_choice
 from .mips import MIP_EDGES, downsample, mip_sizes, normal_mips
 
 __all__ = ["ROUGHNESS_METHODS", "roughness_mips", "variance_from_length"]

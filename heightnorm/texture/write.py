@@ -12,7 +12,7 @@ from ..formats.images import _move_into_place, _remove, _temporary_target
 from ..formats.ktx2 import ktx2_bytes
 from ..formats.texformats import TEXTURE_FORMATS
 from ..maps.pack import pack_normals
-from ..options import check_choice
+from ..validate import check_choice
 from .bc import DEFAULT_BC_QUALITY, _encode, _source
 from .mips import MIP_EDGES, MIP_FILTERS, as_unit_normals, mips_of_unit, unit_normals_on_device
 from .roughness import ROUGHNESS_METHODS, roughness_mips
@@ -249,8 +249,9 @@ def convert_file_to_texture(input_path, output_path, job, *, overwrite: bool = F
 
     from ..formats.images import read_image
     name = os.fspath(input_path)
-    packed = replace(job, bits=32, alpha="none").convert(read_image(input_path), name)
+    float_job = replace(job, settings=job.settings.replace(bits=32, alpha="none"))
+    packed = float_job.convert(read_image(input_path), name)
     normals = packed[..., :3] * np.float32(2.0) - np.float32(1.0)
     write_texture_set(output_path, normals, overwrite=overwrite, device=job.device,
-                      edge=job.normal_options.get("edge", "wrap"), **texture)
+                      edge=job.settings.normals.edge, **texture)
     return "whole"

@@ -11,7 +11,7 @@
  *   rgb = albedo * (ambient + (1 - ambient) * max(n.L, 0)) + specular * max(n.H, 0)^shininess
  * clamped, sRGB-encoded, rounded; misses get the background.
  *
- * Host defines: BVH_STACK, and the scene array's offsets SC_* (from heightnorm/preview/mesh.py).
+ * Host defines: BVH_STACK, and the scene array's offsets SC_* (heightnorm/cl/constants.py).
  */
 #include "bvh.h"
 

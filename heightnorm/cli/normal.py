@@ -158,7 +158,7 @@ def run(args) -> int:
     from ..batch.paths import default_output_path, expand_inputs
     from ..batch.pool import convert_batch
 
-    apply_like(args, parser, getattr(args, "command_line", None))
+    apply_like(args, getattr(args, "command_line", None))
     inputs, problems = expand_inputs(args.inputs, suffix=args.suffix)
     if args.output is not None and (len(inputs) != 1 or problems or args.out_dir):
         parser.error("-o/--output takes exactly one INPUT file and no --out-dir; use "

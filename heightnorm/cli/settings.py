@@ -47,8 +47,10 @@ def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.Argume
     return parser
 
 
-def _explicit(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
+def _explicit(argv: list[str]) -> set[str]:
     """Destinations given on the command line ``argv`` (parsed again with sentinel defaults)."""
+    from . import build_parser
+    parser = build_parser()  # a fresh one: its defaults are changed below
     sub = _subparser(parser, "normal")
     saved = [(a, a.default) for a in sub._actions]
     try:
@@ -62,7 +64,7 @@ def _explicit(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
     return {name for name, value in vars(again).items() if value is not _SENTINEL}
 
 
-def apply_like(args, parser: argparse.ArgumentParser, argv: list[str] | None = None):
+def apply_like(args, argv: list[str] | None = None):
     """Fill ``args`` from the settings recorded in ``args.like`` where not given explicitly.
 
     Raises ValueError naming the file when it records no heightnorm ``normal`` settings.
@@ -74,7 +76,7 @@ def apply_like(args, parser: argparse.ArgumentParser, argv: list[str] | None = N
     if not settings or settings.get("command") != "normal":
         raise ValueError(f"{path}: records no 'heightnorm normal' settings (--like needs a "
                          f"normal map heightnorm wrote as PNG, TIFF or EXR)")
-    explicit = _explicit(parser, argv) if argv is not None else set()
+    explicit = _explicit(argv) if argv is not None else set()
     for name in NORMAL_SETTINGS:
         if name in settings and name not in explicit:
             value = settings[name]

@@ -22,9 +22,9 @@ _RANGES = {False: (0, 255), True: (-127, 127)}
 #: Encoder effort: starts (min/max, then also inset by half a step), least-squares refits per
 #: start, rounds of the neighbour climb, and its largest step (1, 2, 4, ... up to it).
 BC_QUALITIES = {
-    "fast": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=1, BC_MAX_STEP=1),
-    "normal": dict(BC_STARTS=2, BC_REFITS=2, BC_ROUNDS=2, BC_MAX_STEP=4),
-    "high": dict(BC_STARTS=2, BC_REFITS=3, BC_ROUNDS=4, BC_MAX_STEP=8),
+    "fast": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=1, BC_MAX_STEP=1, BC_COMPASS=0),
+    "normal": dict(BC_STARTS=2, BC_REFITS=2, BC_ROUNDS=2, BC_MAX_STEP=4, BC_COMPASS=0),
+    "high": dict(BC_STARTS=2, BC_REFITS=3, BC_ROUNDS=4, BC_MAX_STEP=8, BC_COMPASS=0),
 }
 DEFAULT_BC_QUALITY = "normal"
 #: Work-group size along x, fixed so that PoCL compiles one work-group function for every image

@@ -173,6 +173,35 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
             TRY8(clo, chi);
         }
     }
+#if BC_COMPASS
+    /* compass search with a step per lane: the eight neighbours of the best pair at the lane's
+     * step; a lane whose best pair did not move halves its step, down to 1, then stops (step
+     * 0: its candidates are its best pair, which never wins a strict comparison) */
+    lanes step = (lanes)((float)BC_MAX_STEP);
+    for (int round = 0; round < BC_ROUNDS; round++) {
+        lanes slo = blo, shi = bhi;
+        lanes dn_lo = clamp_range(slo - step), up_lo = clamp_range(slo + step);
+        lanes dn_hi = clamp_range(shi - step), up_hi = clamp_range(shi + step);
+        TRY8(dn_lo, shi);
+        TRY8(up_lo, shi);
+        TRY8(slo, dn_hi);
+        TRY8(slo, up_hi);
+#if BC_COMPASS == 1
+        TRY8(dn_lo, dn_hi);
+        TRY8(up_lo, up_hi);
+        TRY8(up_lo, dn_hi);
+        TRY8(dn_lo, up_hi);
+#endif
+        ilanes moved = blo != slo || bhi != shi;
+        lanes halved = step > 1.0f ? step * 0.5f : (lanes)(0.0f);
+        step = moved ? step : halved;
+        ilanes live = step > 0.0f;
+        int any_live = live.s0 | live.s1 | live.s2 | live.s3 | live.s4 | live.s5 | live.s6 |
+                       live.s7;
+        if (!any_live)
+            break;
+    }
+#else
     for (int round = 0; round < BC_ROUNDS; round++) {
         lanes slo = blo, shi = bhi;
         for (int dist = 1; dist <= BC_MAX_STEP; dist *= 2) {
@@ -195,6 +224,7 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
         if (!any_moved)
             break;
     }
+#endif
 
     /* 6-value mode: endpoints from the texels not near an extreme, one refit. Its palette only
      * beats the 8-value one where an extreme is within about a range of the block, so it is
@@ -307,8 +337,22 @@ __kernel void bc_encode(__global const SRC_T *src, __global ulong *dst, int widt
     int by = get_global_id(1);
     int row_ok = by < blocks_y;
     int bys = row_ok ? by : blocks_y - 1;
+    /* work-items wholly inside the image load without the edge clamps */
+    int interior = (gx + 1) * BC_LANES * 4 <= width && bys * 4 + 4 <= height;
     for (int c = 0; c < NCHAN; c++) {
         lanes t[16];
+        if (interior) {
+            for (int i = 0; i < 16; i++) {
+                __global const SRC_T *p = src + ((size_t)(bys * 4 + (i >> 2)) * width +
+                                                 (size_t)gx * BC_LANES * 4 + (i & 3)) *
+                                                    channels + first + c;
+                size_t s4 = (size_t)4 * channels;
+                lanes v = (lanes)((float)p[0], (float)p[s4], (float)p[2 * s4], (float)p[3 * s4],
+                                  (float)p[4 * s4], (float)p[5 * s4], (float)p[6 * s4],
+                                  (float)p[7 * s4]);
+                t[i] = clamp_range(v * scale + offset);
+            }
+        } else
         for (int i = 0; i < 16; i++) {
             int y = bys * 4 + (i >> 2);
             y = y < height ? y : height - 1;

@@ -29,7 +29,14 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 
 import heightnorm  # noqa: E402
-from heightnorm.texture.bc import BC_QUALITIES, encode_bc5, exhaustive_bc  # noqa: E402
+from heightnorm.texture.bc import (  # noqa: E402
+    _PREVIOUS_NORMAL,
+    BC_QUALITIES,
+    _encode,
+    _source,
+    encode_bc5,
+    exhaustive_bc,
+)
 from heightnorm.texture.mips import normal_mips  # noqa: E402
 from heightnorm.texture.write import texture_levels  # noqa: E402
 
@@ -63,6 +70,10 @@ def encoders(packed: np.ndarray, normals: np.ndarray):
     for quality in BC_QUALITIES:
         found[f"heightnorm {quality}"] = (lambda q=quality: encode_bc5(packed, quality=q))
     found["heightnorm normal (float in)"] = lambda: encode_bc5(normals)
+    # A/B: the default search before the compass search (0c33fdb), in the same kernel build
+    array, scale, offset = _source(packed, 2, "normals", False, "unit")
+    found["heightnorm previous normal"] = lambda: _encode(array, 2, False, scale, offset, None,
+                                                          search=_PREVIOUS_NORMAL)[0]
     notes = []
     try:
         import etcpak

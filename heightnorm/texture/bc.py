@@ -20,12 +20,17 @@ __all__ = ["BC_QUALITIES", "DEFAULT_BC_QUALITY", "decode_bc4", "decode_bc5", "en
 #: Value ranges of the formats' endpoints: UNORM 0..255, SNORM -127..127 (-128 reads as -127).
 _RANGES = {False: (0, 255), True: (-127, 127)}
 #: Encoder effort: starts (min/max, then also inset by half a step), least-squares refits per
-#: start, rounds of the neighbour climb, and its largest step (1, 2, 4, ... up to it).
+#: start, rounds of the neighbour climb, and its largest step. BC_COMPASS=0: every round tries
+#: the eight neighbours at distances 1, 2, 4, ... BC_MAX_STEP; BC_COMPASS=1: a compass search,
+#: each block its own step (BC_MAX_STEP at first, halved when no neighbour is better, down to
+#: 1), eight neighbours per round.
 BC_QUALITIES = {
     "fast": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=1, BC_MAX_STEP=1, BC_COMPASS=0),
-    "normal": dict(BC_STARTS=2, BC_REFITS=2, BC_ROUNDS=2, BC_MAX_STEP=4, BC_COMPASS=0),
+    "normal": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=5, BC_MAX_STEP=4, BC_COMPASS=1),
     "high": dict(BC_STARTS=2, BC_REFITS=3, BC_ROUNDS=4, BC_MAX_STEP=8, BC_COMPASS=0),
 }
+#: The default "normal" search of 0c33fdb, for the benchmark's A/B in one run.
+_PREVIOUS_NORMAL = dict(BC_STARTS=2, BC_REFITS=2, BC_ROUNDS=2, BC_MAX_STEP=4, BC_COMPASS=0)
 DEFAULT_BC_QUALITY = "normal"
 #: Work-group size along x, fixed so that PoCL compiles one work-group function for every image
 #: (and mip level) size; work-items past the last block store nothing.
@@ -68,13 +73,15 @@ def _source(array, channels: int, name: str, signed: bool, float_kind: str):
 
 
 def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device,
-            kernel_name: str = "bc_encode", quality: str = DEFAULT_BC_QUALITY):
+            kernel_name: str = "bc_encode", quality: str = DEFAULT_BC_QUALITY,
+            search: dict | None = None):
     height, width, channels = array.shape
     blocks_x, blocks_y = -(-width // 4), -(-height // 4)
     lo, hi = _RANGES[signed]
     rt = get_runtime(device)
     defines = (f"SRC_T={_SRC_TYPES[array.dtype]}", f"NCHAN={nchan}", f"VMIN={lo}", f"VMAX={hi}",
-               f"BC_LANES={_LANES}", *(f"{k}={v}" for k, v in BC_QUALITIES[quality].items()))
+               f"BC_LANES={_LANES}",
+               *(f"{k}={v}" for k, v in (search or BC_QUALITIES[quality]).items()))
     kernel = rt.kernel("texture/bc", kernel_name, defines)
     out = np.empty(blocks_x * blocks_y * nchan, np.uint64)
     src = rt.input_buffer(array)
@@ -113,7 +120,7 @@ def encode_bc5(normals, *, signed: bool = False, quality: str = DEFAULT_BC_QUALI
     quality : {"fast", "normal", "high"}
         Encoder effort (see :data:`BC_QUALITIES`); on fBm normal maps "normal" (default) comes
         within about 2% of the best possible RMSE, "high" within about 1.5%, "fast" within
-        about 7% at about 3x the speed of "normal".
+        about 6% at about 3x the speed of "normal".
     device : optional
         OpenCL device (see :func:`heightnorm.list_devices`).
 

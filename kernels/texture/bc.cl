@@ -12,12 +12,16 @@
  * Search, per block and channel, in both modes: min/max endpoints (and, with BC_STARTS = 2,
  * inset by half a step), BC_REFITS least-squares refits of the endpoints to the indices they
  * give (which may move them outside [min, max]), then BC_ROUNDS rounds of a climb over the
- * eight neighbours of the best pair at distances 1, 2, 4, ... BC_MAX_STEP. The 6-value mode gets
+ * eight neighbours of the best pair at distances 1, 2, 4, ... BC_MAX_STEP (BC_COMPASS = 0), or
+ * BC_ROUNDS rounds of a compass search (BC_COMPASS = 1: the eight neighbours at a step per lane
+ * that starts at BC_MAX_STEP and halves, down to 1, whenever none is better; 2: the four axis
+ * neighbours only). The 6-value mode gets
  * the texels not near an extreme and one refit. The final indices are the nearest entries of the
  * palette exactly as heightnorm's decoder rounds it, so blocks of one or two values are exact.
  *
  * Build-time defines (heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN, VMIN and
- * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP, and
+ * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP,
+ * BC_COMPASS, and
  * BC_LANES, which must be 8 (the width of `lanes`).
  * Runtime arguments: the source's channel count and first channel, and scale / offset that map
  * a source element onto [VMIN, VMAX].
@@ -69,15 +73,16 @@ HN_INLINE lanes palette_error(const lanes *t, lanes lo, lanes hi, float steps, i
     lanes step = d * (1.0f / steps);
     lanes e0 = (lanes)(0.0f), e1 = (lanes)(0.0f);
     for (int i = 0; i < 16; i += 2) {
-        lanes x0 = (t[i] - lo) * inv;
-        lanes x1 = (t[i + 1] - lo) * inv;
+        lanes u0 = t[i] - lo, u1 = t[i + 1] - lo;
+        lanes x0 = u0 * inv;
+        lanes x1 = u1 * inv;
         x0 = x0 < 0.0f ? (lanes)(0.0f) : x0;
         x1 = x1 < 0.0f ? (lanes)(0.0f) : x1;
         x0 = x0 > steps ? (lanes)(steps) : x0;
         x1 = x1 > steps ? (lanes)(steps) : x1;
         /* the palette entry as the decoder rounds it: lo + round(q (hi - lo) / steps) */
-        lanes r0 = lo + round_lanes(round_lanes(x0) * step) - t[i];
-        lanes r1 = lo + round_lanes(round_lanes(x1) * step) - t[i + 1];
+        lanes r0 = round_lanes(round_lanes(x0) * step) - u0;
+        lanes r1 = round_lanes(round_lanes(x1) * step) - u1;
         r0 = r0 * r0;
         r1 = r1 * r1;
         if (extremes) {

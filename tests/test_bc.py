@@ -185,3 +185,13 @@ def test_bc4_snorm_and_uint16(rng):
     from_wide = heightnorm.decode_bc4(heightnorm.encode_bc4(wide), 8, 8)
     assert rmse(from_wide, wide / 257.0) < 12.0  # random noise again
     assert heightnorm.encode_bc4(np.full((4, 4), 257 * 77, np.uint16))[:2] == bytes([77, 77])
+
+
+def test_default_within_two_percent_of_the_optimum(packed):
+    # the target, on a 32^2 crop (64 blocks, both channels) of the fBm map
+    crop = np.ascontiguousarray(packed[16:48, 16:48])
+    optimum = np.sqrt(exhaustive_bc(crop)[1].mean() / 16)
+    ours = rmse(heightnorm.decode_bc5(heightnorm.encode_bc5(crop), 32, 32), crop[..., :2])
+    high = rmse(heightnorm.decode_bc5(heightnorm.encode_bc5(crop, quality="high"), 32, 32),
+                crop[..., :2])
+    assert optimum <= high <= ours <= 1.02 * optimum

@@ -20,17 +20,22 @@ __all__ = ["BC_QUALITIES", "DEFAULT_BC_QUALITY", "decode_bc4", "decode_bc5", "en
 #: Value ranges of the formats' endpoints: UNORM 0..255, SNORM -127..127 (-128 reads as -127).
 _RANGES = {False: (0, 255), True: (-127, 127)}
 #: Encoder effort: starts (min/max, then also inset by half a step), least-squares refits per
-#: start, rounds of the neighbour climb, and its largest step. BC_COMPASS=0: every round tries
-#: the eight neighbours at distances 1, 2, 4, ... BC_MAX_STEP; BC_COMPASS=1: a compass search,
-#: each block its own step (BC_MAX_STEP at first, halved when no neighbour is better, down to
-#: 1), eight neighbours per round.
+#: start (BC_FLOOR_CEIL=1: each tries the four integer pairs around the unrounded solution),
+#: rounds of the neighbour climb, and its largest step. BC_COMPASS=0: every round tries the
+#: eight neighbours at distances 1, 2, 4, ... BC_MAX_STEP; BC_COMPASS=1: a compass search, each
+#: block its own step (BC_MAX_STEP at first, halved when no neighbour is better, down to 1),
+#: eight neighbours per round.
 BC_QUALITIES = {
-    "fast": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=1, BC_MAX_STEP=1, BC_COMPASS=0),
-    "normal": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=5, BC_MAX_STEP=4, BC_COMPASS=1),
-    "high": dict(BC_STARTS=2, BC_REFITS=3, BC_ROUNDS=4, BC_MAX_STEP=8, BC_COMPASS=0),
+    "fast": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=1, BC_MAX_STEP=1, BC_COMPASS=0,
+                 BC_FLOOR_CEIL=0),
+    "normal": dict(BC_STARTS=1, BC_REFITS=1, BC_ROUNDS=5, BC_MAX_STEP=4, BC_COMPASS=1,
+                   BC_FLOOR_CEIL=0),
+    "high": dict(BC_STARTS=2, BC_REFITS=3, BC_ROUNDS=4, BC_MAX_STEP=8, BC_COMPASS=0,
+                 BC_FLOOR_CEIL=0),
 }
 #: The default "normal" search of 0c33fdb, for the benchmark's A/B in one run.
-_PREVIOUS_NORMAL = dict(BC_STARTS=2, BC_REFITS=2, BC_ROUNDS=2, BC_MAX_STEP=4, BC_COMPASS=0)
+_PREVIOUS_NORMAL = dict(BC_STARTS=2, BC_REFITS=2, BC_ROUNDS=2, BC_MAX_STEP=4, BC_COMPASS=0,
+                        BC_FLOOR_CEIL=0)
 DEFAULT_BC_QUALITY = "normal"
 #: Work-group size along x, fixed so that PoCL compiles one work-group function for every image
 #: (and mip level) size; work-items past the last block store nothing.

@@ -11,7 +11,8 @@
  *
  * Search, per block and channel, in both modes: min/max endpoints (and, with BC_STARTS = 2,
  * inset by half a step), BC_REFITS least-squares refits of the endpoints to the indices they
- * give (which may move them outside [min, max]), then BC_ROUNDS rounds of a climb over the
+ * give (which may move them outside [min, max]; with BC_FLOOR_CEIL = 1 the four integer pairs
+ * around each unrounded solution are tried, the best is refitted next), then BC_ROUNDS rounds of a climb over the
  * eight neighbours of the best pair at distances 1, 2, 4, ... BC_MAX_STEP (BC_COMPASS = 0), or
  * BC_ROUNDS rounds of a compass search (BC_COMPASS = 1: the eight neighbours at a step per lane
  * that starts at BC_MAX_STEP and halves, down to 1, whenever none is better; 2: the four axis
@@ -21,7 +22,7 @@
  *
  * Build-time defines (heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN, VMIN and
  * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP,
- * BC_COMPASS, and
+ * BC_COMPASS, BC_FLOOR_CEIL, and
  * BC_LANES, which must be 8 (the width of `lanes`).
  * Runtime arguments: the source's channel count and first channel, and scale / offset that map
  * a source element onto [VMIN, VMAX].
@@ -134,8 +135,16 @@ HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int ex
     lanes det = saa * sbb - sab * sab;
     ilanes ok = det > 1e-6f;
     lanes idet = ok ? 1.0f / det : (lanes)(0.0f);
+#if BC_FLOOR_CEIL
+    /* the unrounded solution, for trying its four integer neighbours */
+    lanes nlo = (sbb * sva - sab * svb) * idet;
+    lanes nhi = (saa * svb - sab * sva) * idet;
+    nlo = nlo < VRANGE_MIN ? (lanes)(VRANGE_MIN) : (nlo > VRANGE_MAX ? (lanes)(VRANGE_MAX) : nlo);
+    nhi = nhi < VRANGE_MIN ? (lanes)(VRANGE_MIN) : (nhi > VRANGE_MAX ? (lanes)(VRANGE_MAX) : nhi);
+#else
     lanes nlo = clamp_range(round_lanes((sbb * sva - sab * svb) * idet));
     lanes nhi = clamp_range(round_lanes((saa * svb - sab * sva) * idet));
+#endif
     *plo = ok ? nlo : lo;
     *phi = ok ? nhi : hi;
 }
@@ -175,7 +184,19 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
             TRY8(clo, chi);
         for (int it = 0; it < BC_REFITS; it++) {
             refit(t, &clo, &chi, 7.0f, 0);
+#if BC_FLOOR_CEIL
+            /* floor: round(x - 0.5) (ties go down, which is fine here) */
+            lanes flo = round_lanes(clo - 0.5f), fhi = round_lanes(chi - 0.5f);
+            lanes clo1 = clamp_range(flo + 1.0f), chi1 = clamp_range(fhi + 1.0f);
+            TRY8(flo, fhi);
+            TRY8(clo1, fhi);
+            TRY8(flo, chi1);
+            TRY8(clo1, chi1);
+            clo = blo;
+            chi = bhi;
+#else
             TRY8(clo, chi);
+#endif
         }
     }
 #if BC_COMPASS

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import subprocess
 import sys
 import time
 
@@ -62,6 +63,38 @@ def rgba_of(packed: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([packed[..., :3], alpha], axis=2))
 
 
+def previous_kernel(array: np.ndarray, scale: float, offset: float):
+    """A BC5 encoder running kernels/texture/bc.cl as of 0c33fdb (its default search), built
+    from `git show`, launched as 0c33fdb's heightnorm launched it."""
+    import pyopencl as cl
+
+    from heightnorm.cl.runtime import get_runtime
+
+    root = os.path.join(os.path.dirname(__file__), "..")
+    source = subprocess.run(["git", "-C", root, "show", "0c33fdb:kernels/texture/bc.cl"],
+                            check=True, capture_output=True, text=True).stdout
+    rt = get_runtime()
+    defines = ["SRC_T=uchar", "NCHAN=2", "VMIN=0", "VMAX=255", "BC_LANES=8", "BC_STARTS=2",
+               "BC_REFITS=2", "BC_ROUNDS=2", "BC_MAX_STEP=4"]
+    program = cl.Program(rt.context, source).build([f"-D{d}" for d in defines])
+    kernel = program.bc_encode
+    height, width, channels = array.shape
+    blocks_x, blocks_y = -(-width // 4), -(-height // 4)
+    items = -(-blocks_x // 8)
+
+    def encode() -> bytes:
+        out = np.empty(blocks_x * blocks_y * 2, np.uint64)
+        src, dst = rt.input_buffer(array), rt.output_buffer(out)
+        kernel.set_args(src, dst, np.int32(width), np.int32(height), np.int32(channels),
+                        np.int32(0), np.float32(scale), np.float32(offset), np.int32(blocks_x),
+                        np.int32(blocks_y))
+        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // 8) * 8, blocks_y),
+                                           (8, 1))
+        rt.read_into(out, dst, wait_for=[event])
+        return out.tobytes()
+    return encode
+
+
 def encoders(packed: np.ndarray, normals: np.ndarray):
     """name -> function returning BC5 bytes of the base level (all take the same map)."""
     h, w = packed.shape[:2]
@@ -70,11 +103,16 @@ def encoders(packed: np.ndarray, normals: np.ndarray):
     for quality in BC_QUALITIES:
         found[f"heightnorm {quality}"] = (lambda q=quality: encode_bc5(packed, quality=q))
     found["heightnorm normal (float in)"] = lambda: encode_bc5(normals)
-    # A/B: the default search before the compass search (0c33fdb), in the same kernel build
+    # A/B: the default search before the compass search (0c33fdb), in this kernel build, and
+    # 0c33fdb's kernel itself (from git)
     array, scale, offset = _source(packed, 2, "normals", False, "unit")
     found["heightnorm previous normal"] = lambda: _encode(array, 2, False, scale, offset, None,
                                                           search=_PREVIOUS_NORMAL)[0]
     notes = []
+    try:
+        found["heightnorm 0c33fdb kernel normal"] = previous_kernel(array, scale, offset)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        notes.append(f"0c33fdb kernel skipped ({exc})")
     try:
         import etcpak
         raw = rgba.tobytes()

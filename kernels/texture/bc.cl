@@ -12,18 +12,19 @@
  * Search, per block and channel, in both modes: min/max endpoints (and, with BC_STARTS = 2,
  * inset by half a step), BC_REFITS least-squares refits of the endpoints to the indices they
  * give (which may move them outside [min, max]; with BC_FLOOR_CEIL = 1 the four integer pairs
- * around each unrounded solution are tried, the best is refitted next), then BC_ROUNDS rounds of a climb over the
- * eight neighbours of the best pair at distances 1, 2, 4, ... BC_MAX_STEP (BC_COMPASS = 0), or
- * BC_ROUNDS rounds of a compass search (BC_COMPASS = 1: the eight neighbours at a step per lane
- * that starts at BC_MAX_STEP and halves, down to 1, whenever none is better; 2: the four axis
- * neighbours only). The 6-value mode gets
- * the texels not near an extreme and one refit. The final indices are the nearest entries of the
- * palette exactly as heightnorm's decoder rounds it, so blocks of one or two values are exact.
+ * around each unrounded solution are tried, the best is refitted next), then either BC_ROUNDS
+ * rounds of a climb over the eight neighbours of the best pair at distances 1, 2, 4, ...
+ * BC_MAX_STEP (BC_COMPASS = 0), or BC_ROUNDS rounds of a compass search (BC_COMPASS = 1: the
+ * eight neighbours at a step per lane that starts at BC_MAX_STEP and halves, down to 1,
+ * whenever none is better; 2: the four axis neighbours only). The climbs evaluate two
+ * candidates per pass over the texels (BC_PAIRS, default 1). The 6-value mode gets the texels
+ * not near an extreme and one refit. The final indices are the nearest entries of the palette
+ * exactly as heightnorm's decoder rounds it, so blocks of one or two values are exact.
  *
  * Build-time defines (heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN, VMIN and
  * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP,
- * BC_COMPASS, BC_FLOOR_CEIL, and
- * BC_LANES, which must be 8 (the width of `lanes`).
+ * BC_COMPASS, BC_FLOOR_CEIL, BC_PAIRS (optional) and BC_LANES, which must be 8 (the width of
+ * `lanes`).
  * Runtime arguments: the source's channel count and first channel, and scale / offset that map
  * a source element onto [VMIN, VMAX].
  *

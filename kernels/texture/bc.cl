@@ -11,14 +11,20 @@
  *
  * Search, per block and channel, in both modes: min/max endpoints (and, with BC_STARTS = 2,
  * inset by half a step), BC_REFITS least-squares refits of the endpoints to the indices they
- * give (which may move them outside [min, max]), then BC_ROUNDS rounds of a climb over the
- * eight neighbours of the best pair at distances 1, 2, 4, ... BC_MAX_STEP. The 6-value mode gets
- * the texels not near an extreme and one refit. The final indices are the nearest entries of the
- * palette exactly as heightnorm's decoder rounds it, so blocks of one or two values are exact.
+ * give (which may move them outside [min, max]; with BC_FLOOR_CEIL = 1 the four integer pairs
+ * around each unrounded solution are tried, the best is refitted next), then either BC_ROUNDS
+ * rounds of a climb over the eight neighbours of the best pair at distances 1, 2, 4, ...
+ * BC_MAX_STEP (BC_COMPASS = 0), or BC_ROUNDS rounds of a compass search (BC_COMPASS = 1: the
+ * eight neighbours at a step per lane that starts at BC_MAX_STEP and halves, down to 1,
+ * whenever none is better; 2: the four axis neighbours only). The climbs evaluate two
+ * candidates per pass over the texels (BC_PAIRS, default 1). The 6-value mode gets the texels
+ * not near an extreme and one refit. The final indices are the nearest entries of the palette
+ * exactly as heightnorm's decoder rounds it, so blocks of one or two values are exact.
  *
  * Build-time defines (heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN, VMIN and
- * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP, and
- * BC_LANES, which must be 8 (the width of `lanes`).
+ * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP,
+ * BC_COMPASS, BC_FLOOR_CEIL, BC_PAIRS (optional) and BC_LANES, which must be 8 (the width of
+ * `lanes`).
  * Runtime arguments: the source's channel count and first channel, and scale / offset that map
  * a source element onto [VMIN, VMAX].
  *
@@ -69,15 +75,16 @@ HN_INLINE lanes palette_error(const lanes *t, lanes lo, lanes hi, float steps, i
     lanes step = d * (1.0f / steps);
     lanes e0 = (lanes)(0.0f), e1 = (lanes)(0.0f);
     for (int i = 0; i < 16; i += 2) {
-        lanes x0 = (t[i] - lo) * inv;
-        lanes x1 = (t[i + 1] - lo) * inv;
+        lanes u0 = t[i] - lo, u1 = t[i + 1] - lo;
+        lanes x0 = u0 * inv;
+        lanes x1 = u1 * inv;
         x0 = x0 < 0.0f ? (lanes)(0.0f) : x0;
         x1 = x1 < 0.0f ? (lanes)(0.0f) : x1;
         x0 = x0 > steps ? (lanes)(steps) : x0;
         x1 = x1 > steps ? (lanes)(steps) : x1;
         /* the palette entry as the decoder rounds it: lo + round(q (hi - lo) / steps) */
-        lanes r0 = lo + round_lanes(round_lanes(x0) * step) - t[i];
-        lanes r1 = lo + round_lanes(round_lanes(x1) * step) - t[i + 1];
+        lanes r0 = round_lanes(round_lanes(x0) * step) - u0;
+        lanes r1 = round_lanes(round_lanes(x1) * step) - u1;
         r0 = r0 * r0;
         r1 = r1 * r1;
         if (extremes) {
@@ -93,6 +100,34 @@ HN_INLINE lanes palette_error(const lanes *t, lanes lo, lanes hi, float steps, i
     }
     lanes e = e0 + e1;
     return valid ? e : (lanes)(HUGE_ERR);
+}
+
+/* palette_error (8 values) of two candidate pairs in one pass over the texels: twice the
+ * independent work per texel load (more instruction-level parallelism; 5-9% faster searches in
+ * A/B runs). Its sums run in another order than palette_error's, so float inputs may break a
+ * tie differently. */
+HN_INLINE void palette_error8x2(const lanes *t, lanes lo_a, lanes hi_a, lanes lo_b, lanes hi_b,
+                                lanes *err_a, lanes *err_b)
+{
+    lanes d_a = hi_a - lo_a, d_b = hi_b - lo_b;
+    lanes inv_a = d_a > 0.0f ? 7.0f / d_a : (lanes)(0.0f);
+    lanes inv_b = d_b > 0.0f ? 7.0f / d_b : (lanes)(0.0f);
+    lanes step_a = d_a * (1.0f / 7.0f), step_b = d_b * (1.0f / 7.0f);
+    lanes ea = (lanes)(0.0f), eb = (lanes)(0.0f);
+    for (int i = 0; i < 16; i++) {
+        lanes ua = t[i] - lo_a, ub = t[i] - lo_b;
+        lanes xa = ua * inv_a, xb = ub * inv_b;
+        xa = xa < 0.0f ? (lanes)(0.0f) : xa;
+        xb = xb < 0.0f ? (lanes)(0.0f) : xb;
+        xa = xa > 7.0f ? (lanes)(7.0f) : xa;
+        xb = xb > 7.0f ? (lanes)(7.0f) : xb;
+        lanes ra = round_lanes(round_lanes(xa) * step_a) - ua;
+        lanes rb = round_lanes(round_lanes(xb) * step_b) - ub;
+        ea += ra * ra;
+        eb += rb * rb;
+    }
+    *err_a = d_a > 0.0f ? ea : (lanes)(HUGE_ERR);
+    *err_b = d_b > 0.0f ? eb : (lanes)(HUGE_ERR);
 }
 
 /* Least-squares endpoints for the indices (lo, hi) gives (with `extremes`, texels nearer an
@@ -129,8 +164,16 @@ HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int ex
     lanes det = saa * sbb - sab * sab;
     ilanes ok = det > 1e-6f;
     lanes idet = ok ? 1.0f / det : (lanes)(0.0f);
+#if BC_FLOOR_CEIL
+    /* the unrounded solution, for trying its four integer neighbours */
+    lanes nlo = (sbb * sva - sab * svb) * idet;
+    lanes nhi = (saa * svb - sab * sva) * idet;
+    nlo = nlo < VRANGE_MIN ? (lanes)(VRANGE_MIN) : (nlo > VRANGE_MAX ? (lanes)(VRANGE_MAX) : nlo);
+    nhi = nhi < VRANGE_MIN ? (lanes)(VRANGE_MIN) : (nhi > VRANGE_MAX ? (lanes)(VRANGE_MAX) : nhi);
+#else
     lanes nlo = clamp_range(round_lanes((sbb * sva - sab * svb) * idet));
     lanes nhi = clamp_range(round_lanes((saa * svb - sab * sva) * idet));
+#endif
     *plo = ok ? nlo : lo;
     *phi = ok ? nhi : hi;
 }
@@ -144,6 +187,29 @@ HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int ex
         blo = b_ ? tlo_ : blo;                                                        \
         bhi = b_ ? thi_ : bhi;                                                        \
     }
+
+/* two TRY8 in one pass over the texels, compared in the same order (same result) */
+#ifndef BC_PAIRS
+#define BC_PAIRS 1 /* 0: one candidate per pass, for A/B timing */
+#endif
+#if !BC_PAIRS
+#define TRY8X2(LO_A, HI_A, LO_B, HI_B) TRY8(LO_A, HI_A) TRY8(LO_B, HI_B)
+#else
+#define TRY8X2(LO_A, HI_A, LO_B, HI_B)                                                \
+    {                                                                                 \
+        lanes la_ = (LO_A), ha_ = (HI_A), lb_ = (LO_B), hb_ = (HI_B);                 \
+        lanes ea_, eb_;                                                               \
+        palette_error8x2(t, la_, ha_, lb_, hb_, &ea_, &eb_);                          \
+        ilanes ba_ = ea_ < best;                                                      \
+        best = ba_ ? ea_ : best;                                                      \
+        blo = ba_ ? la_ : blo;                                                        \
+        bhi = ba_ ? ha_ : bhi;                                                        \
+        ilanes bb_ = eb_ < best;                                                      \
+        best = bb_ ? eb_ : best;                                                      \
+        blo = bb_ ? lb_ : blo;                                                        \
+        bhi = bb_ ? hb_ : bhi;                                                        \
+    }
+#endif
 
 /* Encode one channel of BC_LANES blocks: t[i] holds texel i of every lane's block. */
 HN_INLINE void encode_lanes(const lanes *t, ulong *out)
@@ -170,23 +236,54 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
             TRY8(clo, chi);
         for (int it = 0; it < BC_REFITS; it++) {
             refit(t, &clo, &chi, 7.0f, 0);
+#if BC_FLOOR_CEIL
+            /* floor: round(x - 0.5) (ties go down, which is fine here) */
+            lanes flo = round_lanes(clo - 0.5f), fhi = round_lanes(chi - 0.5f);
+            lanes clo1 = clamp_range(flo + 1.0f), chi1 = clamp_range(fhi + 1.0f);
+            TRY8X2(flo, fhi, clo1, fhi);
+            TRY8X2(flo, chi1, clo1, chi1);
+            clo = blo;
+            chi = bhi;
+#else
             TRY8(clo, chi);
+#endif
         }
     }
+#if BC_COMPASS
+    /* compass search with a step per lane: the eight neighbours of the best pair at the lane's
+     * step; a lane whose best pair did not move halves its step, down to 1, then stops (step
+     * 0: its candidates are its best pair, which never wins a strict comparison) */
+    lanes step = (lanes)((float)BC_MAX_STEP);
+    for (int round = 0; round < BC_ROUNDS; round++) {
+        lanes slo = blo, shi = bhi;
+        lanes dn_lo = clamp_range(slo - step), up_lo = clamp_range(slo + step);
+        lanes dn_hi = clamp_range(shi - step), up_hi = clamp_range(shi + step);
+        TRY8X2(dn_lo, shi, up_lo, shi);
+        TRY8X2(slo, dn_hi, slo, up_hi);
+#if BC_COMPASS == 1
+        TRY8X2(dn_lo, dn_hi, up_lo, up_hi);
+        TRY8X2(up_lo, dn_hi, dn_lo, up_hi);
+#endif
+        ilanes moved = blo != slo || bhi != shi;
+        lanes halved = step > 1.0f ? step * 0.5f : (lanes)(0.0f);
+        step = moved ? step : halved;
+        ilanes live = step > 0.0f;
+        int any_live = live.s0 | live.s1 | live.s2 | live.s3 | live.s4 | live.s5 | live.s6 |
+                       live.s7;
+        if (!any_live)
+            break;
+    }
+#else
     for (int round = 0; round < BC_ROUNDS; round++) {
         lanes slo = blo, shi = bhi;
         for (int dist = 1; dist <= BC_MAX_STEP; dist *= 2) {
             float dd = (float)dist;
             lanes dn_lo = clamp_range(slo - dd), up_lo = clamp_range(slo + dd);
             lanes dn_hi = clamp_range(shi - dd), up_hi = clamp_range(shi + dd);
-            TRY8(dn_lo, shi);
-            TRY8(up_lo, shi);
-            TRY8(slo, dn_hi);
-            TRY8(slo, up_hi);
-            TRY8(dn_lo, dn_hi);
-            TRY8(up_lo, up_hi);
-            TRY8(up_lo, dn_hi);
-            TRY8(dn_lo, up_hi);
+            TRY8X2(dn_lo, shi, up_lo, shi);
+            TRY8X2(slo, dn_hi, slo, up_hi);
+            TRY8X2(dn_lo, dn_hi, up_lo, up_hi);
+            TRY8X2(up_lo, dn_hi, dn_lo, up_hi);
         }
         /* another round only if some lane's best pair moved (uniform per work-item) */
         ilanes moved = blo != slo || bhi != shi;
@@ -195,6 +292,7 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
         if (!any_moved)
             break;
     }
+#endif
 
     /* 6-value mode: endpoints from the texels not near an extreme, one refit. Its palette only
      * beats the 8-value one where an extreme is within about a range of the block, so it is
@@ -307,8 +405,22 @@ __kernel void bc_encode(__global const SRC_T *src, __global ulong *dst, int widt
     int by = get_global_id(1);
     int row_ok = by < blocks_y;
     int bys = row_ok ? by : blocks_y - 1;
+    /* work-items wholly inside the image load without the edge clamps */
+    int interior = (gx + 1) * BC_LANES * 4 <= width && bys * 4 + 4 <= height;
     for (int c = 0; c < NCHAN; c++) {
         lanes t[16];
+        if (interior) {
+            for (int i = 0; i < 16; i++) {
+                __global const SRC_T *p = src + ((size_t)(bys * 4 + (i >> 2)) * width +
+                                                 (size_t)gx * BC_LANES * 4 + (i & 3)) *
+                                                    channels + first + c;
+                size_t s4 = (size_t)4 * channels;
+                lanes v = (lanes)((float)p[0], (float)p[s4], (float)p[2 * s4], (float)p[3 * s4],
+                                  (float)p[4 * s4], (float)p[5 * s4], (float)p[6 * s4],
+                                  (float)p[7 * s4]);
+                t[i] = clamp_range(v * scale + offset);
+            }
+        } else
         for (int i = 0; i < 16; i++) {
             int y = bys * 4 + (i >> 2);
             y = y < height ? y : height - 1;

@@ -43,14 +43,16 @@ DEFAULT_AO_RADIUS = 64.0
 DEFAULT_AO_DIRECTIONS = 16
 #: Default reach of :func:`cavity`, pixels: only crevices a few pixels wide darken.
 DEFAULT_CAVITY_RADIUS = 4.0
-#: Largest accepted radius (each sweep work-item keeps arrays of radius + 2 points, 9 of them).
+#: Largest accepted radius (each sweep work-item keeps a ring of 2 x RING_SIZE vectors of
+#: LANES floats, RING_SIZE the power of two above the radius: 256 KB at 1024 and 16 lanes).
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024
 #: Side of the transpose kernel's tiles (TILE in kernels/maps/ao.cl).
 TRANSPOSE_TILE = 16
-#: Work-items (lines) per work-group of the sweep kernel.
-SWEEP_GROUP = 32
+#: Work-items (each LANES lines) per work-group of the sweep kernel: small, so that a launch
+#: has many work-groups to balance over the cores (diagonal lines differ in length).
+SWEEP_GROUP = 4
 
 
 def check_real(name: str, value, *, low: float, high: float) -> float:
@@ -74,13 +76,6 @@ def _check_directions(directions) -> int:
         raise ValueError(f"directions must be an integer from 1 to {MAX_AO_DIRECTIONS}, "
                          f"not {directions!r}")
     return int(directions)
-
-
-def _hull_size(radius_steps: int) -> int:
-    size = 4
-    while size < radius_steps + 2:
-        size *= 2
-    return size
 
 
 def sweep_directions(directions: int) -> list[tuple[float, float]]:
@@ -141,16 +136,18 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     src = rt.input_buffer(h)
     dst = rt.output_buffer(out)
     nbytes = rows * cols * 4
-    hull = _hull_size(int(math.floor(radius)))
-    defines = (f"HULL_SIZE={hull}", f"TILE={TRANSPOSE_TILE}")
+    lanes = sweep_lanes(rt.device)
+    plan = sweep_directions(directions)
+    longest = max(_radius_steps(radius, ux, uy) for ux, uy in plan)
+    defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"TILE={TRANSPOSE_TILE}")
     sweep = rt.kernel("maps/ao", "ao_sweep", defines)
     transpose = rt.kernel("maps/ao", "transpose", defines)
     acc = rt.scratch_buffer(nbytes)
     events = [cl.enqueue_fill_buffer(rt.queue, acc, np.float32(0), 0, nbytes)]
-    plan = sweep_directions(directions)
-    # Directions closer to the columns sweep the transposed image (contiguous lines).
-    columns = any(abs(uy) > abs(ux) for ux, uy in plan)
-    if columns:
+    # Each sweep needs its lines' minor axis contiguous: directions closer to the rows (x-major)
+    # run on the transposed image, whose rows are the image's columns.
+    rows_major = any(abs(ux) >= abs(uy) for ux, uy in plan)
+    if rows_major:
         src_t, acc_t = rt.scratch_buffer(nbytes), rt.scratch_buffer(nbytes)
         events.append(cl.enqueue_fill_buffer(rt.queue, acc_t, np.float32(0), 0, nbytes))
         events.append(_transpose(rt, transpose, src, src_t, cols, rows, False, events[:1]))
@@ -158,30 +155,29 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
         x_major = abs(ux) >= abs(uy)
         major, minor = (ux, uy) if x_major else (uy, ux)
         na, nb = (cols, rows) if x_major else (rows, cols)
-        strides = (1, cols) if x_major else (1, rows)
-        heights, sums = (src, acc) if x_major else (src_t, acc_t)
+        heights, sums = (src_t, acc_t) if x_major else (src, acc)
         minor_step = minor / abs(major)
         step_length = 1.0 / abs(major)
-        radius_steps = max(1, int(math.floor(radius / step_length + 1e-9)))
+        radius_steps = _radius_steps(radius, ux, uy)
         # Lines passing minor position `line` at the first major index cover every pixel
         # they come within one pixel of; these are all the lines that reach the image.
         drift = int(math.ceil(abs(minor_step) * (na - 1) - 1e-9))
         first = -1 - drift if minor_step > 0 else -1
         last = nb if minor_step > 0 else nb + drift
-        count = last - first + 1
+        groups = -(-(last - first + 1) // lanes)
         for parity in (0, 1):
-            lines = (count - parity + 1) // 2
-            if lines <= 0:
+            items = (groups - parity + 1) // 2
+            if items <= 0:
                 continue
-            sweep.set_args(heights, sums, np.int32(na), np.int32(nb), np.int32(strides[0]),
-                           np.int32(strides[1]), np.int32(EDGES[edge]), np.float32(scale),
-                           np.int32(1 if major > 0 else -1), np.float32(minor_step),
-                           np.float32(step_length), np.int32(radius_steps),
-                           np.int32(first + parity), np.int32(count - parity))
-            group = SWEEP_GROUP
-            events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-lines // group) * group,),
-                                                 (group,), wait_for=events)]
-    if columns:
+            sweep.set_args(heights, sums, np.int32(na), np.int32(nb), np.int32(EDGES[edge]),
+                           np.float32(scale), np.int32(1 if major > 0 else -1),
+                           np.float32(minor_step), np.float32(step_length),
+                           np.int32(radius_steps), np.int32(first), np.int32(groups),
+                           np.int32(parity))
+            size = SWEEP_GROUP
+            events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-items // size) * size,),
+                                                 (size,), wait_for=events)]
+    if rows_major:
         events = [_transpose(rt, transpose, acc_t, acc, rows, cols, True, events)]
     finish = rt.kernel("maps/ao", "ao_finish", defines)
     finish.set_args(src, acc, dst, np.int32(cols), np.int32(rows), np.int32(EDGES[edge]),
@@ -190,6 +186,30 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
                                          wait_for=events)]
     rt.read_into(out, dst, wait_for=events)
     return out
+
+
+def _radius_steps(radius: float, ux: float, uy: float) -> int:
+    """Steps of one pixel along the major axis within ``radius`` pixels (at least 1)."""
+    step_length = 1.0 / max(abs(ux), abs(uy))
+    return max(1, int(math.floor(radius / step_length + 1e-9)))
+
+
+def _ring_size(radius_steps: int) -> int:
+    """The sweep's ring length: the smallest power of two above ``radius_steps``."""
+    size = 2
+    while size <= radius_steps:
+        size *= 2
+    return size
+
+
+def sweep_lanes(device) -> int:
+    """Lines per work-item of the sweep: 16 where the device has 512-bit vectors (AVX-512),
+    8 otherwise (AVX2 CPUs and GPUs, where the lanes are simply a loop each work-item runs)."""
+    try:
+        preferred = int(device.preferred_vector_width_float)
+    except (AttributeError, cl.Error):
+        preferred = 8
+    return 16 if preferred >= 16 else 8
 
 
 def _transpose(rt, kernel, src, dst, cols: int, rows: int, add: bool, wait_for):

@@ -1,34 +1,70 @@
-/* Horizon-based ambient occlusion by line sweeps (after Timonen, "Line-Sweep Ambient Obscurance",
- * 2013), see heightnorm/maps/ao.py for the definition and the host side.
+/* Horizon-based ambient occlusion by line sweeps, SIMD across lines; see heightnorm/maps/ao.py
+ * for the definition and the host side.
  *
  * Geometry: pixel (x, y) has height z = scale * h[y, x] in pixels. For one direction u (a unit
  * vector in the image plane), the image is covered by parallel lines along u, one pixel apart
  * across it. A line advances one pixel per step along its major axis (the axis where |u| is
  * largest) and `minor_step` pixels along the other; its samples are heights interpolated
  * linearly between the two nearest pixels of the minor axis. Along a line, the points already
- * visited lie in the direction d = -u. Each work-item walks one line and finds every sample's
- * horizon (the highest slope toward d over the samples within `radius_steps` steps) exactly,
- * from upper convex hulls of blocks of the line (see ao_sweep); HULL_SIZE > radius_steps
- * bounds the per-line arrays. Directions closer to the columns run on a transposed copy, so
- * that every line walks along contiguous memory.
+ * visited lie in the direction d = -u. A sample's horizon is the highest slope toward d over the
+ * samples within `radius_steps` steps behind it, taken exactly (every sample of the window).
+ *
+ * SIMD: one work-item sweeps LANES adjacent lines in lockstep, one lane each (floatN vectors).
+ * At a step all lanes share the fractional minor position f, and their pixels are LANES
+ * consecutive pixels of the minor axis; the host passes an image whose minor axis is the
+ * contiguous one (the transposed copy for directions closer to the rows), so a step's samples
+ * are two contiguous vector loads and its occlusion one contiguous read-modify-write. The last
+ * RING_SIZE > radius_steps samples are kept in a doubled ring (each written twice, RING_SIZE
+ * apart), so the window of a step is one contiguous run of vectors: the horizon is a branch-free
+ * loop of subtract, multiply, max over radius_steps vectors. O(pixels x directions x radius).
  *
  * Per sample, with s = tan(horizon elevation) clamped below by the tangent plane's slope g
  * toward d (central difference along the line), the half-slice occlusion is
  *     occ = s^2 / (2 (1 + s^2)) + g (pi - 2 atan_fast(s) - 2 s / (1 + s^2)) / 4,
  * the exact cosine-weighted integral over the half slice divided by n_z (0 for a flat horizon on
  * a flat surface). It is split between the two pixels the sample lies between (weights 1 - f and
- * f, which add to 1 for every pixel); lines of one parity touch disjoint pixel rows, so each
- * launch runs one parity and the adds never race. ao_finish then gives
+ * f). A work-item's writes at a step cover LANES + 1 consecutive pixels, the next work-item's
+ * start LANES later: each launch runs the work-items of one parity (groups of lines), so the
+ * adds never race. ao_finish then gives
  *     ao = n_z * (1 - weight * sum(occ)),   weight = 2 / directions,
  * with n_z from central differences, clamped to [0, 1].
  */
 #include "common.h"
 
-#ifndef HULL_SIZE
-#error "HULL_SIZE (a power of two > radius + 1) must be defined by the host"
+#ifndef RING_SIZE
+#error "RING_SIZE (a power of two > radius_steps) must be defined by the host"
 #endif
-#define HULL_MASK (HULL_SIZE - 1)
+#ifndef LANES
+#error "LANES (4, 8 or 16: lines per work-item) must be defined by the host"
+#endif
+#define RING_MASK (RING_SIZE - 1)
 #define PI_F 3.14159265358979f
+
+#if LANES == 4
+#define floatN float4
+#define intN int4
+#define vloadN vload4
+#define vstoreN vstore4
+#define SHIFT_IN(v) ((float4)(0.0f, (v).s0, (v).s1, (v).s2))
+#define LAST(v) ((v).s3)
+#elif LANES == 8
+#define floatN float8
+#define intN int8
+#define vloadN vload8
+#define vstoreN vstore8
+#define SHIFT_IN(v) ((float8)(0.0f, (v).s0, (v).s1, (v).s2, (v).s3, (v).s4, (v).s5, (v).s6))
+#define LAST(v) ((v).s7)
+#elif LANES == 16
+#define floatN float16
+#define intN int16
+#define vloadN vload16
+#define vstoreN vstore16
+#define SHIFT_IN(v) ((float16)(0.0f, (v).s0, (v).s1, (v).s2, (v).s3, (v).s4, (v).s5, (v).s6, \
+                               (v).s7, (v).s8, (v).s9, (v).sa, (v).sb, (v).sc, (v).sd, (v).se))
+#define LAST(v) ((v).sf)
+#else
+#error "LANES must be 4, 8 or 16"
+#endif
 
 /* edge_index with a fast path for indices inside [0, n). */
 inline int edge_fast(int i, int n, int edge)
@@ -36,63 +72,67 @@ inline int edge_fast(int i, int n, int edge)
     return (i >= 0 && i < n) ? i : edge_index(i, n, edge);
 }
 
-/* atan(x) for any x: the odd minimax polynomial on [-1, 1] (error below 1e-5 rad) and
- * atan(x) = +-pi/2 - atan(1/x) outside. PoCL's atan() is a slow library call. */
-inline float atan_fast(float x)
+/* atan(x) for any x, per lane: the odd minimax polynomial on [-1, 1] (error below 1e-5 rad)
+ * and atan(x) = +-pi/2 - atan(1/x) outside. */
+inline floatN atan_fast(floatN x)
 {
-    float ax = fabs(x);
-    int big = ax > 1.0f;
-    float t = big ? 1.0f / ax : ax;
-    float t2 = t * t;
-    float p = -0.01172120f;
+    floatN ax = fabs(x);
+    intN big = ax > (floatN)1.0f;
+    floatN t = select(ax, (floatN)1.0f / ax, big);
+    floatN t2 = t * t;
+    floatN p = (floatN)-0.01172120f;
     p = p * t2 + 0.05265332f;
     p = p * t2 - 0.11643287f;
     p = p * t2 + 0.19354346f;
     p = p * t2 - 0.33262347f;
     p = p * t2 + 0.99997726f;
     p = p * t;
-    p = big ? 1.57079633f - p : p;
-    return x < 0.0f ? -p : p;
+    p = select(p, (floatN)1.57079633f - p, big);
+    return select(p, -p, x < (floatN)0.0f);
 }
 
-/* Height at major index a, minor position b0 + f (b0 integer), scaled to pixels. */
-inline float line_sample(__global const float *h, int a, int b0, float f, int na, int nb,
-                         int major_stride, int minor_stride, int edge, float scale)
+/* The LANES samples of lines b0 - line0 + i at major index a, fractional minor position f, in
+ * pixels. `row` is the image row of major index a (minor axis contiguous). */
+inline floatN lines_sample(__global const float *row, int b0, float f, int nb, int edge,
+                           float scale)
 {
-    int ia = edge_fast(a, na, edge);
-    int i0 = edge_fast(b0, nb, edge), i1 = edge_fast(b0 + 1, nb, edge);
-    float z0 = h[ia * major_stride + i0 * minor_stride];
-    float z1 = h[ia * major_stride + i1 * minor_stride];
+    floatN z0, z1;
+    if (b0 >= 0 && b0 + LANES < nb) {
+        z0 = vloadN(0, row + b0);
+        z1 = vloadN(0, row + b0 + 1);
+    } else {
+        float t0[LANES], t1[LANES];
+        for (int i = 0; i < LANES; i++) {
+            t0[i] = row[edge_fast(b0 + i, nb, edge)];
+            t1[i] = row[edge_fast(b0 + i + 1, nb, edge)];
+        }
+        z0 = vloadN(0, t0);
+        z1 = vloadN(0, t1);
+    }
     return scale * (z0 + f * (z1 - z0));
 }
 
-/* One line per work-item: line index line_first + 2 * gid; the line passes minor position
- * `line` at major index a_first (0 or na - 1) and moves `a_sign` per step. Every horizon is
- * the exact maximum over the samples within the radius. The line is cut into blocks of L = radius_steps steps; the window of step k (the L steps before it) is a
- * prefix of k's block and a suffix of the block before. The prefix's hull is the incremental
- * hull restarted at each block (exact: nothing leaves it). For the previous block, a
- * right-to-left hull build records what each insertion overwrote, so undoing insertions in
- * reverse gives the hull of each shrinking suffix in O(1); the tangent from k to it is found by
- * binary search. O(log L) per step. */
-__kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb,
-                       int major_stride, int minor_stride, int edge, float scale, int a_sign,
-                       float minor_step, float step_length, int radius_steps, int line_first,
-                       int line_count)
+/* Work-item gid sweeps lines line0 .. line0 + LANES - 1, line0 = line_first + LANES * (parity +
+ * 2 gid); a line passes minor position `line` at major index a_first (0 or na - 1) and moves
+ * `a_sign` per step. Image element (major a, minor b) is h[a * nb + b]; acc likewise. */
+__kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb, int edge,
+                       float scale, int a_sign, float minor_step, float step_length,
+                       int radius_steps, int line_first, int group_count, int parity)
 {
-    int gid = (int)get_global_id(0);
-    int line = line_first + 2 * gid;
-    if (2 * gid < line_count) {
+    int group = parity + 2 * (int)get_global_id(0);
+    if (group < group_count) {
         int L = radius_steps;
-        float block_z[2][HULL_SIZE];        /* raw samples of the current and previous block */
-        float pre_z[HULL_SIZE];             /* prefix hull of the current block */
-        int pre_k[HULL_SIZE];
-        int suf[HULL_SIZE];                 /* suffix hull of the previous block: offsets */
-        int undo_pos[HULL_SIZE], undo_val[HULL_SIZE], undo_top[HULL_SIZE];
-        int pre_top = 0, suf_top = 0, have_prev = 0, cur = 0;
+        int line0 = line_first + LANES * group;
+        floatN ring[2 * RING_SIZE];
+        float inv_distance[RING_SIZE]; /* [t]: 1 / ((L - t) step_length), window slot t */
+        for (int t = 0; t < L; t++)
+            inv_distance[t] = 1.0f / ((float)(L - t) * step_length);
         int a_first = a_sign > 0 ? 0 : na - 1;
         int k_lo = 0, k_hi = na - 1;
         if (minor_step != 0.0f) {
-            float k0 = (-1.0f - (float)line) / minor_step, k1 = ((float)nb - (float)line) / minor_step;
+            /* Steps where some lane's pixels b0, b0 + 1 reach [0, nb). */
+            float k0 = (-1.0f - (float)(line0 + LANES - 1)) / minor_step;
+            float k1 = ((float)nb - (float)line0) / minor_step;
             float lo = k0 < k1 ? k0 : k1, hi = k0 < k1 ? k1 : k0;
             lo = lo > -2.0f ? lo : -2.0f;
             hi = hi < (float)na + 1.0f ? hi : (float)na + 1.0f;
@@ -100,111 +140,51 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
             k_lo = ilo > 0 ? ilo : 0;
             k_hi = ihi < na - 1 ? ihi : na - 1;
         }
-        int k_start = k_lo - radius_steps;
-        float pos = minor_step * (float)(k_start - 1);
+        int k_start = k_lo - L;
+        float pos = minor_step * (float)k_start;
         float fl = floor(pos);
-        float z_prev = line_sample(h, a_first + a_sign * (k_start - 1), line + (int)fl, pos - fl,
-                                   na, nb, major_stride, minor_stride, edge, scale);
-        pos = minor_step * (float)k_start;
-        fl = floor(pos);
-        float z_cur = line_sample(h, a_first + a_sign * k_start, line + (int)fl, pos - fl, na,
-                                  nb, major_stride, minor_stride, edge, scale);
-        float inv_step = 1.0f / step_length;
-        int offset = 0; /* k - (start of k's block) */
+        floatN z_cur = lines_sample(h + edge_fast(a_first + a_sign * k_start, na, edge) * nb,
+                                    line0 + (int)fl, pos - fl, nb, edge, scale);
+        float half_inv_step = 0.5f / step_length;
         for (int k = k_start; k <= k_hi; k++) {
             float pos_next = minor_step * (float)(k + 1);
             float fl_next = floor(pos_next);
-            float z_next = line_sample(h, a_first + a_sign * (k + 1), line + (int)fl_next,
-                                       pos_next - fl_next, na, nb, major_stride, minor_stride,
-                                       edge, scale);
-            if (offset == L) { /* a new block: the finished one becomes the previous block */
-                cur = 1 - cur;
-                have_prev = 1;
-                offset = 0;
-                pre_top = 0;
-                suf_top = 0;
-                for (int o = L - 1; o >= 0; o--) { /* right-to-left upper hull, with undo */
-                    float zo = block_z[1 - cur][o];
-                    int t = suf_top;
-                    while (t >= 2) {
-                        int it = suf[t - 1], is = suf[t - 2];
-                        float lhs = (block_z[1 - cur][it] - zo) * (float)(is - o);
-                        float rhs = (block_z[1 - cur][is] - zo) * (float)(it - o);
-                        if (lhs <= rhs)
-                            t--;
-                        else
-                            break;
-                    }
-                    undo_pos[o] = t;
-                    undo_val[o] = suf[t];
-                    undo_top[o] = suf_top;
-                    suf[t] = o;
-                    suf_top = t + 1;
-                }
-            }
-            /* Window: previous-block offsets >= offset, and this block's samples before k. */
-            if (have_prev && offset > 0) { /* drop previous-block offset offset - 1 */
-                int o = offset - 1;
-                suf[undo_pos[o]] = undo_val[o];
-                suf_top = undo_top[o];
-            }
-            while (pre_top >= 2) {
-                int t = pre_top - 1, s = pre_top - 2;
-                float lhs = (pre_z[t] - pre_z[s]) * (float)(k - pre_k[s]);
-                float rhs = (z_cur - pre_z[s]) * (float)(pre_k[t] - pre_k[s]);
-                if (lhs <= rhs)
-                    pre_top--;
-                else
-                    break;
-            }
+            floatN z_next = lines_sample(h + edge_fast(a_first + a_sign * (k + 1), na, edge) * nb,
+                                         line0 + (int)fl_next, pos_next - fl_next, nb, edge,
+                                         scale);
             if (k >= k_lo) {
-                float g = (z_prev - z_next) * (0.5f * inv_step);
-                float s = g;
-                if (pre_top > 0) {
-                    int t = pre_top - 1;
-                    float horizon = (pre_z[t] - z_cur) / ((float)(k - pre_k[t]) * step_length);
-                    s = horizon > s ? horizon : s;
-                }
-                if (have_prev && suf_top > 0) {
-                    /* suf[0] is the rightmost point; slopes from k rise then fall leftwards. */
-                    int base = k - offset - L; /* step of previous-block offset 0 */
-                    int lo = 0, hi = suf_top - 1;
-                    while (lo < hi) {
-                        int mid = (lo + hi) / 2;
-                        int ja = suf[mid], jb = suf[mid + 1];
-                        float da = (float)(k - base - ja), db = (float)(k - base - jb);
-                        float fa = (block_z[1 - cur][ja] - z_cur) * db;
-                        float fb = (block_z[1 - cur][jb] - z_cur) * da;
-                        if (fb >= fa)
-                            lo = mid + 1;
-                        else
-                            hi = mid;
-                    }
-                    int j = suf[lo];
-                    float horizon = (block_z[1 - cur][j] - z_cur)
-                                    / ((float)(k - base - j) * step_length);
-                    s = horizon > s ? horizon : s;
-                }
-                float q = 1.0f / (1.0f + s * s);
-                float occ = 0.5f * s * s * q;
-                if (g != 0.0f)
-                    occ += 0.25f * g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
+                int first = (k - L) & RING_MASK; /* the window: steps k - L .. k - 1 */
+                floatN g = (ring[(k - 1) & RING_MASK] - z_next) * half_inv_step;
+                floatN s = g;
+                for (int t = 0; t < L; t++)
+                    s = fmax(s, (ring[first + t] - z_cur) * inv_distance[t]);
+                floatN q = 1.0f / (1.0f + s * s);
+                floatN occ = 0.5f * s * s * q
+                             + 0.25f * g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
                 pos = minor_step * (float)k;
                 fl = floor(pos);
                 float f = pos - fl;
-                int b0 = line + (int)fl;
-                int a = a_first + a_sign * k;
-                if (b0 >= 0 && b0 < nb)
-                    acc[a * major_stride + b0 * minor_stride] += occ * (1.0f - f);
-                if (b0 + 1 >= 0 && b0 + 1 < nb)
-                    acc[a * major_stride + (b0 + 1) * minor_stride] += occ * f;
+                int b0 = line0 + (int)fl;
+                __global float *row = acc + (a_first + a_sign * k) * nb;
+                floatN low = occ * (1.0f - f), high = occ * f;
+                if (b0 >= 0 && b0 + LANES < nb) {
+                    vstoreN(vloadN(0, row + b0) + low + SHIFT_IN(high), 0, row + b0);
+                    row[b0 + LANES] += LAST(high);
+                } else {
+                    float tl[LANES], th[LANES];
+                    vstoreN(low, 0, tl);
+                    vstoreN(high, 0, th);
+                    for (int i = 0; i < LANES; i++) {
+                        int b = b0 + i;
+                        if (b >= 0 && b < nb)
+                            row[b] += tl[i];
+                        if (b + 1 >= 0 && b + 1 < nb)
+                            row[b + 1] += th[i];
+                    }
+                }
             }
-            block_z[cur][offset] = z_cur;
-            pre_z[pre_top] = z_cur;
-            pre_k[pre_top] = k;
-            pre_top++;
-            offset++;
-            z_prev = z_cur;
+            ring[k & RING_MASK] = z_cur;
+            ring[(k & RING_MASK) + RING_SIZE] = z_cur;
             z_cur = z_next;
         }
     }

@@ -53,6 +53,8 @@ TRANSPOSE_TILE = 16
 #: Work-items (each LANES lines) per work-group of the sweep kernel: small, so that a launch
 #: has many work-groups to balance over the cores (diagonal lines differ in length).
 SWEEP_GROUP = 4
+#: Vectors of LANES adjacent lines that one sweep work-item walks in lockstep (a band).
+SWEEP_GROUPS = 4
 
 
 def check_real(name: str, value, *, low: float, high: float) -> float:
@@ -139,7 +141,8 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     lanes = sweep_lanes(rt.device)
     plan = sweep_directions(directions)
     longest = max(_radius_steps(radius, ux, uy) for ux, uy in plan)
-    defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"TILE={TRANSPOSE_TILE}")
+    defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"GROUPS={SWEEP_GROUPS}",
+               f"TILE={TRANSPOSE_TILE}")
     sweep = rt.kernel("maps/ao", "ao_sweep", defines)
     transpose = rt.kernel("maps/ao", "transpose", defines)
     acc = rt.scratch_buffer(nbytes)
@@ -164,15 +167,15 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
         drift = int(math.ceil(abs(minor_step) * (na - 1) - 1e-9))
         first = -1 - drift if minor_step > 0 else -1
         last = nb if minor_step > 0 else nb + drift
-        groups = -(-(last - first + 1) // lanes)
+        bands = -(-(last - first + 1) // (lanes * SWEEP_GROUPS))
         for parity in (0, 1):
-            items = (groups - parity + 1) // 2
+            items = (bands - parity + 1) // 2
             if items <= 0:
                 continue
             sweep.set_args(heights, sums, np.int32(na), np.int32(nb), np.int32(EDGES[edge]),
                            np.float32(scale), np.int32(1 if major > 0 else -1),
                            np.float32(minor_step), np.float32(step_length),
-                           np.int32(radius_steps), np.int32(first), np.int32(groups),
+                           np.int32(radius_steps), np.int32(first), np.int32(bands),
                            np.int32(parity))
             size = SWEEP_GROUP
             events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-items // size) * size,),

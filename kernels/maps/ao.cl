@@ -34,11 +34,34 @@
 #ifndef RING_SIZE
 #error "RING_SIZE (a power of two > radius_steps) must be defined by the host"
 #endif
+#ifndef GROUPS
+#error "GROUPS (vectors of LANES lines per work-item) must be defined by the host"
+#endif
 #ifndef LANES
 #error "LANES (4, 8 or 16: lines per work-item) must be defined by the host"
 #endif
 #define RING_MASK (RING_SIZE - 1)
 #define PI_F 3.14159265358979f
+
+/* Vector loads and stores of LANES floats at any float alignment. PoCL compiles the vloadN /
+ * vstoreN builtins as out-of-line calls (the vectors go through the stack, which made a sweep
+ * step several times slower); with clang a vector type of float alignment is a plain unaligned
+ * load or store. Other compilers (GPU drivers) use the builtins. */
+#if defined(__clang__)
+#define LOADN(p) (*(const floatN_unaligned *)(p))
+#define STOREN(v, p) (*(floatN_unaligned *)(p) = (v))
+#define LOADN_GLOBAL(p) (*(__global const floatN_unaligned *)(p))
+#define STOREN_GLOBAL(v, p) (*(__global floatN_unaligned *)(p) = (v))
+#define FLOOR_F(x) __builtin_floorf(x)
+#define CEIL_F(x) __builtin_ceilf(x)
+#else
+#define LOADN(p) vloadN(0, p)
+#define STOREN(v, p) vstoreN(v, 0, p)
+#define LOADN_GLOBAL(p) vloadN(0, p)
+#define STOREN_GLOBAL(v, p) vstoreN(v, 0, p)
+#define FLOOR_F(x) floor(x)
+#define CEIL_F(x) ceil(x)
+#endif
 
 #if LANES == 4
 #define floatN float4
@@ -65,20 +88,42 @@
 #else
 #error "LANES must be 4, 8 or 16"
 #endif
+#if defined(__clang__)
+typedef floatN floatN_unaligned __attribute__((aligned(4)));
+#endif
+#define ALWAYS_INLINE inline __attribute__((always_inline))
+
+/* Prefetch hints (nothing where the compiler has none; they never fault). Each sweep step moves
+ * to another image row, a page away, where the hardware prefetchers stop: without them half of
+ * a sweep's time here was waiting for the rows' loads. */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_prefetch)
+#define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
+#define HN_PREFETCH_W(a) __builtin_prefetch(a, 1, 3)
+#endif
+#endif
+#ifndef HN_PREFETCH
+#define HN_PREFETCH(a) ((void)0)
+#define HN_PREFETCH_W(a) ((void)0)
+#endif
+#ifndef PREFETCH_STEPS
+#define PREFETCH_STEPS 8 /* steps ahead */
+#endif
 
 /* edge_index with a fast path for indices inside [0, n). */
-inline int edge_fast(int i, int n, int edge)
+ALWAYS_INLINE int edge_fast(int i, int n, int edge)
 {
     return (i >= 0 && i < n) ? i : edge_index(i, n, edge);
 }
 
 /* atan(x) for any x, per lane: the odd minimax polynomial on [-1, 1] (error below 1e-5 rad)
  * and atan(x) = +-pi/2 - atan(1/x) outside. */
-inline floatN atan_fast(floatN x)
+ALWAYS_INLINE floatN atan_fast(floatN x)
 {
-    floatN ax = fabs(x);
+    intN negative = x < (floatN)0.0f;
+    floatN ax = negative ? -x : x;
     intN big = ax > (floatN)1.0f;
-    floatN t = select(ax, (floatN)1.0f / ax, big);
+    floatN t = big ? (floatN)1.0f / ax : ax;
     floatN t2 = t * t;
     floatN p = (floatN)-0.01172120f;
     p = p * t2 + 0.05265332f;
@@ -87,105 +132,146 @@ inline floatN atan_fast(floatN x)
     p = p * t2 - 0.33262347f;
     p = p * t2 + 0.99997726f;
     p = p * t;
-    p = select(p, (floatN)1.57079633f - p, big);
-    return select(p, -p, x < (floatN)0.0f);
+    p = big ? (floatN)1.57079633f - p : p;
+    return negative ? -p : p;
 }
 
 /* The LANES samples of lines b0 - line0 + i at major index a, fractional minor position f, in
  * pixels. `row` is the image row of major index a (minor axis contiguous). */
-inline floatN lines_sample(__global const float *row, int b0, float f, int nb, int edge,
+ALWAYS_INLINE floatN lines_sample(__global const float *row, int b0, float f, int nb, int edge,
                            float scale)
 {
     floatN z0, z1;
     if (b0 >= 0 && b0 + LANES < nb) {
-        z0 = vloadN(0, row + b0);
-        z1 = vloadN(0, row + b0 + 1);
+        z0 = LOADN_GLOBAL(row + b0);
+        z1 = LOADN_GLOBAL(row + b0 + 1);
     } else {
         float t0[LANES], t1[LANES];
         for (int i = 0; i < LANES; i++) {
             t0[i] = row[edge_fast(b0 + i, nb, edge)];
             t1[i] = row[edge_fast(b0 + i + 1, nb, edge)];
         }
-        z0 = vloadN(0, t0);
-        z1 = vloadN(0, t1);
+        z0 = LOADN(t0);
+        z1 = LOADN(t1);
     }
     return scale * (z0 + f * (z1 - z0));
 }
 
-/* Work-item gid sweeps lines line0 .. line0 + LANES - 1, line0 = line_first + LANES * (parity +
- * 2 gid); a line passes minor position `line` at major index a_first (0 or na - 1) and moves
- * `a_sign` per step. Image element (major a, minor b) is h[a * nb + b]; acc likewise. */
+/* Work-item gid sweeps BAND = LANES x GROUPS adjacent lines, line0 .. line0 + BAND - 1 with
+ * line0 = line_first + BAND * (parity + 2 gid), in GROUPS vectors of LANES lines: one step of
+ * a band reads and writes BAND + 1 consecutive floats of one image row, so the row (a new page
+ * and new cache lines at every step along the major axis) is paid for once per BAND lines. A
+ * line passes minor position `line` at major index a_first (0 or na - 1) and moves `a_sign`
+ * per step. Image element (major a, minor b) is h[a * nb + b]; acc likewise. */
 __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb, int edge,
                        float scale, int a_sign, float minor_step, float step_length,
-                       int radius_steps, int line_first, int group_count, int parity)
+                       int radius_steps, int line_first, int band_count, int parity)
 {
-    int group = parity + 2 * (int)get_global_id(0);
-    if (group < group_count) {
+    int band = parity + 2 * (int)get_global_id(0);
+    if (band < band_count) {
         int L = radius_steps;
-        int line0 = line_first + LANES * group;
-        floatN ring[2 * RING_SIZE];
+        int line0 = line_first + LANES * GROUPS * band;
+        floatN ring[GROUPS][2 * RING_SIZE];
+        floatN z_cur[GROUPS];
         float inv_distance[RING_SIZE]; /* [t]: 1 / ((L - t) step_length), window slot t */
         for (int t = 0; t < L; t++)
             inv_distance[t] = 1.0f / ((float)(L - t) * step_length);
         int a_first = a_sign > 0 ? 0 : na - 1;
         int k_lo = 0, k_hi = na - 1;
         if (minor_step != 0.0f) {
-            /* Steps where some lane's pixels b0, b0 + 1 reach [0, nb). */
-            float k0 = (-1.0f - (float)(line0 + LANES - 1)) / minor_step;
+            /* Steps where some line's pixels b0, b0 + 1 reach [0, nb). */
+            float k0 = (-1.0f - (float)(line0 + LANES * GROUPS - 1)) / minor_step;
             float k1 = ((float)nb - (float)line0) / minor_step;
             float lo = k0 < k1 ? k0 : k1, hi = k0 < k1 ? k1 : k0;
             lo = lo > -2.0f ? lo : -2.0f;
             hi = hi < (float)na + 1.0f ? hi : (float)na + 1.0f;
-            int ilo = (int)floor(lo) - 1, ihi = (int)ceil(hi) + 1;
+            int ilo = (int)FLOOR_F(lo) - 1, ihi = (int)CEIL_F(hi) + 1;
             k_lo = ilo > 0 ? ilo : 0;
             k_hi = ihi < na - 1 ? ihi : na - 1;
         }
         int k_start = k_lo - L;
         float pos = minor_step * (float)k_start;
-        float fl = floor(pos);
-        floatN z_cur = lines_sample(h + edge_fast(a_first + a_sign * k_start, na, edge) * nb,
-                                    line0 + (int)fl, pos - fl, nb, edge, scale);
+        float fl = FLOOR_F(pos);
+        __global const float *row0 = h + edge_fast(a_first + a_sign * k_start, na, edge) * nb;
+        for (int g = 0; g < GROUPS; g++)
+            z_cur[g] = lines_sample(row0, line0 + LANES * g + (int)fl, pos - fl, nb, edge, scale);
         float half_inv_step = 0.5f / step_length;
         for (int k = k_start; k <= k_hi; k++) {
             float pos_next = minor_step * (float)(k + 1);
-            float fl_next = floor(pos_next);
-            floatN z_next = lines_sample(h + edge_fast(a_first + a_sign * (k + 1), na, edge) * nb,
-                                         line0 + (int)fl_next, pos_next - fl_next, nb, edge,
-                                         scale);
-            if (k >= k_lo) {
-                int first = (k - L) & RING_MASK; /* the window: steps k - L .. k - 1 */
-                floatN g = (ring[(k - 1) & RING_MASK] - z_next) * half_inv_step;
-                floatN s = g;
-                for (int t = 0; t < L; t++)
-                    s = fmax(s, (ring[first + t] - z_cur) * inv_distance[t]);
-                floatN q = 1.0f / (1.0f + s * s);
-                floatN occ = 0.5f * s * s * q
-                             + 0.25f * g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
-                pos = minor_step * (float)k;
-                fl = floor(pos);
-                float f = pos - fl;
-                int b0 = line0 + (int)fl;
-                __global float *row = acc + (a_first + a_sign * k) * nb;
-                floatN low = occ * (1.0f - f), high = occ * f;
-                if (b0 >= 0 && b0 + LANES < nb) {
-                    vstoreN(vloadN(0, row + b0) + low + SHIFT_IN(high), 0, row + b0);
-                    row[b0 + LANES] += LAST(high);
-                } else {
-                    float tl[LANES], th[LANES];
-                    vstoreN(low, 0, tl);
-                    vstoreN(high, 0, th);
-                    for (int i = 0; i < LANES; i++) {
-                        int b = b0 + i;
-                        if (b >= 0 && b < nb)
-                            row[b] += tl[i];
-                        if (b + 1 >= 0 && b + 1 < nb)
-                            row[b + 1] += th[i];
+            float fl_next = FLOOR_F(pos_next);
+            float f_next = pos_next - fl_next;
+            __global const float *row_next = h + edge_fast(a_first + a_sign * (k + 1), na, edge)
+                                                 * nb;
+            pos = minor_step * (float)k;
+            fl = FLOOR_F(pos);
+            float f = pos - fl;
+            int slot = k & RING_MASK;
+            int first = (k - L) & RING_MASK; /* the window: steps k - L .. k - 1 */
+            int previous = (k - 1) & RING_MASK;
+            __global float *out_row = acc + (a_first + a_sign * k) * nb;
+            {
+                int a_ahead = a_first + a_sign * (k + PREFETCH_STEPS + 1);
+                if (a_ahead >= 0 && a_ahead < na) {
+                    int b_ahead = line0 + (int)FLOOR_F(minor_step * (float)(k + PREFETCH_STEPS));
+                    for (int o = 0; o <= LANES * GROUPS + 1; o += 16) {
+                        HN_PREFETCH(h + a_ahead * nb + b_ahead + o);
+                        HN_PREFETCH_W(acc + (a_ahead - a_sign) * nb + b_ahead + o);
                     }
+                    HN_PREFETCH(h + a_ahead * nb + b_ahead + LANES * GROUPS + 1);
+                    HN_PREFETCH_W(acc + (a_ahead - a_sign) * nb + b_ahead + LANES * GROUPS + 1);
                 }
             }
-            ring[k & RING_MASK] = z_cur;
-            ring[(k & RING_MASK) + RING_SIZE] = z_cur;
-            z_cur = z_next;
+            for (int g = 0; g < GROUPS; g++) {
+                floatN z = z_cur[g];
+                floatN z_next = lines_sample(row_next, line0 + LANES * g + (int)fl_next, f_next,
+                                             nb, edge, scale);
+                if (k >= k_lo) {
+                    floatN slope_g = (ring[g][previous] - z_next) * half_inv_step;
+                    /* Four running maxima, so that the max chain does not bound the loop. */
+                    floatN s = slope_g, s1 = slope_g, s2 = slope_g, s3 = slope_g;
+                    int t = 0;
+                    for (; t + 4 <= L; t += 4) {
+                        floatN c0 = (ring[g][first + t] - z) * inv_distance[t];
+                        floatN c1 = (ring[g][first + t + 1] - z) * inv_distance[t + 1];
+                        floatN c2 = (ring[g][first + t + 2] - z) * inv_distance[t + 2];
+                        floatN c3 = (ring[g][first + t + 3] - z) * inv_distance[t + 3];
+                        s = c0 > s ? c0 : s;
+                        s1 = c1 > s1 ? c1 : s1;
+                        s2 = c2 > s2 ? c2 : s2;
+                        s3 = c3 > s3 ? c3 : s3;
+                    }
+                    for (; t < L; t++) {
+                        floatN c0 = (ring[g][first + t] - z) * inv_distance[t];
+                        s = c0 > s ? c0 : s;
+                    }
+                    s1 = s1 > s3 ? s1 : s3;
+                    s = s > s2 ? s : s2;
+                    s = s > s1 ? s : s1;
+                    floatN q = 1.0f / (1.0f + s * s);
+                    floatN occ = 0.5f * s * s * q
+                                 + 0.25f * slope_g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
+                    int b0 = line0 + LANES * g + (int)fl;
+                    floatN low = occ * (1.0f - f), high = occ * f;
+                    if (b0 >= 0 && b0 + LANES < nb) {
+                        STOREN_GLOBAL(LOADN_GLOBAL(out_row + b0) + low + SHIFT_IN(high), out_row + b0);
+                        out_row[b0 + LANES] += LAST(high);
+                    } else {
+                        float tl[LANES], th[LANES];
+                        STOREN(low, tl);
+                        STOREN(high, th);
+                        for (int i = 0; i < LANES; i++) {
+                            int b = b0 + i;
+                            if (b >= 0 && b < nb)
+                                out_row[b] += tl[i];
+                            if (b + 1 >= 0 && b + 1 < nb)
+                                out_row[b + 1] += th[i];
+                        }
+                    }
+                }
+                ring[g][slot] = z;
+                ring[g][slot + RING_SIZE] = z;
+                z_cur[g] = z_next;
+            }
         }
     }
 }

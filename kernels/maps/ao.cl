@@ -173,9 +173,11 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
         int line0 = line_first + LANES * GROUPS * band;
         floatN ring[GROUPS][2 * RING_SIZE];
         floatN z_cur[GROUPS];
-        float inv_distance[RING_SIZE]; /* [t]: 1 / ((L - t) step_length), window slot t */
+        /* [t]: 1 / ((L - t) step_length) in every lane, for window slot t (as vectors, so that
+         * the loop's multiply takes them straight from memory). */
+        floatN inv_distance[RING_SIZE];
         for (int t = 0; t < L; t++)
-            inv_distance[t] = 1.0f / ((float)(L - t) * step_length);
+            inv_distance[t] = (floatN)(1.0f / ((float)(L - t) * step_length));
         int a_first = a_sign > 0 ? 0 : na - 1;
         int k_lo = 0, k_hi = na - 1;
         if (minor_step != 0.0f) {

@@ -7,6 +7,9 @@ Times, interleaved in one run (best of ``--repeat``, wall and process CPU time):
 
 * ``heightnorm.ambient_occlusion`` on a SIZE x SIZE smooth random height field (the whole call,
   host to host), DIRECTIONS directions, RADIUS pixels;
+* the previous AO kernel (``heightnorm.maps.ao_hull``: exact block/undo hull sweeps, one scalar
+  line per work-item) on the same image, interleaved with it (``--no-hull`` skips it: it takes
+  about 30 s of CPU at 4096^2);
 * the baseline: the same horizon definition by brute force in numpy (float32, vectorised over
   the pixels): for every direction, every whole-pixel step out to the radius, a bilinear height
   sample and a running maximum of the elevation slope; run on a CROP x CROP tile, since it costs
@@ -29,6 +32,7 @@ import numpy as np
 
 import heightnorm as hn
 from heightnorm.maps.ao import sweep_directions
+from heightnorm.maps.ao_hull import ambient_occlusion_hull
 
 
 def height_field(size: int, seed: int = 0) -> np.ndarray:
@@ -92,6 +96,8 @@ def main() -> None:
     parser.add_argument("--strength", type=float, default=8.0)
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--device")
+    parser.add_argument("--no-hull", action="store_true",
+                        help="skip the previous (hull) kernel in the A/B")
     args = parser.parse_args()
     height = height_field(args.size)
     crop = np.ascontiguousarray(height[:args.crop, :args.crop])
@@ -99,23 +105,41 @@ def main() -> None:
     print(f"CPU: {os.cpu_count()} logical cores; {args.size}^2, {args.directions} directions, "
           f"radius {args.radius:g}, strength {args.strength:g}")
     hn.ambient_occlusion(crop, device=args.device, **options)  # build the programs
+    ambient_occlusion_hull(crop, device=args.device, **options)
     hn.curvature(crop, device=args.device)
-    kernel = baseline = None
-    for _ in range(args.repeat):  # interleaved A/B
+    kernel = baseline = hull = None
+    for _ in range(args.repeat):  # interleaved A/B/C
         b = best_time(lambda: numpy_ao(crop, **options), 1)
         k = best_time(lambda: hn.ambient_occlusion(height, device=args.device, **options), 1)
         baseline = b if baseline is None else tuple(map(min, baseline, b))
         kernel = k if kernel is None else tuple(map(min, kernel, k))
+        if not args.no_hull:
+            o = best_time(lambda: ambient_occlusion_hull(height, device=args.device, **options),
+                          1)
+            hull = o if hull is None else tuple(map(min, hull, o))
     work_k = args.directions * args.size**2
     work_b = args.directions * args.crop**2
-    print(f"ambient_occlusion {args.size}^2: {kernel[0]:.3f} s wall, {kernel[1]:.3f} s CPU, "
-          f"{work_k / kernel[0] / 1e6:.1f} M direction-pixels/s")
-    print(f"numpy ray march {args.crop}^2:  {baseline[0]:.3f} s wall, {baseline[1]:.3f} s CPU, "
-          f"{work_b / baseline[0] / 1e6:.3f} M direction-pixels/s")
-    print(f"ratio (direction-pixels/s, wall): {work_k / kernel[0] / (work_b / baseline[0]):.0f}x")
+
+    def line(name, times, work):
+        return (f"{name}: {times[0]:.3f} s wall, {times[1]:.3f} s CPU, "
+                f"{work / times[0] / 1e6:.1f} M direction-pixels/s wall, "
+                f"{times[1] / work * 1e9:.1f} ns CPU per direction-pixel")
+
+    print(line(f"ambient_occlusion {args.size}^2", kernel, work_k))
+    if hull is not None:
+        print(line(f"previous hull kernel {args.size}^2", hull, work_k))
+        print(f"speed-up over the previous kernel: {hull[0] / kernel[0]:.1f}x wall, "
+              f"{hull[1] / kernel[1]:.1f}x CPU")
+    print(line(f"numpy ray march {args.crop}^2", baseline, work_b))
+    print(f"ratio to numpy (direction-pixels/s, wall): "
+          f"{work_k / kernel[0] / (work_b / baseline[0]):.0f}x")
     diff = np.abs(hn.ambient_occlusion(crop, device=args.device, **options)
                   - numpy_ao(crop, **options))
-    print(f"kernel vs baseline on the crop: mean |diff| {diff.mean():.4f}, max {diff.max():.4f}")
+    print(f"kernel vs numpy on the crop: mean |diff| {diff.mean():.4f}, max {diff.max():.4f}")
+    if hull is not None:
+        diff = np.abs(hn.ambient_occlusion(height, device=args.device, **options)
+                      - ambient_occlusion_hull(height, device=args.device, **options))
+        print(f"kernel vs previous kernel, {args.size}^2: max |diff| {diff.max():.2e}")
     curv = best_time(lambda: hn.curvature(height, device=args.device), args.repeat)
     print(f"curvature {args.size}^2: {curv[0]:.3f} s wall, {curv[1]:.3f} s CPU")
 

@@ -164,7 +164,7 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
         radius_steps = _radius_steps(radius, ux, uy)
         # Lines passing minor position `line` at the first major index cover every pixel
         # they come within one pixel of; these are all the lines that reach the image.
-        drift = int(math.ceil(abs(minor_step) * (na - 1) - 1e-9))
+        drift = math.ceil(abs(minor_step) * (na - 1) - 1e-9)
         first = -1 - drift if minor_step > 0 else -1
         last = nb if minor_step > 0 else nb + drift
         bands = -(-(last - first + 1) // (lanes * SWEEP_GROUPS))
@@ -194,7 +194,7 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
 def _radius_steps(radius: float, ux: float, uy: float) -> int:
     """Steps of one pixel along the major axis within ``radius`` pixels (at least 1)."""
     step_length = 1.0 / max(abs(ux), abs(uy))
-    return max(1, int(math.floor(radius / step_length + 1e-9)))
+    return max(1, math.floor(radius / step_length + 1e-9))
 
 
 def _ring_size(radius_steps: int) -> int:

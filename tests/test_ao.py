@@ -250,3 +250,22 @@ def test_transposed_image_gives_transposed_ao(edge):
                                      edge=edge)
     np.testing.assert_allclose(b, a.T, atol=1e-5)
     assert a.min() < 0.9
+
+
+@pytest.mark.parametrize("edge, directions, radius", [
+    ("wrap", 16, 30.0), ("clamp", 7, 30.0), ("mirror", 16, 12.5), ("wrap", 5, 300.0),
+])
+def test_equals_the_hull_kernel(edge, directions, radius):
+    """The SIMD brute-force sweep (every sample of each window, 8 lines per vector) and the
+    previous kernel (exact horizons from block/undo convex hulls, one line per work-item) are
+    independent searches for the same maximum over the same samples."""
+    from heightnorm.maps.ao_hull import ambient_occlusion_hull
+
+    rng = np.random.default_rng(11)
+    z = (fourier_surface(96, amplitude=1.0, seed=2)[:72, :90]
+         + 0.05 * rng.standard_normal((72, 90))).astype(np.float32)  # not square, rough
+    options = {"strength": 12.0, "radius": radius, "directions": directions, "edge": edge}
+    got = heightnorm.ambient_occlusion(z, **options)
+    want = ambient_occlusion_hull(z, **options)
+    np.testing.assert_allclose(got, want, atol=2e-5)
+    assert got.min() < 0.8

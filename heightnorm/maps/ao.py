@@ -16,11 +16,17 @@ pit of radius R and depth D reads ``R^2 / (R^2 + D^2)``. For a tilted normal eve
 adds the exact cosine-weighted integral between the zenith and its horizon (Jimenez et al.'s
 "ground-truth AO" slice integral, which is linear in the normal).
 
-Algorithm: line sweeps (after Timonen 2013): for each direction, one work-item per image line
-keeps convex hulls of the heights behind it, so each sample's exact horizon within the radius
-costs O(log radius): O(pixels x directions x log radius). Samples on a line are linear
-interpolations across it and give their occlusion to the two pixels they lie between (the tests
-compare with a brute-force sweep of the same samples and a float64 ray-marching reference).
+Algorithm: line sweeps (after Timonen 2013): for each direction the image is covered by
+parallel lines one pixel apart; samples on a line are linear interpolations across it and give
+their occlusion to the two pixels they lie between. Each sample's horizon is the exact maximum
+slope over every sample within the radius behind it, taken by brute force but SIMD across
+lines: a work-item sweeps 4 x 8 adjacent lines in lockstep (8-float vectors, 16 on AVX-512),
+whose samples at a step are contiguous in an image laid out with the lines' minor axis
+contiguous, keeping the window in a private ring. O(pixels x directions x radius), branch-free;
+about 6x faster than the previous O(log radius) hull sweep (:mod:`heightnorm.maps.ao_hull`,
+kept for the benchmark and the tests) at radius 64 on an AVX2 CPU, and equal to it within float
+rounding (the tests compare with it, with a brute-force float64 sweep of the same samples and
+with a float64 ray-marching reference).
 """
 
 from __future__ import annotations

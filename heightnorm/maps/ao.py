@@ -49,8 +49,8 @@ DEFAULT_AO_RADIUS = 64.0
 DEFAULT_AO_DIRECTIONS = 16
 #: Default reach of :func:`cavity`, pixels: only crevices a few pixels wide darken.
 DEFAULT_CAVITY_RADIUS = 4.0
-#: Largest accepted radius (each sweep work-item keeps a ring of 2 x RING_SIZE vectors of
-#: LANES floats, RING_SIZE the power of two above the radius: 256 KB at 1024 and 16 lanes).
+#: Largest accepted radius (each sweep work-item keeps a private ring of 2 x RING_SIZE vectors
+#: per group of lines, RING_SIZE the power of two above the radius: 512 KB at 1024 with 8 lanes).
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024

@@ -269,3 +269,16 @@ def test_equals_the_hull_kernel(edge, directions, radius):
     want = ambient_occlusion_hull(z, **options)
     np.testing.assert_allclose(got, want, atol=2e-5)
     assert got.min() < 0.8
+
+
+@pytest.mark.filterwarnings("ignore::pyopencl.CompilerWarning")  # float16 ABI note on AVX2
+@pytest.mark.parametrize("lanes", [4, 16])
+def test_other_vector_widths(monkeypatch, lanes):
+    """The 16-lane build (AVX-512 devices) and the 4-lane one give the 8-lane result."""
+    z = fourier_surface(64, amplitude=1.0, seed=4)[:50, :].astype(np.float32)
+    options = {"strength": 10.0, "radius": 20.0, "directions": 12, "edge": "clamp"}
+    want = heightnorm.ambient_occlusion(z, **options)
+    monkeypatch.setattr(ao_module, "sweep_lanes", lambda device: lanes)
+    got = heightnorm.ambient_occlusion(z, **options)
+    np.testing.assert_allclose(got, want, atol=2e-6)
+    assert want.min() < 0.9

@@ -9,11 +9,12 @@
  * visited lie in the direction d = -u. A sample's horizon is the highest slope toward d over the
  * samples within `radius_steps` steps behind it, taken exactly (every sample of the window).
  *
- * SIMD: one work-item sweeps LANES adjacent lines in lockstep, one lane each (floatN vectors).
- * At a step all lanes share the fractional minor position f, and their pixels are LANES
- * consecutive pixels of the minor axis; the host passes an image whose minor axis is the
- * contiguous one (the transposed copy for directions closer to the rows), so a step's samples
- * are two contiguous vector loads and its occlusion one contiguous read-modify-write. The last
+ * SIMD: one work-item sweeps a band of GROUPS x LANES adjacent lines in lockstep, one lane
+ * each (GROUPS floatN vectors). At a step all lanes share the fractional minor position f, and
+ * their pixels are consecutive pixels of the minor axis; the host passes an image whose minor
+ * axis is the contiguous one (the transposed copy for directions closer to the rows), so a
+ * step's samples are two contiguous vector loads per vector and its occlusion one contiguous
+ * read-modify-write. The last
  * RING_SIZE > radius_steps samples are kept in a doubled ring (each written twice, RING_SIZE
  * apart), so the window of a step is one contiguous run of vectors: the horizon is a branch-free
  * loop of subtract, multiply, max over radius_steps vectors. O(pixels x directions x radius).
@@ -23,9 +24,9 @@
  *     occ = s^2 / (2 (1 + s^2)) + g (pi - 2 atan_fast(s) - 2 s / (1 + s^2)) / 4,
  * the exact cosine-weighted integral over the half slice divided by n_z (0 for a flat horizon on
  * a flat surface). It is split between the two pixels the sample lies between (weights 1 - f and
- * f). A work-item's writes at a step cover LANES + 1 consecutive pixels, the next work-item's
- * start LANES later: each launch runs the work-items of one parity (groups of lines), so the
- * adds never race. ao_finish then gives
+ * f). A band's writes at a step cover GROUPS x LANES + 1 consecutive pixels, the next band's
+ * start GROUPS x LANES later: each launch runs the bands of one parity, so the adds never
+ * race. ao_finish then gives
  *     ao = n_z * (1 - weight * sum(occ)),   weight = 2 / directions,
  * with n_z from central differences, clamped to [0, 1].
  */

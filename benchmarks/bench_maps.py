@@ -101,7 +101,7 @@ def main() -> None:
     args = parser.parse_args()
     height = height_field(args.size)
     crop = np.ascontiguousarray(height[:args.crop, :args.crop])
-    options = dict(strength=args.strength, radius=args.radius, directions=args.directions)
+    options = {"strength": args.strength, "radius": args.radius, "directions": args.directions}
     print(f"CPU: {os.cpu_count()} logical cores; {args.size}^2, {args.directions} directions, "
           f"radius {args.radius:g}, strength {args.strength:g}")
     hn.ambient_occlusion(crop, device=args.device, **options)  # build the programs

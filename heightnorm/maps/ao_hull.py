@@ -59,7 +59,7 @@ def ambient_occlusion_hull(height, *, strength: float = DEFAULT_STRENGTH,
     src = rt.input_buffer(h)
     dst = rt.output_buffer(out)
     nbytes = rows * cols * 4
-    hull = _hull_size(int(math.floor(radius)))
+    hull = _hull_size(math.floor(radius))
     defines = (f"HULL_SIZE={hull}", f"TILE={TRANSPOSE_TILE}")
     sweep = rt.kernel("maps/ao_hull", "ao_sweep", defines)
     transpose = rt.kernel("maps/ao_hull", "transpose", defines)
@@ -80,10 +80,10 @@ def ambient_occlusion_hull(height, *, strength: float = DEFAULT_STRENGTH,
         heights, sums = (src, acc) if x_major else (src_t, acc_t)
         minor_step = minor / abs(major)
         step_length = 1.0 / abs(major)
-        radius_steps = max(1, int(math.floor(radius / step_length + 1e-9)))
+        radius_steps = max(1, math.floor(radius / step_length + 1e-9))
         # Lines passing minor position `line` at the first major index cover every pixel
         # they come within one pixel of; these are all the lines that reach the image.
-        drift = int(math.ceil(abs(minor_step) * (na - 1) - 1e-9))
+        drift = math.ceil(abs(minor_step) * (na - 1) - 1e-9)
         first = -1 - drift if minor_step > 0 else -1
         last = nb if minor_step > 0 else nb + drift
         count = last - first + 1

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..formats.images import PNG_COMPRESSION, ImageReader, ImageWriter
+from ..formats.metadata import settings_metadata
 from ..maps.height import height_from_image, height_weights, prepare_image
 from ..maps.normals import packed_from_image
 from ..maps.pipeline import check_bits
@@ -85,8 +86,12 @@ def convert_file(input_path, output_path, *, settings: MapSettings | None = None
                  overwrite: bool = False, png_compression: int = PNG_COMPRESSION,
                  max_memory: int = DEFAULT_MAX_MEMORY, tile_rows: int | None = None,
                  cancel: threading.Event | None = None, device=None,
-                 metadata: dict | None = None, texture: dict | None = None, **options) -> str:
+                 texture: dict | None = None, **options) -> str:
     """Read an image file, make its normal map and write it (atomically).
+
+    Formats with text metadata record the settings and the version (never paths or times,
+    :mod:`heightnorm.formats.metadata`), so the same settings give the same bytes, whoever
+    calls (the ``normal`` command, the studio's Save).
 
     Images whose working set would exceed ``max_memory`` bytes (or any image when ``tile_rows``
     is given) are processed in horizontal bands with a halo as wide as the filter needs, read
@@ -122,8 +127,6 @@ def convert_file(input_path, output_path, *, settings: MapSettings | None = None
         The keyword options of :meth:`heightnorm.settings.MapSettings.from_options`:
         ``bits``, ``alpha`` and those of :func:`heightnorm.normal_map` (``source``,
         ``strength``, ``filter``, ``edge``, ``blur``, ...).
-    metadata : dict, optional
-        Attributes for the output file (:func:`heightnorm.formats.metadata.settings_metadata`).
     texture : dict, optional
         Options of :func:`heightnorm.texture.write.write_texture_set` for .dds / .ktx2 outputs.
 
@@ -175,7 +178,8 @@ def convert_file(input_path, output_path, *, settings: MapSettings | None = None
         writer_args = dict(height=height, width=width,
                            channels=job.output_channels(reader.channels),
                            dtype=check_bits(bits)[1], bits=bits, overwrite=overwrite,
-                           png_compression=png_compression, metadata=metadata)
+                           png_compression=png_compression,
+                           metadata=settings_metadata("normal", settings.options()))
         if whole:
             packed = job.convert(reader.read_all(), name)
             stop_requested()

@@ -33,7 +33,7 @@ from .common import (
     sigma_pixels,
     zlib_level,
 )
-from .settings import add_like_argument, apply_like, normal_metadata
+from .settings import add_like_argument, apply_like
 from .texture_options import add_texture_options, texture_settings
 
 
@@ -203,7 +203,6 @@ def run(args) -> int:
 
     texture = texture_settings(args, [output for _, output in pairs])
     options = dict(settings=map_settings(args), overwrite=args.overwrite, texture=texture,
-                   metadata=normal_metadata(args),
                    png_compression=args.png_compression, max_memory=args.max_memory,
                    tile_rows=args.tile_rows, device=args.device)
     preview = _normal_preview_hook(args, parser)

@@ -1,36 +1,25 @@
 """Recorded settings for ``heightnorm normal``, and ``--like OLD_OUTPUT`` to reuse them.
 
-:func:`normal_settings` lists the options that decide a normal map's pixels (never paths,
-devices, job counts or times); :func:`heightnorm.formats.metadata.settings_metadata` turns them
-into the file's metadata. :func:`apply_like` copies the settings recorded in an older output
-into the parsed arguments, except those given explicitly on the command line.
+:func:`heightnorm.batch.files.convert_file` records the settings that decide a normal map's
+pixels (never paths, devices, job counts or times) in the file's metadata; :func:`apply_like`
+copies the settings recorded in an older output into the parsed arguments, except those given
+explicitly on the command line.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from ..formats.metadata import read_settings, settings_metadata
+from ..formats.metadata import read_settings
+from ..settings import MapSettings
 
-__all__ = ["NORMAL_SETTINGS", "add_like_argument", "apply_like", "normal_metadata",
-           "normal_settings"]
+__all__ = ["NORMAL_SETTINGS", "add_like_argument", "apply_like"]
 
-#: argparse destinations of ``heightnorm normal`` that are recorded (and restored by --like).
-NORMAL_SETTINGS = ("bits", "alpha", "source", "srgb", "invert", "strength", "filter",
-                   "edge", "convention", "invert_x", "invert_y", "blur", "detail", "flatten",
-                   "dequantize")
+#: argparse destinations of ``heightnorm normal`` that are recorded (and restored by --like):
+#: the fields of the settings object, which is what heightnorm.batch.files.convert_file records.
+NORMAL_SETTINGS = tuple(MapSettings().options())
 _TUPLES = ("detail",)
 _SENTINEL = object()
-
-
-def normal_settings(args) -> dict:
-    """The recorded settings of a parsed ``heightnorm normal`` command line."""
-    return {name: getattr(args, name) for name in NORMAL_SETTINGS}
-
-
-def normal_metadata(args) -> dict[str, str]:
-    """The metadata attributes for an output of ``heightnorm normal``."""
-    return settings_metadata("normal", normal_settings(args))
 
 
 def add_like_argument(parser: argparse.ArgumentParser) -> None:

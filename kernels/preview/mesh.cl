@@ -15,6 +15,13 @@
  */
 #include "bvh.h"
 
+#if !defined(SC_OBJECT) || !defined(SC_WORLD) || !defined(SC_NORMAL) || !defined(SC_EYE_OBJ) || \
+    !defined(SC_EYE_Z) || !defined(SC_PIXEL) || !defined(SC_LIGHT) || !defined(SC_AMBIENT) || \
+    !defined(SC_SPECULAR) || !defined(SC_SHININESS) || !defined(SC_BACKGROUND) || \
+    !defined(SC_COUNT)
+#error "SC_*: defined by the host (heightnorm/cl/constants.py)"
+#endif
+
 inline float3 mat3_apply(__constant const float *m, float3 a)
 {
     return (float3)(m[0] * a.x + m[1] * a.y + m[2] * a.z, m[3] * a.x + m[4] * a.y + m[5] * a.z,

@@ -46,3 +46,7 @@ def sample(tmp_path):
     path = tmp_path / "gravel.png"
     shutil.copy(SAMPLE, path)
     return path
+
+
+# Scripts that run inside Blender (they import bpy), not modules for pytest (or its doctests).
+collect_ignore_glob = ["blender/*", "data/*.py"]

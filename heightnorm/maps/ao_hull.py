@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pyopencl as cl
 
+from ..cl.constants import EDGES
 from ..cl.runtime import get_runtime, host_empty
-from ..options import EDGES, check_choice
+from ..validate import check_choice
 from .ao import (
     DEFAULT_AO_DIRECTIONS,
     DEFAULT_AO_RADIUS,

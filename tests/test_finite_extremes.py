@@ -8,7 +8,7 @@ and (+1, 0, ~0) on the falling one. The reference is the float64 reference imple
 which these values are ordinary numbers. ``np.testing.assert_allclose`` is called with
 ``equal_nan=False`` and the outputs are also checked with ``np.isfinite``, so a NaN fails.
 
-Both kernel layouts (``heightnorm.maps.normals.KERNEL_LAYOUT``: the CPU "vector" kernels and the
+Both kernel layouts (``heightnorm.maps.normals_launch.KERNEL_LAYOUT``: the CPU "vector" kernels and the
 per-pixel "pixel" kernels a GPU runs) and every output (float normals, 8/16/32-bit packed maps)
 are checked.
 """
@@ -18,7 +18,7 @@ import pytest
 import reference as ref
 
 import heightnorm as hn
-from heightnorm.maps import normals
+from heightnorm.maps import normals_launch as normals
 
 BIG = np.float32(3e38)
 SHAPE = (12, 40)

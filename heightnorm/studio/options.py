@@ -180,7 +180,7 @@ def parse_settings(values: dict | None) -> dict:
     >>> parse_settings({"blur": -1})
     Traceback (most recent call last):
     ...
-    ValueError: --blur: must be a sigma in pixels from 0 to 1000, not '-1'
+    ValueError: --blur: must be a sigma in pixels from 0 to 1000, not -1.0
     """
     values = {} if values is None else values
     if not isinstance(values, dict):

@@ -11,6 +11,25 @@
  * packing the float normals on the host up to float32 rounding of a tie. */
 #pragma OPENCL FP_CONTRACT OFF
 
+/* The CPU code path (heightnorm/cl/cpu.py passes one of these to every CPU build):
+ * HN_PATH_AVX512 (AVX-512 F + BW, VBMI used where present), HN_PATH_AVX2 (AVX2 + FMA),
+ * HN_PATH_GENERIC (anything). Without one (GPUs), AVX-512 code is used where the compiler
+ * targets it. HN_AVX512 marks the AVX-512 code below and in normals_vec.cl. A path the
+ * compiler's target cannot execute is refused here rather than miscompiled. */
+#if defined(HN_PATH_AVX512)
+#if !(defined(__clang__) && defined(__AVX512F__) && defined(__AVX512BW__))
+#error "HN_PATH_AVX512: the compiler does not target AVX-512 F and BW on this device"
+#endif
+#define HN_AVX512 1
+#elif defined(HN_PATH_AVX2)
+#if !(defined(__clang__) && defined(__AVX2__) && defined(__FMA__))
+#error "HN_PATH_AVX2: the compiler does not target AVX2 and FMA on this device"
+#endif
+#define HN_AVX2 1
+#elif !defined(HN_PATH_GENERIC) && defined(__clang__) && defined(__AVX512F__)
+#define HN_AVX512 1
+#endif
+
 /* Edge modes; the values are the ones heightnorm.normals passes as the `edge` argument. */
 #define EDGE_WRAP 0   /* tileable: index -1 is n - 1 */
 #define EDGE_CLAMP 1  /* border pixel repeated */
@@ -105,11 +124,27 @@ inline float folded_height(float v0, float v1, float v2, float v3, int nc, float
  * vector forms agree, so every kernel layout on one CPU gives the same bits. l2 = +inf (slopes
  * whose squares overflow) gives 0, like 1 / sqrt(inf). Other devices: the square root and
  * division. */
-#if defined(__clang__) && defined(__AVX512F__) && defined(__has_builtin)
+#if defined(HN_AVX512) && defined(__has_builtin)
 #if __has_builtin(__builtin_ia32_rsqrt14ss_mask) && __has_builtin(__builtin_ia32_rsqrt14ps512_mask)
 #define HN_NEWTON_RSQRT 1
-#define HN_RSQRT14(x)                                                                           \
+#define HN_RSQRT_EST1(x)                                                                        \
     (__builtin_ia32_rsqrt14ss_mask((float4)(x), (float4)(x), (float4)(0.0f), (uchar)1)[0])
+#define HN_RSQRT_EST16(v) __builtin_ia32_rsqrt14ps512_mask(v, (float16)0.0f, (ushort)0xffff)
+#endif
+#endif
+/* AVX2 (HN_PATH_AVX2): the same Newton step from the 12-bit estimate vrsqrtps / vrsqrtss
+ * (8 lanes, two per 16). Its result lies within 2.4e-7 of 1 / sqrt(l2) relative for scale 1
+ * (one ulp or two more than the square root and division), for 8-bit outputs well inside
+ * the half level a packed value may move only within float32 rounding of a tie. Why: on Zen 1
+ * a 256-bit square root and division take ~29 and ~15 cycles for 8 lanes, more than all the
+ * other work of 8 pixels together (benchmarks/RESULTS.md, round 8). The estimate's bits are
+ * the CPU's own (AMD and Intel differ) but its scalar and vector forms agree on one CPU. */
+#if defined(HN_AVX2) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_rsqrtss) && __has_builtin(__builtin_ia32_rsqrtps256)
+#define HN_NEWTON_RSQRT 1
+#define HN_RSQRT_EST1(x) (__builtin_ia32_rsqrtss((float4)(x))[0])
+#define HN_RSQRT_EST16(v)                                                                       \
+    ((float16)(__builtin_ia32_rsqrtps256((v).lo), __builtin_ia32_rsqrtps256((v).hi)))
 #endif
 #endif
 #define HN_NEWTON_SCALE(l2, r, scale, MUL_ADD)                                                  \
@@ -118,7 +153,7 @@ inline float folded_height(float v0, float v1, float v2, float v3, int nc, float
 inline float hn_inv_length(float l2, float scale)
 {
 #ifdef HN_NEWTON_RSQRT
-    float s = HN_NEWTON_SCALE(l2, HN_RSQRT14(l2), scale, HN_MUL_ADD);
+    float s = HN_NEWTON_SCALE(l2, HN_RSQRT_EST1(l2), scale, HN_MUL_ADD);
     return l2 < INFINITY ? s : 0.0f;
 #else
     return (1.0f / HN_SQRT1(l2)) * scale;

@@ -19,8 +19,10 @@ import mmap
 import os
 import re
 import tempfile
+import sys
 import threading
 import time
+import warnings
 import weakref
 from dataclasses import dataclass
 from importlib import resources
@@ -30,6 +32,7 @@ import numpy as np
 import pyopencl as cl
 
 from ..errors import KernelBuildError, OpenCLUnavailableError
+from . import cpu as _cpu
 
 __all__ = ["DeviceInfo", "Runtime", "get_runtime", "host_empty", "list_devices", "resolve_device"]
 
@@ -237,6 +240,62 @@ def binary_cache_dir() -> str | None:
 _CHEAP_BUILD_S = 0.25
 
 
+def debug_builds() -> bool:
+    """True when build logs are shown: ``HEIGHTNORM_DEBUG=1`` (the CLI's ``--debug`` sets it)."""
+    return os.environ.get("HEIGHTNORM_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
+
+
+#: Serialises builds that point file descriptor 2 elsewhere (it is one per process).
+_capture_lock = threading.Lock()
+
+
+class _CapturedBuild:
+    """Collect what a build prints: the driver's own lines on fd 2 (clang's "N warnings
+    generated.", which PoCL writes there itself) and pyopencl's ``CompilerWarning``; ``text``
+    holds both afterwards. Nothing reaches the user's terminal."""
+
+    def __enter__(self):
+        _capture_lock.acquire()
+        self.text = ""
+        self._warnings = warnings.catch_warnings(record=True)
+        self._caught = self._warnings.__enter__()
+        warnings.simplefilter("always", cl.CompilerWarning)
+        self._saved = self._tmp = None
+        try:
+            sys.stderr.flush()
+            self._tmp = tempfile.TemporaryFile()
+            self._saved = os.dup(2)
+            os.dup2(self._tmp.fileno(), 2)
+        except (OSError, ValueError, AttributeError):
+            self._saved = None
+        return self
+
+    def __exit__(self, *exc):
+        try:
+            if self._saved is not None:
+                os.dup2(self._saved, 2)
+                os.close(self._saved)
+                self._tmp.seek(0)
+                self.text = self._tmp.read().decode("utf-8", "replace")
+            if self._tmp is not None:
+                self._tmp.close()
+            self._warnings.__exit__(*exc)
+            others = [w for w in self._caught if not issubclass(w.category, cl.CompilerWarning)]
+            for w in others:  # not ours to hide
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        finally:
+            _capture_lock.release()
+        return False
+
+
+def _program_log(prog: "cl.Program") -> str:
+    try:
+        return "\n".join(str(prog.get_build_info(dev, cl.program_build_info.LOG)).strip()
+                         for dev in prog.devices)
+    except cl.Error:
+        return ""
+
+
 def _build(context: "cl.Context", source: str, options: list[str]) -> "cl.Program":
     """Build ``source`` for the context's device, through a cache of program binaries.
 
@@ -288,6 +347,9 @@ class Runtime:
         self.cpu = bool(device.type & cl.device_type.CPU)
         self.little_endian = bool(device.endian_little)
         self._programs: dict[tuple, cl.Program] = {}
+        #: Compiler output of each program built here ("kernels/<name>.cl (options)" -> text),
+        #: never printed unless HEIGHTNORM_DEBUG=1 (see :func:`debug_builds`).
+        self.build_logs: dict[str, str] = {}
         self._lock = threading.Lock()
         self._local = threading.local()
 
@@ -309,29 +371,49 @@ class Runtime:
         ``defines`` are preprocessor definitions (``"NAME"`` or ``"NAME=VALUE"``) that choose
         which kernels a program instantiates (a source type, a filter), never runtime values.
         """
-        key = (name, tuple(defines))
+        defines = tuple(defines)
+        key = (name, defines, self.path_defines())
         with self._lock:
             prog = self._programs.get(key)
             if prog is None:
                 source = _kernel_source(name)
-                options = [f"-D{d}" for d in defines]
-                try:
-                    prog = _build(self.context, source, options)
-                except cl.Error as exc:
-                    log = getattr(exc, "what", None)
-                    what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")
+                options = [f"-D{d}" for d in defines + self.path_defines()]
+                what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")
+                with _CapturedBuild() as captured:
+                    try:
+                        prog = _build(self.context, source, options)
+                        error = None
+                    except cl.Error as exc:
+                        prog, error = None, exc
+                log = "\n".join(t for t in (captured.text.strip(),
+                                            _program_log(prog) if prog is not None else
+                                            str(getattr(error, "what", None) or error)) if t)
+                self.build_logs[what] = log
+                if debug_builds() and log:
+                    print(f"heightnorm: build log of {what}:\n{log}", file=sys.stderr)
+                if error is not None:
                     raise KernelBuildError(
                         f"OpenCL build of {what} failed on "
-                        f"{self.device.name.strip()}:\n{exc}", build_log=str(log or exc)) from None
+                        f"{self.device.name.strip()}:\n{error}", build_log=log) from None
                 self._programs[key] = prog
             return prog
+
+    @property
+    def cpu_path(self) -> str | None:
+        """The CPU kernels' code path ("avx512", "avx2", "generic"; None on GPUs), see
+        :mod:`heightnorm.cl.cpu`."""
+        return _cpu.kernel_path(self.device) if self.cpu else None
+
+    def path_defines(self) -> tuple[str, ...]:
+        """The code-path define every program of this device is built with (CPUs only)."""
+        return _cpu.path_defines(self.device)
 
     def kernel(self, program: str, name: str, defines: tuple[str, ...] = ()) -> "cl.Kernel":
         """This thread's :class:`pyopencl.Kernel` ``name`` from ``program`` (not shared)."""
         cache = getattr(self._local, "kernels", None)
         if cache is None:
             cache = self._local.kernels = {}
-        key = (program, tuple(defines), name)
+        key = (program, tuple(defines), self.path_defines(), name)
         kern = cache.get(key)
         if kern is None:
             kern = cache[key] = cl.Kernel(self.program(program, defines), name)

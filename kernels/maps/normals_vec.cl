@@ -102,7 +102,7 @@ __attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b,
 inline float16 hn_inv_length16(float16 l2, float scale)
 {
 #ifdef HN_NEWTON_RSQRT
-    float16 r = __builtin_ia32_rsqrt14ps512_mask(l2, (float16)0.0f, (ushort)0xffff);
+    float16 r = HN_RSQRT_EST16(l2);
     float16 s = HN_NEWTON_SCALE(l2, r, scale, HN_MUL_ADD16);
     return l2 < INFINITY ? s : (float16)0.0f;
 #else
@@ -320,7 +320,7 @@ inline float hn_height1(float value, float scale, int invert)
  * lanes with scalar operations, extracts and inserts (for sobel5: ~60 more instructions per
  * work-item and 15% of its time). Radius 1 compiles well as it is and is ~6% slower with the
  * barrier. Only where a float16 fits one register (AVX-512). */
-#if defined(__clang__) && defined(__AVX512F__)
+#if defined(HN_AVX512)
 #define HN_OPAQUE(v) __asm__("" : "+v"(v))
 #else
 #define HN_OPAQUE(v) ((void)0)
@@ -1037,7 +1037,8 @@ typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
  * The mask comes from the kernel (HN_MAGIC_MASK_DECL), held in a mask register by an empty asm:
  * as a constant, LLVM loads it into the mask register at every call, inside the conversion loop
  * (2-3% slower). */
-#if defined(HN_SOURCE_u8c3) && defined(__AVX512VBMI__) && defined(HN_FMA_BUILTIN)
+#if defined(HN_SOURCE_u8c3) && defined(HN_AVX512) && defined(__AVX512VBMI__) \
+    && defined(HN_FMA_BUILTIN)
 typedef char hn_char64v __attribute__((vector_size(64)));
 #define HN_MAGIC_MASK 0x1111111111111111ul
 __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_char64v index,
@@ -1050,7 +1051,7 @@ __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_char64v
     return as_float16(m);
 }
 #define HN_MAGIC16(B, nc, k, mask) hn_magic16(B, (hn_char64v){HN_LANES(nc, k)}, mask)
-#elif defined(HN_SOURCE_u16c3) && defined(__AVX512BW__) && defined(HN_FMA_BUILTIN)
+#elif defined(HN_SOURCE_u16c3) && defined(HN_AVX512) && defined(HN_FMA_BUILTIN)
 typedef ushort hn_ushort32i __attribute__((ext_vector_type(32)));
 #define HN_MAGIC_MASK 0x55555555ul
 #define HN_WLANE(i, nc, k) (nc) * (i) + (k), 0x4B00

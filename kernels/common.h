@@ -98,6 +98,24 @@ inline float folded_height(float v0, float v1, float v2, float v3, int nc, float
  * or its vector form): every kernel normalises through this one expression. */
 #define HN_LENGTH2(nx, ny, MUL_ADD) MUL_ADD(nx, nx, MUL_ADD(ny, ny, 1.0f))
 
+/* Slopes whose squares overflow (heights near the float range, e.g. a ridge of +-3e38, give
+ * differences of 1e38 or infinity): there the normal is (nx, ny, 1) scaled by 2^-66 before
+ * squaring, with infinite slopes taken as +-FLT_MAX, so that finite heights give finite,
+ * correctly signed normals ((+-1, 0, 0) for an infinite x slope) instead of inf * 0 = NaN.
+ * 2^-66 keeps 2 * (FLT_MAX 2^-66)^2 finite and, where l2 overflowed, nx^2 or ny^2 above 0.03.
+ * Every other pixel keeps nz = 1 and its l2 (NaN slopes stay NaN). HN_RESCALE1 on scalars,
+ * ROW_OUT of normals_vec.cl the same lane by lane. */
+#define HN_HUGE_SCALE 0x1p-66f
+#define HN_FINITE(v) ((v) > FLT_MAX ? FLT_MAX : ((v) < -FLT_MAX ? -FLT_MAX : (v)))
+#define HN_RESCALE1(nx, ny, nz, l2)                                                             \
+    {                                                                                           \
+        int huge_ = !((l2) < INFINITY) && (nx) == (nx) && (ny) == (ny);                         \
+        nx = huge_ ? HN_FINITE(nx) * HN_HUGE_SCALE : (nx);                                      \
+        ny = huge_ ? HN_FINITE(ny) * HN_HUGE_SCALE : (ny);                                      \
+        nz = huge_ ? HN_HUGE_SCALE : 1.0f;                                                      \
+        l2 = huge_ ? HN_MUL_ADD(nx, nx, HN_MUL_ADD(ny, ny, (nz) * (nz))) : (l2);                \
+    }
+
 /* sqrt() is a call PoCL does not inline (its library is built for another CPU target); clang's
  * builtin is the same correctly rounded llvm.sqrt, inline. Other compilers get sqrt(). */
 #if defined(__clang__) && defined(__has_builtin)
@@ -170,32 +188,34 @@ inline float hn_inv_length(float l2, float scale)
 #define PACK_UNORM_SCALED(c, s, half_max) HN_MUL_ADD(c, s, (half_max) + 0.5f)
 #define PACK_FLOAT_SCALED(c, s) HN_MUL_ADD(c, s, 0.5f)
 
-/* One pixel's output at out[o], out[o + 1], out[o + 2] from nx, ny and l2 = HN_LENGTH2(nx, ny),
- * for each output of the normals kernels: `normals` float xyz, `u8` / `u16` packed integers,
- * `f32` packed floats. */
-#define STORE_NORMAL_normals(out, o, nx, ny, l2)                                                \
+/* One pixel's output at out[o], out[o + 1], out[o + 2] from the normal's direction
+ * (nx, ny, nz) and l2 = its squared length (HN_LENGTH2, nz = 1, or HN_RESCALE1), for each
+ * output of the normals kernels: `normals` float xyz, `u8` / `u16` packed integers, `f32`
+ * packed floats. With nz = 1, nz * s is s exactly. */
+#define STORE_NORMAL_normals(out, o, nx, ny, nz, l2)                                            \
     {                                                                                           \
         float inv_ = hn_inv_length(l2, 1.0f);                                                   \
         (out)[o] = (nx) * inv_;                                                                 \
         (out)[(o) + 1] = (ny) * inv_;                                                           \
-        (out)[(o) + 2] = inv_;                                                                  \
+        (out)[(o) + 2] = (nz) * inv_;                                                           \
     }
-#define STORE_NORMAL_UNORM(T, out, o, nx, ny, l2, half_max)                                     \
+#define STORE_NORMAL_UNORM(T, out, o, nx, ny, nz, l2, half_max)                                 \
     {                                                                                           \
         float s_ = hn_inv_length(l2, half_max);                                                 \
         (out)[o] = (T)PACK_UNORM_SCALED(nx, s_, half_max);                                      \
         (out)[(o) + 1] = (T)PACK_UNORM_SCALED(ny, s_, half_max);                                \
-        (out)[(o) + 2] = (T)PACK_UNORM_SCALED(1.0f, s_, half_max);                              \
+        (out)[(o) + 2] = (T)PACK_UNORM_SCALED(nz, s_, half_max);                                \
     }
-#define STORE_NORMAL_u8(out, o, nx, ny, l2) STORE_NORMAL_UNORM(uchar, out, o, nx, ny, l2, 127.5f)
-#define STORE_NORMAL_u16(out, o, nx, ny, l2)                                                    \
-    STORE_NORMAL_UNORM(ushort, out, o, nx, ny, l2, 32767.5f)
-#define STORE_NORMAL_f32(out, o, nx, ny, l2)                                                    \
+#define STORE_NORMAL_u8(out, o, nx, ny, nz, l2)                                                 \
+    STORE_NORMAL_UNORM(uchar, out, o, nx, ny, nz, l2, 127.5f)
+#define STORE_NORMAL_u16(out, o, nx, ny, nz, l2)                                                \
+    STORE_NORMAL_UNORM(ushort, out, o, nx, ny, nz, l2, 32767.5f)
+#define STORE_NORMAL_f32(out, o, nx, ny, nz, l2)                                                \
     {                                                                                           \
         float s_ = hn_inv_length(l2, 0.5f);                                                     \
         (out)[o] = PACK_FLOAT_SCALED(nx, s_);                                                   \
         (out)[(o) + 1] = PACK_FLOAT_SCALED(ny, s_);                                             \
-        (out)[(o) + 2] = PACK_FLOAT_SCALED(1.0f, s_);                                           \
+        (out)[(o) + 2] = PACK_FLOAT_SCALED(nz, s_);                                             \
     }
 
 #endif

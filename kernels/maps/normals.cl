@@ -83,9 +83,10 @@ inline float2 grad5(__global const float *h, int r0, int r1, int r2, int r3, int
     TAPS(IDX)                                                                                   \
     float2 g = GRAD_##FILT;                                                                     \
     float nx = kx * g.x, ny = ky * g.y;                                                         \
-    float l2 = HN_LENGTH2(nx, ny, HN_MUL_ADD);                                                  \
+    float l2 = HN_LENGTH2(nx, ny, HN_MUL_ADD), nz;                                              \
+    HN_RESCALE1(nx, ny, nz, l2)                                                                 \
     size_t o = 3 * ((size_t)y * width + x);                                                     \
-    STORE_NORMAL_##OUT(out, o, nx, ny, l2)
+    STORE_NORMAL_##OUT(out, o, nx, ny, nz, l2)
 
 #define NORMAL_KERNELS(FILT, TAPS, OUT, T)                                                      \
     __kernel void normals_##FILT##_##OUT##_interior(__global const float *h, __global T *out,  \

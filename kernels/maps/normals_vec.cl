@@ -432,13 +432,13 @@ __attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 
             << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));
 #endif
 }
-#define STOREV_u8(q, nx, ny, l2, skip)                                                          \
+#define STOREV_u8(q, nx, ny, nz, l2, skip)                                                          \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f);                                               \
         uint16 packed = hn_interleave_bytes(                                                    \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f))),                               \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f))),                               \
-            (int16)(LANES(TO_INT, HN_MUL_ADD16(1.0f, s_, 128.0f))));                            \
+            (int16)(LANES(TO_INT, HN_MUL_ADD16(nz, s_, 128.0f))));                              \
         if (skip == 0) {                                                                        \
             ST_PACKED(hn_uint8_p, q, packed.lo);                                                \
             ST_PACKED(hn_uint4_p, (q) + 32, packed.s89ab);                                      \
@@ -533,24 +533,24 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
     }
 #define INTERLEAVE3F(X, Y, Z) INTERLEAVE3(float16, X, Y, Z)
 #endif
-#define STOREV_u16(q, nx, ny, l2, skip)                                                         \
+#define STOREV_u16(q, nx, ny, nz, l2, skip)                                                         \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
         HN_STORE_U16(q, HN_MUL_ADD16(nx, s_, 32768.0f), HN_MUL_ADD16(ny, s_, 32768.0f),         \
-                     HN_MUL_ADD16(1.0f, s_, 32768.0f), skip)                                    \
+                     HN_MUL_ADD16(nz, s_, 32768.0f), skip)                                      \
     }
-#define STOREV_f32(q, nx, ny, l2, skip)                                                         \
+#define STOREV_f32(q, nx, ny, nz, l2, skip)                                                         \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 0.5f);                                                 \
         float16 X = HN_MUL_ADD16(nx, s_, 0.5f), Y = HN_MUL_ADD16(ny, s_, 0.5f);                 \
-        float16 Z = HN_MUL_ADD16(1.0f, s_, 0.5f);                                               \
+        float16 Z = HN_MUL_ADD16(nz, s_, 0.5f);                                                 \
         INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
-#define STOREV_normals(q, nx, ny, l2, skip)                                                     \
+#define STOREV_normals(q, nx, ny, nz, l2, skip)                                                     \
     {                                                                                           \
         float16 inv_ = hn_inv_length16(l2, 1.0f);                                               \
-        float16 X = (nx) * inv_, Y = (ny) * inv_, Z = inv_;                                     \
+        float16 X = (nx) * inv_, Y = (ny) * inv_, Z = (nz) * inv_;                              \
         INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
@@ -666,8 +666,26 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
         CHECK16_ROW_##SRC(s)                                                                    \
         __global T *q = qrow0 + (size_t)(j) * 3 * width;                                        \
         PREFETCH_OUT(q, SRC)                                                                    \
-        STOREV_##OUT(q, nx, ny, s, (FULL ? 0 : skip))                                           \
+        if (HN_ANY16(!(s < INFINITY))) { /* HN_RESCALE1 of common.h, lane by lane */            \
+            int16 huge_ = !(s < INFINITY) & (nx == nx) & (ny == ny);                            \
+            nx = huge_ ? HN_FINITE(nx) * HN_HUGE_SCALE : nx;                                    \
+            ny = huge_ ? HN_FINITE(ny) * HN_HUGE_SCALE : ny;                                    \
+            float16 nz = huge_ ? (float16)HN_HUGE_SCALE : (float16)1.0f;                        \
+            s = huge_ ? HN_MUL_ADD16(nx, nx, HN_MUL_ADD16(ny, ny, nz * nz)) : s;                \
+            STOREV_##OUT(q, nx, ny, nz, s, (FULL ? 0 : skip))                                   \
+        } else {                                                                                \
+            STOREV_##OUT(q, nx, ny, 1.0f, s, (FULL ? 0 : skip))                                 \
+        }                                                                                       \
     }
+/* Whether any lane of an int16 comparison is true. */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_reduce_or)
+#define HN_ANY16(c) (__builtin_reduce_or(c) != 0)
+#endif
+#endif
+#ifndef HN_ANY16
+#define HN_ANY16(c) any(c)
+#endif
 
 /* ---- x16 kernels for colour images: heights through a local-memory tile ------------------ */
 
@@ -839,10 +857,11 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
             gy = gy * norm;                                                                     \
         }                                                                                       \
         float nx = kx * gx, ny = ky * gy;                                                       \
-        float s = HN_LENGTH2(nx, ny, HN_MUL_ADD);                                               \
+        float s = HN_LENGTH2(nx, ny, HN_MUL_ADD), nz;                                           \
         CHECK1_##SRC(s)                                                                         \
+        HN_RESCALE1(nx, ny, nz, s)                                                              \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
-        STORE_NORMAL_##OUT(out, o, nx, ny, s)                                                   \
+        STORE_NORMAL_##OUT(out, o, nx, ny, nz, s)                                               \
     }
 
 /* ---- instantiation ------------------------------------------------------------------------ */

@@ -13,6 +13,8 @@ import pytest
 
 import heightnorm as hn
 import reference as ref
+from heightnorm.cl import cpu
+from heightnorm.cl.runtime import get_runtime
 from heightnorm.maps import normals
 
 FILTERS = list(hn.FILTERS)
@@ -23,6 +25,18 @@ SHAPES = [(h, w) for h in (1, 5) for w in range(1, 18)] + [
     (2, 2), (3, 1), (2, 16), (9, 31), (6, 32), (9, 33), (3, 47), (8, 50),
     # around the 8 rows of a work-item: partial last items, items wholly inside (radius 2)
     (7, 20), (12, 16), (17, 33), (24, 18), (26, 47)]
+
+
+def _cpu_paths() -> list[str]:
+    rt = get_runtime()
+    return cpu.supported_paths(rt.device) if rt.cpu else ["auto"]
+
+
+@pytest.fixture(autouse=True, params=_cpu_paths())
+def cpu_path(request, monkeypatch):
+    """Every test here runs once per CPU code path this CPU can execute (heightnorm.cl.cpu)."""
+    monkeypatch.setenv(cpu.PATH_ENV, request.param)
+    return request.param
 
 
 @pytest.fixture
@@ -214,3 +228,57 @@ def test_vector_kernels_read_nothing_past_the_image():
                             text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.strip() == "ok"
+
+
+def test_ridges_of_huge_finite_heights_give_finite_signed_normals(layout):
+    # Differences of +-3e38 overflow to infinity and their squares too; the normal must still
+    # be finite, unit and point away from the rise: -x where the height rises along x.
+    step = np.full((20, 40), -3e38, np.float32)
+    step[:, 20:] = 3e38
+    ridge = np.full((9, 40), 3e38, np.float32)
+    ridge[::2, ::3] = -3e38
+    for h in (step, ridge, -step, step.T.copy()):
+        for name in ("vector", "pixel"):
+            n = layout(name, hn.height_to_normal, h, edge="clamp")
+            assert np.isfinite(n).all()
+            np.testing.assert_allclose(np.linalg.norm(n.astype(np.float64), axis=-1), 1,
+                                       atol=1e-6)
+            packed = {bits: layout(name, hn.normal_map, h, bits=bits, edge="clamp")
+                      for bits in (8, 16, 32)}
+            assert np.isfinite(packed[32]).all()
+            for bits, p in packed.items():
+                ref.assert_packs_normals(p, n, hn.pack_normals(n, bits=bits), bits)
+    # the step: flat away from it, fully tilted towards -x (packed 0) on both sides of it
+    n = layout("vector", hn.normal_map, step, edge="clamp")
+    assert (n[:, 19:21] == (0, 128, 128)).all()
+    assert (n[:, :18] == (128, 128, 255)).all() and (n[:, 22:] == (128, 128, 255)).all()
+    np.testing.assert_array_equal(n, layout("pixel", hn.normal_map, step, edge="clamp"))
+    # a huge but finite slope (its square overflows, the difference does not)
+    h = np.tile(np.arange(40, dtype=np.float32) * np.float32(1e30), (9, 1))
+    got = layout("vector", hn.height_to_normal, h, edge="clamp", strength=-1e6)
+    np.testing.assert_array_equal(got, layout("pixel", hn.height_to_normal, h, edge="clamp",
+                                              strength=-1e6))
+    np.testing.assert_allclose(got[4, 4], (1, 0, 0), atol=1e-6)
+
+
+def test_each_cpu_path_builds_with_its_define_and_unknown_paths_are_refused(monkeypatch,
+                                                                            cpu_path):
+    rt = get_runtime()
+    if not rt.cpu:
+        pytest.skip("CPU code paths")
+    assert rt.cpu_path == (cpu_path if cpu_path != "auto" else cpu.supported_paths(rt.device)[0])
+    hn.normal_map(np.zeros((8, 20), np.uint8))
+    assert any(f"-D{cpu.CPU_PATHS[rt.cpu_path]}" in what for what in rt.build_logs)
+    monkeypatch.setenv(cpu.PATH_ENV, "avx3")
+    with pytest.raises(ValueError, match="HEIGHTNORM_CPU_PATH must be one of"):
+        hn.normal_map(np.zeros((8, 20), np.uint8))
+
+
+def test_a_path_the_cpu_cannot_run_is_a_build_error(monkeypatch):
+    rt = get_runtime()
+    missing = [p for p in cpu.CPU_PATHS if p not in cpu.supported_paths(rt.device)]
+    if not rt.cpu or not missing:
+        pytest.skip("this CPU runs every path")
+    monkeypatch.setenv(cpu.PATH_ENV, missing[0])
+    with pytest.raises(hn.KernelBuildError, match=cpu.CPU_PATHS[missing[0]]):
+        hn.height_to_normal(np.zeros((4, 40), np.float32), filter="prewitt5", edge="mirror")

@@ -379,6 +379,7 @@ class Runtime:
                 source = _kernel_source(name)
                 options = [f"-D{d}" for d in defines + self.path_defines()]
                 what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")
+                start = time.perf_counter()
                 with _CapturedBuild() as captured:
                     try:
                         prog = _build(self.context, source, options)
@@ -387,10 +388,11 @@ class Runtime:
                         prog, error = None, exc
                 log = "\n".join(t for t in (captured.text.strip(),
                                             _program_log(prog) if prog is not None else
-                                            str(getattr(error, "what", None) or error)) if t)
+                                            str(error)) if t)
                 self.build_logs[what] = log
-                if debug_builds() and log:
-                    print(f"heightnorm: build log of {what}:\n{log}", file=sys.stderr)
+                if debug_builds():
+                    print(f"heightnorm: build log of {what} "
+                          f"({time.perf_counter() - start:.2f} s):\n{log}", file=sys.stderr)
                 if error is not None:
                     raise KernelBuildError(
                         f"OpenCL build of {what} failed on "

@@ -392,7 +392,9 @@ def _cmd_normal(args, parser) -> int:
     from ..batch.files import convert_batch, default_output_path, expand_inputs
 
     inputs, problems = expand_inputs(args.inputs, suffix=args.suffix)
-    if args.output is not None and (len(inputs) != 1 or problems or args.out_dir):
+    if args.output is not None and problems:  # name what is wrong with the INPUT first
+        parser.error("; ".join(problems))
+    if args.output is not None and (len(inputs) != 1 or args.out_dir):
         parser.error("-o/--output takes exactly one INPUT file and no --out-dir; use "
                      "--out-dir for several inputs")
     for message in problems:
@@ -682,6 +684,7 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     if args.debug:
+        os.environ["HEIGHTNORM_DEBUG"] = "1"  # build logs too (heightnorm.cl.runtime)
         return _run(args, parser)
     with _NativeStderrSilenced():
         return _run(args, parser)

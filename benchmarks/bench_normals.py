@@ -56,6 +56,7 @@ import pyopencl as cl  # noqa: E402
 import heightnorm as hn  # noqa: E402
 from heightnorm.maps import normals as hn_normals  # noqa: E402
 from heightnorm.maps.height import prepare_image  # noqa: E402
+from heightnorm.cl import cpu as hn_cpu  # noqa: E402
 from heightnorm.cl.runtime import get_runtime  # noqa: E402
 
 STRENGTH = 8.0
@@ -107,10 +108,20 @@ def environment(rt) -> dict:
                 cpu = line.split(":", 1)[1].strip()
     except OSError:
         pass
+    info = hn_cpu.cpu_info()
+    if info.model != "?":
+        cpu = info.model
+    path = rt.cpu_path
     return {
         "device": rt.device.name.strip(),
         "platform": rt.device.platform.version.strip(),
         "cpu": cpu,
+        # the vector ISA of the host (avx512-vbmi, avx512, avx2, avx, sse) and the kernels' code
+        # path (heightnorm.cl.cpu; HEIGHTNORM_CPU_PATH forces one); the paths this CPU cannot
+        # run are judged by instruction counts instead (benchmarks/RESULTS.md, round 8)
+        "isa": hn_cpu.device_isa(rt.device) if rt.cpu else "gpu",
+        "kernel_path": path or "gpu (per-pixel kernels)",
+        "paths_runnable": hn_cpu.supported_paths(rt.device) if rt.cpu else [],
         "cores": os.cpu_count(),
         "load_average": [round(x, 2) for x in os.getloadavg()],
         "python": platform.python_version(),

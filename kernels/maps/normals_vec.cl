@@ -284,7 +284,7 @@ inline float hn_height1(float value, float scale, int invert)
  * block (2-5% faster than testing each row); the others test each row and store only new
  * pixels. */
 #define ROW_OUTS(FILT, OUT, T, SRC)                                                             \
-    if (y0 + ITEM_ROWS <= height && skip == 0) {                                                \
+    if (HN_MCA_INTERIOR || (y0 + ITEM_ROWS <= height && skip == 0)) {                           \
         ROW_OUTS_(FILT, OUT, T, SRC, 1)                                                         \
     } else {                                                                                    \
         ROW_OUTS_(FILT, OUT, T, SRC, 0)                                                         \
@@ -587,6 +587,13 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 
 /* ---- x16 kernels --------------------------------------------------------------------------- */
 
+/* HN_MCA_INTERIOR=1 (benchmarks/isa_counts.py only, never at run time): compile a work-item as
+ * if it lay wholly inside the image, so that its code is the straight-line common case whose
+ * instructions per 16 pixels llvm-mca can count for CPUs this machine is not. */
+#ifndef HN_MCA_INTERIOR
+#define HN_MCA_INTERIOR 0
+#endif
+
 #define X16_KERNEL(FILT, OUT, T, SRC) X16_KERNEL_(FILT, OUT, T, SRC)
 #define X16_KERNEL_(FILT, OUT, T, SRC)                                                          \
     __kernel void normals_##FILT##_##OUT##_##SRC##_x16(                                         \
@@ -601,12 +608,12 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
             int skip = x + 16 - width;                                                          \
             skip = skip > 0 ? skip : 0;                                                         \
             x -= skip;                                                                          \
-            int inside = y0 >= rad && y0 + ITEM_ROWS - 1 + rad < height;                        \
+            int inside = HN_MCA_INTERIOR || (y0 >= rad && y0 + ITEM_ROWS - 1 + rad < height);   \
             __global const SRC_T *row0 = src + (size_t)y0 * width;                              \
             TAPROWSV_##FILT                                                                     \
             GRAD_DECLS                                                                          \
             PREFETCH_INPUT_##SRC                                                                \
-            if (x >= rad && x + 16 + rad <= width) {                                            \
+            if (HN_MCA_INTERIOR || (x >= rad && x + 16 + rad <= width)) {                       \
                 GRADROWS_##FILT(LD_DIRECT)                                                      \
             } else {                                                                            \
                 int cl1 = hn_column(x - 1, width, edge), cr1 = hn_column(x + 16, width, edge);  \
@@ -737,7 +744,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         const float norm = NORM_##FILT;                                                         \
         const float W0 = w0 * scale, W1 = w1 * scale, W2 = w2 * scale, W3 = w3 * scale;         \
         HN_MAGIC_MASK_DECL                                                                      \
-        int ly = (int)get_local_id(1);                                                          \
+        int ly = HN_MCA_INTERIOR ? 0 : (int)get_local_id(1);                                    \
         int y0 = ITEM_ROWS * (int)get_global_id(1);                                             \
         int x = 16 * (int)get_global_id(0);                                                     \
         int x0 = 16 * TILE_CHUNKS * (int)get_group_id(0);                                       \
@@ -749,9 +756,9 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         int skip = x + 16 - width;                                                              \
         skip = skip > 0 ? skip : 0;                                                             \
         x -= skip; /* the last chunk of a row ends at the image's edge */                       \
-        int inside = yt >= 0 && yt + rows <= height;                                            \
+        int inside = HN_MCA_INTERIOR || (yt >= 0 && yt + rows <= height);                       \
         if (active) {                                                                           \
-            if (inside && yt + rows < height) { /* no row edge-mapped or the image's last */    \
+            if (HN_MCA_INTERIOR || (inside && yt + rows < height)) { /* no row edge-mapped */   \
                 __global const TILE_T *p = src + ((size_t)(yt + ly) * width + x) * TILE_NC;     \
                 for (int k = ly; k < rows; k += TILE_BLOCKS, p += TILE_BLOCKS * TILE_NC * width) \
                     ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v =                         \
@@ -765,7 +772,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
                         W3, invert, magic_mask);                                                \
                 }                                                                               \
             }                                                                                   \
-            if (x == xt + rad || x + 16 == end) /* the group's first or last chunk */           \
+            if (!HN_MCA_INTERIOR && (x == xt + rad || x + 16 == end)) /* first or last chunk */ \
                 for (int k = ly; k < rows; k += TILE_BLOCKS) {                                  \
                     int row = inside ? yt + k : edge_index(yt + k, height, edge);               \
                     __global const TILE_T *p = src + (size_t)row * width * TILE_NC;             \

@@ -13,6 +13,7 @@ indices, as in ``PYOPENCL_CTX``), or a case-insensitive part of ``"<platform> <d
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
 import mmap
@@ -234,12 +235,6 @@ def binary_cache_dir() -> str | None:
     return os.path.join(base, "heightnorm")
 
 
-#: A source build faster than this came from the driver's own cache (PoCL's), and fetching its
-#: binary then costs nothing; after a slower (real) build PoCL would compile every kernel again
-#: to produce the binary (~0.4 s), so the binary is saved by a later process instead.
-_CHEAP_BUILD_S = 0.25
-
-
 def debug_builds() -> bool:
     """True when build logs are shown: ``HEIGHTNORM_DEBUG=1`` (the CLI's ``--debug`` sets it)."""
     return os.environ.get("HEIGHTNORM_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
@@ -296,40 +291,51 @@ def _program_log(prog: "cl.Program") -> str:
         return ""
 
 
-def _build(context: "cl.Context", source: str, options: list[str]) -> "cl.Program":
+def _binary_path(context: "cl.Context", source: str, options: list[str]) -> Path | None:
+    """Where the program binary of ``source`` built with ``options`` is kept (None: no cache).
+    Keyed by the source, options, device, driver and pyopencl versions."""
+    cache_dir = binary_cache_dir()
+    if cache_dir is None:
+        return None
+    device = context.devices[0]
+    key = hashlib.sha256("\0".join([
+        source, " ".join(options), device.name, device.version, device.driver_version,
+        device.platform.version, cl.VERSION_TEXT]).encode()).hexdigest()[:40]
+    return Path(cache_dir) / f"{key}.bin"
+
+
+def _build(context: "cl.Context", source: str, options: list[str]
+           ) -> tuple["cl.Program", Path | None]:
     """Build ``source`` for the context's device, through a cache of program binaries.
+
+    Returns the program and, when it was built from source, the path its binary should be
+    saved to (by :meth:`Runtime.save_binaries`, once its kernels have run), else None.
 
     pyopencl leaves its binary cache out for PoCL, whose own cache of source builds still costs
     ~40 ms per program; loading the binary takes ~4 ms, which matters for a command line tool
-    that builds a program or two per process. Files in :func:`binary_cache_dir` are keyed by
-    the source, options, device, driver and pyopencl versions; any trouble with them falls back
-    to a plain build.
+    that builds a program or two per process. Any trouble with the files falls back to a plain
+    build.
     """
-    cache_dir = binary_cache_dir()
     device = context.devices[0]
-    path = None
-    if cache_dir is not None:
-        key = hashlib.sha256("\0".join([
-            source, " ".join(options), device.name, device.version, device.driver_version,
-            device.platform.version, cl.VERSION_TEXT]).encode()).hexdigest()[:40]
-        path = Path(cache_dir) / f"{key}.bin"
+    path = _binary_path(context, source, options)
+    if path is not None:
         try:
             binary = path.read_bytes()
-            return cl.Program(context, [device], [binary]).build(options=options)
+            return cl.Program(context, [device], [binary]).build(options=options), None
         except (OSError, cl.Error, ValueError):
             pass
-    start = time.perf_counter()
-    prog = cl.Program(context, source).build(options=options)
-    if path is not None and time.perf_counter() - start < _CHEAP_BUILD_S:
-        try:
-            binary = prog.binaries[0]
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.NamedTemporaryFile(dir=path.parent, delete=False) as tmp:
-                tmp.write(binary)
-            os.replace(tmp.name, path)
-        except (OSError, cl.Error, IndexError):
-            pass
-    return prog
+    return cl.Program(context, source).build(options=options), path
+
+
+def _save_binary(prog: "cl.Program", path: Path) -> None:
+    try:
+        binary = prog.binaries[0]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent, delete=False) as tmp:
+            tmp.write(binary)
+        os.replace(tmp.name, path)
+    except (OSError, cl.Error, IndexError):
+        pass
 
 
 class Runtime:
@@ -350,6 +356,7 @@ class Runtime:
         #: Compiler output of each program built here ("kernels/<name>.cl (options)" -> text),
         #: never printed unless HEIGHTNORM_DEBUG=1 (see :func:`debug_builds`).
         self.build_logs: dict[str, str] = {}
+        self._unsaved: list[tuple[cl.Program, Path]] = []
         self._lock = threading.Lock()
         self._local = threading.local()
 
@@ -382,10 +389,10 @@ class Runtime:
                 start = time.perf_counter()
                 with _CapturedBuild() as captured:
                     try:
-                        prog = _build(self.context, source, options)
+                        prog, binary_path = _build(self.context, source, options)
                         error = None
                     except cl.Error as exc:
-                        prog, error = None, exc
+                        prog, binary_path, error = None, None, exc
                 log = "\n".join(t for t in (captured.text.strip(),
                                             _program_log(prog) if prog is not None else
                                             str(error)) if t)
@@ -398,7 +405,25 @@ class Runtime:
                         f"OpenCL build of {what} failed on "
                         f"{self.device.name.strip()}:\n{error}", build_log=log) from None
                 self._programs[key] = prog
+                if binary_path is not None:
+                    self._unsaved.append((prog, binary_path))
             return prog
+
+    def save_binaries(self) -> None:
+        """Write the binaries of programs built from source in this process to the cache
+        (:func:`binary_cache_dir`), so that the next process loads them instead of building.
+
+        Called by :meth:`read_into`, i.e. once a program's kernels have run: PoCL compiles a
+        kernel for its work-group size at the first launch and puts that into the binary too,
+        so a later process compiles nothing. Fetching a PoCL binary compiles the program's
+        kernels that have not run yet (~0.3 s each), so this costs the first run, not the
+        second (benchmarks/RESULTS.md, round 8).
+        """
+        with self._lock:
+            unsaved, self._unsaved = self._unsaved, []
+            for prog, path in unsaved:
+                with _CapturedBuild():
+                    _save_binary(prog, path)
 
     @property
     def cpu_path(self) -> str | None:
@@ -469,6 +494,8 @@ class Runtime:
             mapped.base.release(self.queue)
         else:
             cl.enqueue_copy(self.queue, array, buffer, wait_for=wait_for, is_blocking=True)
+        if self._unsaved:
+            self.save_binaries()
 
 
 class _HostPool:
@@ -567,5 +594,17 @@ def get_runtime(device: "cl.Device | str | None" = None) -> Runtime:
     with _runtimes_lock:
         rt = _runtimes.get(key)
         if rt is None:
+            if not _runtimes:
+                atexit.register(_save_binaries_at_exit)
             rt = _runtimes[key] = Runtime(dev)
         return rt
+
+
+def _save_binaries_at_exit() -> None:
+    """Programs built but never read back from (no :meth:`Runtime.read_into`) still get their
+    binaries saved when the interpreter exits normally."""
+    for rt in list(_runtimes.values()):
+        try:
+            rt.save_binaries()
+        except Exception:  # noqa: BLE001 - never fail an exit over a cache
+            pass

@@ -11,8 +11,9 @@ import sys
 import numpy as np
 import pytest
 
-import heightnorm as hn
 import reference as ref
+
+import heightnorm as hn
 from heightnorm.cl import cpu
 from heightnorm.cl.runtime import get_runtime
 from heightnorm.maps import normals

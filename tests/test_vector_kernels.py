@@ -10,7 +10,6 @@ import sys
 
 import numpy as np
 import pytest
-
 import reference as ref
 
 import heightnorm as hn

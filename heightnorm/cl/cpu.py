@@ -21,10 +21,10 @@ The path is chosen from the ISA the driver compiles for: PoCL compiles for the h
 CPU's flags in ``/proc/cpuinfo`` decide; where there are none, PoCL's
 ``CL_DEVICE_PREFERRED_VECTOR_WIDTH_FLOAT`` (16 with AVX-512, 8 with AVX/AVX2, 4 with SSE).
 ``HEIGHTNORM_CPU_PATH`` (``auto``, ``avx512``, ``avx2``, ``generic``) forces one; the kernels
-refuse to build a path the compiler's target cannot execute (a :class:`~heightnorm.KernelBuildError` naming it). Every path
-gives the same bits in both kernel layouts on one device; paths differ from each other in the
-last bit of the inverse length now and then (a packed level only within float32 rounding of a
-tie).
+refuse to build a path the compiler's target cannot execute (a
+:class:`~heightnorm.KernelBuildError` naming it). Every path gives the same bits in both kernel
+layouts on one device; paths differ from each other in the last bit of the inverse length now
+and then (a packed level only within float32 rounding of a tie).
 """
 
 from __future__ import annotations

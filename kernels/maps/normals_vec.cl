@@ -83,32 +83,38 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define TO_UINT(x) ((uint)(x))
 #define TO_UCHAR(x) ((uchar)(x))
 
+/* Helpers that take or give 16-lane vectors are macros (statement expressions, which clang
+ * and GCC accept), not functions: a float16 passed by value to a function, even one inlined,
+ * makes clang warn once per call that it "changes the ABI" without AVX-512 (hundreds of lines
+ * per build on AVX2 CPUs). The generated code is the same. */
+
 /* HN_MUL_ADD (common.h) on 16 lanes. */
 #ifdef HN_FMA_BUILTIN
-#define HN_FMA_LANE(i) __builtin_fmaf(a.s##i, b.s##i, c.s##i)
-__attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b, float16 c)
-{
-    return (float16)(HN_FMA_LANE(0), HN_FMA_LANE(1), HN_FMA_LANE(2), HN_FMA_LANE(3),
-                     HN_FMA_LANE(4), HN_FMA_LANE(5), HN_FMA_LANE(6), HN_FMA_LANE(7),
-                     HN_FMA_LANE(8), HN_FMA_LANE(9), HN_FMA_LANE(a), HN_FMA_LANE(b),
-                     HN_FMA_LANE(c), HN_FMA_LANE(d), HN_FMA_LANE(e), HN_FMA_LANE(f));
-}
+#define HN_FMA_LANE(i) __builtin_fmaf(a_.s##i, b_.s##i, c_.s##i)
+#define hn_mul_add16(x, y, z) /* x * y + z; not a, b, c: those are lane names below */      \
+    ({                                                                                          \
+        float16 a_ = (x), b_ = (y), c_ = (z);                                                   \
+        (float16)(HN_FMA_LANE(0), HN_FMA_LANE(1), HN_FMA_LANE(2), HN_FMA_LANE(3),               \
+                  HN_FMA_LANE(4), HN_FMA_LANE(5), HN_FMA_LANE(6), HN_FMA_LANE(7),               \
+                  HN_FMA_LANE(8), HN_FMA_LANE(9), HN_FMA_LANE(a), HN_FMA_LANE(b),               \
+                  HN_FMA_LANE(c), HN_FMA_LANE(d), HN_FMA_LANE(e), HN_FMA_LANE(f));              \
+    })
 #define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
 #else
 #define HN_MUL_ADD16(a, b, c) HN_MUL_ADD((float16)(a), (float16)(b), (float16)(c))
 #endif
 
 /* hn_inv_length (common.h) on 16 lanes: the same operations, lane by lane. */
-inline float16 hn_inv_length16(float16 l2, float scale)
-{
 #ifdef HN_NEWTON_RSQRT
-    float16 r = HN_RSQRT_EST16(l2);
-    float16 s = HN_NEWTON_SCALE(l2, r, scale, HN_MUL_ADD16);
-    return l2 < INFINITY ? s : (float16)0.0f;
+#define hn_inv_length16(l2, scale)                                                              \
+    ({                                                                                          \
+        float16 l2v_ = (l2), rv_ = HN_RSQRT_EST16(l2v_);                                        \
+        float16 sv_ = HN_NEWTON_SCALE(l2v_, rv_, (scale), HN_MUL_ADD16);                        \
+        l2v_ < INFINITY ? sv_ : (float16)0.0f;                                                  \
+    })
 #else
-    return (1.0f / HN_SQRT16(l2)) * scale;
+#define hn_inv_length16(l2, scale) ((1.0f / HN_SQRT16((float16)(l2))) * (scale))
 #endif
-}
 
 /* ---- height sources -------------------------------------------------------------------- */
 
@@ -166,11 +172,12 @@ inline float16 hn_inv_length16(float16 l2, float scale)
 #define CHECK1_u8(s)
 #define CHECK1_u16(s)
 
-inline float16 hn_height16(uint16 value, float scale, int invert)
-{
-    float16 h = HN_SCALED16(value, scale);
-    return invert ? 1.0f - h : h;
-}
+#define hn_height16(value, scale, invert)                                                       \
+    ({                                                                                          \
+        uint16 value_ = (value);                                                                \
+        float16 h_ = HN_SCALED16(value_, (scale));                                              \
+        (invert) ? 1.0f - h_ : h_;                                                              \
+    })
 
 inline float hn_height1(float value, float scale, int invert)
 {
@@ -327,41 +334,46 @@ inline float hn_height1(float value, float scale, int invert)
 #endif
 
 /* Columns x + dx .. x + dx + 15 out of a = columns x - rad .., b = columns x + rad .. */
-inline float16 hn_between(float16 a, float16 b, int rad, int dx)
-{
-    int k = dx + rad;
-    if (rad == 2 && k > 0 && k < 4) { /* a shift of both (constant once inlined) */
-        HN_OPAQUE(a);
-        HN_OPAQUE(b);
-    }
-    return k == 0 ? a
-         : k == 2 * rad ? b
-         : k == 1 && rad == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9,
-                                           a.sa, a.sb, a.sc, a.sd, a.se, a.sf, b.se)
-         : k == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb,
-                              a.sc, a.sd, a.se, a.sf, b.sc)
-         : k == 2 ? (float16)(a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc,
-                              a.sd, a.se, a.sf, b.sc, b.sd)
-         : (float16)(a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc, a.sd, a.se,
-                     a.sf, b.sc, b.sd, b.se);
-}
+#define hn_between(a, b, rad, dx)                                                               \
+    ({                                                                                          \
+        float16 a_ = (a), b_ = (b);                                                             \
+        const int rad_ = (rad), k_ = (dx) + (rad);                                              \
+        if (rad_ == 2 && k_ > 0 && k_ < 4) { /* a shift of both (constant) */                   \
+            HN_OPAQUE(a_);                                                                      \
+            HN_OPAQUE(b_);                                                                      \
+        }                                                                                       \
+        k_ == 0 ? a_                                                                            \
+        : k_ == 2 * rad_ ? b_                                                                   \
+        : k_ == 1 && rad_ == 1                                                                  \
+            ? (float16)(a_.s1, a_.s2, a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9, a_.sa,   \
+                        a_.sb, a_.sc, a_.sd, a_.se, a_.sf, b_.se)                               \
+        : k_ == 1 ? (float16)(a_.s1, a_.s2, a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9,    \
+                              a_.sa, a_.sb, a_.sc, a_.sd, a_.se, a_.sf, b_.sc)                  \
+        : k_ == 2 ? (float16)(a_.s2, a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9, a_.sa,    \
+                              a_.sb, a_.sc, a_.sd, a_.se, a_.sf, b_.sc, b_.sd)                  \
+                  : (float16)(a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9, a_.sa, a_.sb,    \
+                              a_.sc, a_.sd, a_.se, a_.sf, b_.sc, b_.sd, b_.se);                 \
+    })
 #define LD_EDGE(r, dx)                                                                          \
     hn_window(HLOAD16(p##r + x), HLOAD1(p##r + cl2), HLOAD1(p##r + cl1), HLOAD1(p##r + cr1),    \
               HLOAD1(p##r + cr2), dx)
 
 /* Columns dx .. dx + 15 of the window l2 l1 | c.s0 .. c.sf | r1 r2 (dx a constant). */
-inline float16 hn_window(float16 c, float l2, float l1, float r1, float r2, int dx)
-{
-    return dx == 0 ? c
-         : dx == -1 ? (float16)(l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9,
-                                c.sa, c.sb, c.sc, c.sd, c.se)
-         : dx == 1 ? (float16)(c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb,
-                               c.sc, c.sd, c.se, c.sf, r1)
-         : dx == -2 ? (float16)(l2, l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8,
-                                c.s9, c.sa, c.sb, c.sc, c.sd)
-         : (float16)(c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb, c.sc, c.sd,
-                     c.se, c.sf, r1, r2);
-}
+#define hn_window(c, l2, l1, r1, r2, dx)                                                        \
+    ({                                                                                          \
+        float16 c_ = (c);                                                                       \
+        float l2_ = (l2), l1_ = (l1), r1_ = (r1), r2_ = (r2);                                   \
+        const int dx_ = (dx);                                                                   \
+        dx_ == 0 ? c_                                                                           \
+        : dx_ == -1 ? (float16)(l1_, c_.s0, c_.s1, c_.s2, c_.s3, c_.s4, c_.s5, c_.s6, c_.s7,    \
+                                c_.s8, c_.s9, c_.sa, c_.sb, c_.sc, c_.sd, c_.se)                \
+        : dx_ == 1 ? (float16)(c_.s1, c_.s2, c_.s3, c_.s4, c_.s5, c_.s6, c_.s7, c_.s8, c_.s9,   \
+                               c_.sa, c_.sb, c_.sc, c_.sd, c_.se, c_.sf, r1_)                   \
+        : dx_ == -2 ? (float16)(l2_, l1_, c_.s0, c_.s1, c_.s2, c_.s3, c_.s4, c_.s5, c_.s6,      \
+                                c_.s7, c_.s8, c_.s9, c_.sa, c_.sb, c_.sc, c_.sd)                \
+                    : (float16)(c_.s2, c_.s3, c_.s4, c_.s5, c_.s6, c_.s7, c_.s8, c_.s9, c_.sa,  \
+                                c_.sb, c_.sc, c_.sd, c_.se, c_.sf, r1_, r2_);                   \
+    })
 
 inline int hn_column(int i, int width, int edge)
 {
@@ -412,26 +424,29 @@ inline int hn_column(int i, int width, int edge)
 typedef uchar hn_uchar64 __attribute__((ext_vector_type(64)));
 #define HN_B3(i) 4 * (i), 4 * (i) + 1, 4 * (i) + 2
 #endif
-__attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
-{
 #if defined(__clang__)
-    uint16 w = as_uint16(x) | (as_uint16(y) << 8) | (as_uint16(z) << 16);
-    hn_uchar64 b = __builtin_astype(w, hn_uchar64);
-    return __builtin_astype(__builtin_shufflevector(b, b, HN_B3(0), HN_B3(1), HN_B3(2), HN_B3(3),
-                                                    HN_B3(4), HN_B3(5), HN_B3(6), HN_B3(7),
-                                                    HN_B3(8), HN_B3(9), HN_B3(10), HN_B3(11),
-                                                    HN_B3(12), HN_B3(13), HN_B3(14), HN_B3(15),
-                                                    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                                                    0),
-                            uint16);
+#define hn_interleave_bytes(x, y, z)                                                            \
+    ({                                                                                          \
+        uint16 w_ = as_uint16((int16)(x)) | (as_uint16((int16)(y)) << 8)                        \
+                  | (as_uint16((int16)(z)) << 16);                                              \
+        hn_uchar64 b_ = __builtin_astype(w_, hn_uchar64);                                       \
+        __builtin_astype(__builtin_shufflevector(b_, b_, HN_B3(0), HN_B3(1), HN_B3(2), HN_B3(3), \
+                                                 HN_B3(4), HN_B3(5), HN_B3(6), HN_B3(7),        \
+                                                 HN_B3(8), HN_B3(9), HN_B3(10), HN_B3(11),      \
+                                                 HN_B3(12), HN_B3(13), HN_B3(14), HN_B3(15), 0, \
+                                                 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0),  \
+                         uint16);                                                               \
+    })
 #else
+inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
+{
     uint16 w = (as_uint16(x) & 255u) | (as_uint16(y) << 8) | (as_uint16(z) << 16);
     return (w.s01245689acde0000
             >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))
          | (w.s1235679abdef0000
             << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));
-#endif
 }
+#endif
 #define STOREV_u8(q, nx, ny, nz, l2, skip)                                                          \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f);                                               \
@@ -1005,19 +1020,17 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 /* The same, channel 0 given as 16 integers (a fused multiply-add saves converting it). */
 #define HEIGHT_FOLDED16_U(u0, v1, v2, v3, NC)                                                   \
     hn_folded16(HN_SCALED16(u0, W0), v1, v2, v3, NC, W1, W2, W3, invert)
-__attribute__((always_inline)) inline float16
-hn_folded16(float16 h0, float16 v1, float16 v2, float16 v3, int nc, float W1, float W2, float W3,
-            int invert)
-{
-    float16 h = h0; /* W0 * v0 */
-    h = HN_MUL_ADD16(W1, v1, h);
-    h = HN_MUL_ADD16(W2, v2, h);
-    /* alpha's weight is 0 unless the source is alpha; adding 0 * v3 would not change h (>= 0,
-     * so never -0), so the alpha channel is not converted then */
-    if (nc > 3 && W3 != 0.0f)
-        h = HN_MUL_ADD16(W3, v3, h);
-    return invert ? 1.0f - h : h;
-}
+/* h0 = W0 * v0. Alpha's weight is 0 unless the source is alpha; adding 0 * v3 would not change
+ * h (>= 0, so never -0), so the alpha channel is not converted then. */
+#define hn_folded16(h0, v1, v2, v3, nc, W1, W2, W3, invert)                                     \
+    ({                                                                                          \
+        float16 h_ = (h0);                                                                      \
+        h_ = HN_MUL_ADD16((W1), (v1), h_);                                                      \
+        h_ = HN_MUL_ADD16((W2), (v2), h_);                                                      \
+        if ((nc) > 3 && (W3) != 0.0f)                                                           \
+            h_ = HN_MUL_ADD16((W3), (v3), h_);                                                  \
+        (invert) ? 1.0f - h_ : h_;                                                              \
+    })
 /* The height of the one pixel at p. */
 inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, float W2,
                         float W3, int invert)

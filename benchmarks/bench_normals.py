@@ -122,6 +122,8 @@ def environment(rt) -> dict:
         "isa": hn_cpu.device_isa(rt.device) if rt.cpu else "gpu",
         "kernel_path": path or "gpu (per-pixel kernels)",
         "paths_runnable": hn_cpu.supported_paths(rt.device) if rt.cpu else [],
+        "other_paths": ("not run here; judged by instruction counts and llvm-mca "
+                        "(benchmarks/isa_counts.py, benchmarks/RESULTS.md round 8)"),
         "cores": os.cpu_count(),
         "load_average": [round(x, 2) for x in os.getloadavg()],
         "python": platform.python_version(),

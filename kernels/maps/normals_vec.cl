@@ -332,6 +332,24 @@ inline float hn_height1(float value, float scale, int invert)
 #else
 #define HN_OPAQUE(v) ((void)0)
 #endif
+/* The same barrier for the float outputs' interleave (INTERLEAVE3F): with AVX2 on each 8-lane
+ * half (a float16 is two ymm registers), else LLVM folds the interleaving shuffles into the
+ * multiply-adds of the packed-float output and rebuilds lanes with scalar fmas, inserts and
+ * extracts (48 scalar vfmadd213ss per work-item; llvm-mca 337 -> 155 cycles per 16 px and
+ * row on Zen 1, benchmarks/RESULTS.md round 8). */
+#if defined(HN_AVX512)
+#define HN_OPAQUE_OUT(v) HN_OPAQUE(v)
+#elif defined(HN_AVX2)
+#define HN_OPAQUE_OUT(v)                                                                        \
+    {                                                                                           \
+        float8 lo_ = (v).lo, hi_ = (v).hi;                                                      \
+        __asm__("" : "+x"(lo_));                                                                \
+        __asm__("" : "+x"(hi_));                                                                \
+        (v) = (float16)(lo_, hi_);                                                              \
+    }
+#else
+#define HN_OPAQUE_OUT(v) ((void)0)
+#endif
 
 /* Columns x + dx .. x + dx + 15 out of a = columns x - rad .., b = columns x + rad .. */
 #define hn_between(a, b, rad, dx)                                                               \
@@ -531,9 +549,9 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define HN_F3_XY2 0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0
 #define HN_F3_Z2 26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31
 #define INTERLEAVE3F(X, Y, Z)                                                                   \
-    HN_OPAQUE(X); /* else LLVM moves the shuffles into the multiply-adds and splits those */    \
-    HN_OPAQUE(Y);                                                                               \
-    HN_OPAQUE(Z);                                                                               \
+    HN_OPAQUE_OUT(X); /* else LLVM moves the shuffles into the multiply-adds, splits those */   \
+    HN_OPAQUE_OUT(Y);                                                                           \
+    HN_OPAQUE_OUT(Z);                                                                           \
     float16 o0 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY0), Z, HN_F3_Z0); \
     float16 o1 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY1), Z, HN_F3_Z1); \
     float16 o2 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY2), Z, HN_F3_Z2);

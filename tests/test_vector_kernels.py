@@ -164,7 +164,7 @@ def test_tiny_strengths_fall_back_to_exact_kernels(rng, layout):
 
 
 def test_auto_layout_is_vector_on_cpu_and_pixel_elsewhere():
-    rt = hn.runtime.get_runtime()
+    rt = get_runtime()
     settings = normals.NormalSettings()
     assert normals._vector_layout(rt, settings, "u8") == (rt.cpu and rt.little_endian)
 

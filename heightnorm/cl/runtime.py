@@ -19,8 +19,8 @@ import hashlib
 import mmap
 import os
 import re
-import tempfile
 import sys
+import tempfile
 import threading
 import time
 import warnings

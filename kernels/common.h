@@ -11,6 +11,25 @@
  * packing the float normals on the host up to float32 rounding of a tie. */
 #pragma OPENCL FP_CONTRACT OFF
 
+/* The CPU code path (heightnorm/cl/cpu.py passes one of these to every CPU build):
+ * HN_PATH_AVX512 (AVX-512 F + BW, VBMI used where present), HN_PATH_AVX2 (AVX2 + FMA),
+ * HN_PATH_GENERIC (anything). Without one (GPUs), AVX-512 code is used where the compiler
+ * targets it. HN_AVX512 marks the AVX-512 code below and in normals_vec.cl. A path the
+ * compiler's target cannot execute is refused here rather than miscompiled. */
+#if defined(HN_PATH_AVX512)
+#if !(defined(__clang__) && defined(__AVX512F__) && defined(__AVX512BW__))
+#error "HN_PATH_AVX512: the compiler does not target AVX-512 F and BW on this device"
+#endif
+#define HN_AVX512 1
+#elif defined(HN_PATH_AVX2)
+#if !(defined(__clang__) && defined(__AVX2__) && defined(__FMA__))
+#error "HN_PATH_AVX2: the compiler does not target AVX2 and FMA on this device"
+#endif
+#define HN_AVX2 1
+#elif !defined(HN_PATH_GENERIC) && defined(__clang__) && defined(__AVX512F__)
+#define HN_AVX512 1
+#endif
+
 /* Edge modes, the values of the `edge` argument: EDGE_WRAP tileable (index -1 is n - 1),
  * EDGE_CLAMP the border pixel repeated, EDGE_MIRROR reflected about the border pixel, which is
  * not repeated (-1 -> 1). */
@@ -81,6 +100,24 @@ inline float folded_height(float v0, float v1, float v2, float v3, int nc, float
  * or its vector form): every kernel normalises through this one expression. */
 #define HN_LENGTH2(nx, ny, MUL_ADD) MUL_ADD(nx, nx, MUL_ADD(ny, ny, 1.0f))
 
+/* Slopes whose squares overflow (heights near the float range, e.g. a ridge of +-3e38, give
+ * differences of 1e38 or infinity): there the normal is (nx, ny, 1) scaled by 2^-66 before
+ * squaring, with infinite slopes taken as +-FLT_MAX, so that finite heights give finite,
+ * correctly signed normals ((+-1, 0, 0) for an infinite x slope) instead of inf * 0 = NaN.
+ * 2^-66 keeps 2 * (FLT_MAX 2^-66)^2 finite and, where l2 overflowed, nx^2 or ny^2 above 0.03.
+ * Every other pixel keeps nz = 1 and its l2 (NaN slopes stay NaN). HN_RESCALE1 on scalars,
+ * ROW_OUT of normals_vec.cl the same lane by lane. */
+#define HN_HUGE_SCALE 0x1p-66f
+#define HN_FINITE(v) ((v) > FLT_MAX ? FLT_MAX : ((v) < -FLT_MAX ? -FLT_MAX : (v)))
+#define HN_RESCALE1(nx, ny, nz, l2)                                                             \
+    {                                                                                           \
+        int huge_ = !((l2) < INFINITY) && (nx) == (nx) && (ny) == (ny);                         \
+        nx = huge_ ? HN_FINITE(nx) * HN_HUGE_SCALE : (nx);                                      \
+        ny = huge_ ? HN_FINITE(ny) * HN_HUGE_SCALE : (ny);                                      \
+        nz = huge_ ? HN_HUGE_SCALE : 1.0f;                                                      \
+        l2 = huge_ ? HN_MUL_ADD(nx, nx, HN_MUL_ADD(ny, ny, (nz) * (nz))) : (l2);                \
+    }
+
 /* sqrt() is a call PoCL does not inline (its library is built for another CPU target); clang's
  * builtin is the same correctly rounded llvm.sqrt, inline. Other compilers get sqrt(). */
 #if defined(__clang__) && defined(__has_builtin)
@@ -107,11 +144,27 @@ inline float folded_height(float v0, float v1, float v2, float v3, int nc, float
  * vector forms agree, so every kernel layout on one CPU gives the same bits. l2 = +inf (slopes
  * whose squares overflow) gives 0, like 1 / sqrt(inf). Other devices: the square root and
  * division. */
-#if defined(__clang__) && defined(__AVX512F__) && defined(__has_builtin)
+#if defined(HN_AVX512) && defined(__has_builtin)
 #if __has_builtin(__builtin_ia32_rsqrt14ss_mask) && __has_builtin(__builtin_ia32_rsqrt14ps512_mask)
 #define HN_NEWTON_RSQRT 1
-#define HN_RSQRT14(x)                                                                           \
+#define HN_RSQRT_EST1(x)                                                                        \
     (__builtin_ia32_rsqrt14ss_mask((float4)(x), (float4)(x), (float4)(0.0f), (uchar)1)[0])
+#define HN_RSQRT_EST16(v) __builtin_ia32_rsqrt14ps512_mask(v, (float16)0.0f, (ushort)0xffff)
+#endif
+#endif
+/* AVX2 (HN_PATH_AVX2): the same Newton step from the 12-bit estimate vrsqrtps / vrsqrtss
+ * (8 lanes, two per 16). Its result lies within 2.4e-7 of 1 / sqrt(l2) relative for scale 1
+ * (one ulp or two more than the square root and division), for 8-bit outputs well inside
+ * the half level a packed value may move only within float32 rounding of a tie. Why: on Zen 1
+ * a 256-bit square root and division take ~29 and ~15 cycles for 8 lanes, more than all the
+ * other work of 8 pixels together (benchmarks/RESULTS.md, round 8). The estimate's bits are
+ * the CPU's own (AMD and Intel differ) but its scalar and vector forms agree on one CPU. */
+#if defined(HN_AVX2) && defined(__has_builtin)
+#if __has_builtin(__builtin_ia32_rsqrtss) && __has_builtin(__builtin_ia32_rsqrtps256)
+#define HN_NEWTON_RSQRT 1
+#define HN_RSQRT_EST1(x) (__builtin_ia32_rsqrtss((float4)(x))[0])
+#define HN_RSQRT_EST16(v)                                                                       \
+    ((float16)(__builtin_ia32_rsqrtps256((v).lo), __builtin_ia32_rsqrtps256((v).hi)))
 #endif
 #endif
 #define HN_NEWTON_SCALE(l2, r, scale, MUL_ADD)                                                  \
@@ -120,7 +173,7 @@ inline float folded_height(float v0, float v1, float v2, float v3, int nc, float
 inline float hn_inv_length(float l2, float scale)
 {
 #ifdef HN_NEWTON_RSQRT
-    float s = HN_NEWTON_SCALE(l2, HN_RSQRT14(l2), scale, HN_MUL_ADD);
+    float s = HN_NEWTON_SCALE(l2, HN_RSQRT_EST1(l2), scale, HN_MUL_ADD);
     return l2 < INFINITY ? s : 0.0f;
 #else
     return (1.0f / HN_SQRT1(l2)) * scale;
@@ -137,32 +190,34 @@ inline float hn_inv_length(float l2, float scale)
 #define PACK_UNORM_SCALED(c, s, half_max) HN_MUL_ADD(c, s, (half_max) + 0.5f)
 #define PACK_FLOAT_SCALED(c, s) HN_MUL_ADD(c, s, 0.5f)
 
-/* One pixel's output at out[o], out[o + 1], out[o + 2] from nx, ny and l2 = HN_LENGTH2(nx, ny),
- * for each output of the normals kernels: `normals` float xyz, `u8` / `u16` packed integers,
- * `f32` packed floats. */
-#define STORE_NORMAL_normals(out, o, nx, ny, l2)                                                \
+/* One pixel's output at out[o], out[o + 1], out[o + 2] from the normal's direction
+ * (nx, ny, nz) and l2 = its squared length (HN_LENGTH2, nz = 1, or HN_RESCALE1), for each
+ * output of the normals kernels: `normals` float xyz, `u8` / `u16` packed integers, `f32`
+ * packed floats. With nz = 1, nz * s is s exactly. */
+#define STORE_NORMAL_normals(out, o, nx, ny, nz, l2)                                            \
     {                                                                                           \
         float inv_ = hn_inv_length(l2, 1.0f);                                                   \
         (out)[o] = (nx) * inv_;                                                                 \
         (out)[(o) + 1] = (ny) * inv_;                                                           \
-        (out)[(o) + 2] = inv_;                                                                  \
+        (out)[(o) + 2] = (nz) * inv_;                                                           \
     }
-#define STORE_NORMAL_UNORM(T, out, o, nx, ny, l2, half_max)                                     \
+#define STORE_NORMAL_UNORM(T, out, o, nx, ny, nz, l2, half_max)                                 \
     {                                                                                           \
         float s_ = hn_inv_length(l2, half_max);                                                 \
         (out)[o] = (T)PACK_UNORM_SCALED(nx, s_, half_max);                                      \
         (out)[(o) + 1] = (T)PACK_UNORM_SCALED(ny, s_, half_max);                                \
-        (out)[(o) + 2] = (T)PACK_UNORM_SCALED(1.0f, s_, half_max);                              \
+        (out)[(o) + 2] = (T)PACK_UNORM_SCALED(nz, s_, half_max);                                \
     }
-#define STORE_NORMAL_u8(out, o, nx, ny, l2) STORE_NORMAL_UNORM(uchar, out, o, nx, ny, l2, 127.5f)
-#define STORE_NORMAL_u16(out, o, nx, ny, l2)                                                    \
-    STORE_NORMAL_UNORM(ushort, out, o, nx, ny, l2, 32767.5f)
-#define STORE_NORMAL_f32(out, o, nx, ny, l2)                                                    \
+#define STORE_NORMAL_u8(out, o, nx, ny, nz, l2)                                                 \
+    STORE_NORMAL_UNORM(uchar, out, o, nx, ny, nz, l2, 127.5f)
+#define STORE_NORMAL_u16(out, o, nx, ny, nz, l2)                                                \
+    STORE_NORMAL_UNORM(ushort, out, o, nx, ny, nz, l2, 32767.5f)
+#define STORE_NORMAL_f32(out, o, nx, ny, nz, l2)                                                \
     {                                                                                           \
         float s_ = hn_inv_length(l2, 0.5f);                                                     \
         (out)[o] = PACK_FLOAT_SCALED(nx, s_);                                                   \
         (out)[(o) + 1] = PACK_FLOAT_SCALED(ny, s_);                                             \
-        (out)[(o) + 2] = PACK_FLOAT_SCALED(1.0f, s_);                                           \
+        (out)[(o) + 2] = PACK_FLOAT_SCALED(nz, s_);                                             \
     }
 
 #endif

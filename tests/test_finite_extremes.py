@@ -8,9 +8,9 @@ and (+1, 0, ~0) on the falling one. The reference is the float64 reference imple
 which these values are ordinary numbers. ``np.testing.assert_allclose`` is called with
 ``equal_nan=False`` and the outputs are also checked with ``np.isfinite``, so a NaN fails.
 
-Both kernel layouts (``heightnorm.maps.normals_launch.KERNEL_LAYOUT``: the CPU "vector" kernels and the
-per-pixel "pixel" kernels a GPU runs) and every output (float normals, 8/16/32-bit packed maps)
-are checked.
+Both kernel layouts (``heightnorm.maps.normals_launch.KERNEL_LAYOUT``: the CPU "vector" kernels
+and the per-pixel "pixel" kernels a GPU runs) and every output (float normals, 8/16/32-bit packed
+maps) are checked.
 """
 
 import numpy as np
@@ -23,10 +23,6 @@ from heightnorm.maps import normals_launch as normals
 BIG = np.float32(3e38)
 SHAPE = (12, 40)
 RIDGE = 20  # the ridge's column (or row)
-
-KERNEL_FIX = pytest.mark.xfail(
-    strict=True, reason="kernel fix on branch avx2: scale the slopes before squaring them; at "
-                        "bcbf139 the squares overflow to inf and the normals become NaN")
 
 
 def ridge(axis: int) -> np.ndarray:
@@ -76,14 +72,12 @@ def _check_packed(h, filt, bits):
 FILTERS = ["central", "sobel3", "sobel5"]
 
 
-@KERNEL_FIX
 @pytest.mark.parametrize("axis", [1, 0])
 @pytest.mark.parametrize("filt", FILTERS)
 def test_huge_ridge_float_normals(layout, filt, axis):
     _check_float(ridge(axis), filt)
 
 
-@KERNEL_FIX
 @pytest.mark.parametrize("bits", [8, 16, 32])
 @pytest.mark.parametrize("filt", FILTERS)
 def test_huge_ridge_packed_maps(layout, filt, bits):

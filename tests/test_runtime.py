@@ -99,9 +99,8 @@ def test_no_opencl_at_import():
 
 
 #: Run in a fresh process: build one program through the binary cache and print how each
-#: cl.Program was made, "source" (compiled) or "binary" (loaded from the cache's file).
-#: ``save_always`` makes the first process store its binary even after a slow build (PoCL's own
-#: cache off), which the runtime otherwise leaves to a later process.
+#: cl.Program was made, "source" (compiled) or "binary" (loaded from the cache's file). The
+#: process that built a program from source stores its binary (at the latest when it exits).
 _CACHE_PROBE = """
 import sys, pyopencl as cl, heightnorm.cl.runtime as r
 made = []
@@ -112,8 +111,6 @@ class Spy:
         made.append("source" if isinstance(args[0], str) else "binary")
         return cl.Program(context, *args)
 r.cl = Spy()
-if sys.argv[1] == "save_always":
-    r._CHEAP_BUILD_S = float("inf")
 rt = r.get_runtime()
 k = rt.kernel("maps/normals_vec", "normals_central_u8_u8_x16",
               ("HN_FILTER=central", "HN_OUTPUT=u8", "HN_SOURCE_u8"))
@@ -137,7 +134,7 @@ def test_program_binaries_cached_between_processes(tmp_path, pocl_cache):
         folder, made = run.stdout.split()
         assert folder == str(tmp_path / "cache")
         return made
-    assert probe("save_always") == "source"
+    assert probe("first") == "source"
     assert len(list((tmp_path / "cache").iterdir())) == 1
     # a second process loads the stored binary and compiles nothing
     assert probe("plain") == "binary"

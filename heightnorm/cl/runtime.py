@@ -13,14 +13,17 @@ indices, as in ``PYOPENCL_CTX``), or a case-insensitive part of ``"<platform> <d
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import hashlib
 import mmap
 import os
 import re
+import sys
 import tempfile
 import threading
 import time
+import warnings
 import weakref
 from dataclasses import dataclass
 from importlib import resources
@@ -30,6 +33,7 @@ import numpy as np
 import pyopencl as cl
 
 from ..errors import KernelBuildError, OpenCLUnavailableError
+from . import cpu as _cpu
 from .constants import program_defines
 
 __all__ = ["DeviceInfo", "Runtime", "get_runtime", "host_empty", "list_devices", "resolve_device"]
@@ -232,46 +236,107 @@ def binary_cache_dir() -> str | None:
     return os.path.join(base, "heightnorm")
 
 
-#: A source build faster than this came from the driver's own cache (PoCL's), and fetching its
-#: binary then costs nothing; after a slower (real) build PoCL would compile every kernel again
-#: to produce the binary (~0.4 s), so the binary is saved by a later process instead.
-_CHEAP_BUILD_S = 0.25
+def debug_builds() -> bool:
+    """True when build logs are shown: ``HEIGHTNORM_DEBUG=1`` (the CLI's ``--debug`` sets it)."""
+    return os.environ.get("HEIGHTNORM_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
 
 
-def _build(context: cl.Context, source: str, options: list[str]) -> cl.Program:
+#: Serialises builds that point file descriptor 2 elsewhere (it is one per process).
+_capture_lock = threading.Lock()
+
+
+class _CapturedBuild:
+    """Collect what a build prints: the driver's own lines on fd 2 (clang's "N warnings
+    generated.", which PoCL writes there itself) and pyopencl's ``CompilerWarning``; ``text``
+    holds both afterwards. Nothing reaches the user's terminal."""
+
+    def __enter__(self):
+        _capture_lock.acquire()
+        self.text = ""
+        self._warnings = warnings.catch_warnings(record=True)
+        self._caught = self._warnings.__enter__()
+        warnings.simplefilter("always", cl.CompilerWarning)
+        self._saved = self._tmp = None
+        try:
+            sys.stderr.flush()
+            self._tmp = tempfile.TemporaryFile()
+            self._saved = os.dup(2)
+            os.dup2(self._tmp.fileno(), 2)
+        except (OSError, ValueError, AttributeError):
+            self._saved = None
+        return self
+
+    def __exit__(self, *exc):
+        try:
+            if self._saved is not None:
+                os.dup2(self._saved, 2)
+                os.close(self._saved)
+                self._tmp.seek(0)
+                self.text = self._tmp.read().decode("utf-8", "replace")
+            if self._tmp is not None:
+                self._tmp.close()
+            self._warnings.__exit__(*exc)
+            others = [w for w in self._caught if not issubclass(w.category, cl.CompilerWarning)]
+            for w in others:  # not ours to hide
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        finally:
+            _capture_lock.release()
+        return False
+
+
+def _program_log(prog: cl.Program) -> str:
+    try:
+        return "\n".join(str(prog.get_build_info(dev, cl.program_build_info.LOG)).strip()
+                         for dev in prog.devices)
+    except cl.Error:
+        return ""
+
+
+def _binary_path(context: cl.Context, source: str, options: list[str]) -> Path | None:
+    """Where the program binary of ``source`` built with ``options`` is kept (None: no cache).
+    Keyed by the source, options, device, driver and pyopencl versions."""
+    cache_dir = binary_cache_dir()
+    if cache_dir is None:
+        return None
+    device = context.devices[0]
+    key = hashlib.sha256("\0".join([
+        source, " ".join(options), device.name, device.version, device.driver_version,
+        device.platform.version, cl.VERSION_TEXT]).encode()).hexdigest()[:40]
+    return Path(cache_dir) / f"{key}.bin"
+
+
+def _build(context: cl.Context, source: str, options: list[str]
+           ) -> tuple[cl.Program, Path | None]:
     """Build ``source`` for the context's device, through a cache of program binaries.
+
+    Returns the program and, when it was built from source, the path its binary should be
+    saved to (by :meth:`Runtime.save_binaries`, once its kernels have run), else None.
 
     pyopencl leaves its binary cache out for PoCL, whose own cache of source builds still costs
     ~40 ms per program; loading the binary takes ~4 ms, which matters for a command line tool
-    that builds a program or two per process. Files in :func:`binary_cache_dir` are keyed by
-    the source, options, device, driver and pyopencl versions; any trouble with them falls back
-    to a plain build.
+    that builds a program or two per process. Any trouble with the files falls back to a plain
+    build.
     """
-    cache_dir = binary_cache_dir()
     device = context.devices[0]
-    path = None
-    if cache_dir is not None:
-        key = hashlib.sha256("\0".join([
-            source, " ".join(options), device.name, device.version, device.driver_version,
-            device.platform.version, cl.VERSION_TEXT]).encode()).hexdigest()[:40]
-        path = Path(cache_dir) / f"{key}.bin"
+    path = _binary_path(context, source, options)
+    if path is not None:
         try:
             binary = path.read_bytes()
-            return cl.Program(context, [device], [binary]).build(options=options)
+            return cl.Program(context, [device], [binary]).build(options=options), None
         except (OSError, cl.Error, ValueError):
             pass
-    start = time.perf_counter()
-    prog = cl.Program(context, source).build(options=options)
-    if path is not None and time.perf_counter() - start < _CHEAP_BUILD_S:
-        try:
-            binary = prog.binaries[0]
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.NamedTemporaryFile(dir=path.parent, delete=False) as tmp:
-                tmp.write(binary)
-            os.replace(tmp.name, path)
-        except (OSError, cl.Error, IndexError):
-            pass
-    return prog
+    return cl.Program(context, source).build(options=options), path
+
+
+def _save_binary(prog: cl.Program, path: Path) -> None:
+    try:
+        binary = prog.binaries[0]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent, delete=False) as tmp:
+            tmp.write(binary)
+        os.replace(tmp.name, path)
+    except (OSError, cl.Error, IndexError):
+        pass
 
 
 class Runtime:
@@ -289,6 +354,10 @@ class Runtime:
         self.cpu = bool(device.type & cl.device_type.CPU)
         self.little_endian = bool(device.endian_little)
         self._programs: dict[tuple, cl.Program] = {}
+        #: Compiler output of each program built here ("kernels/<name>.cl (options)" -> text),
+        #: never printed unless HEIGHTNORM_DEBUG=1 (see :func:`debug_builds`).
+        self.build_logs: dict[str, str] = {}
+        self._unsaved: list[tuple[cl.Program, Path]] = []
         self._lock = threading.Lock()
         self._local = threading.local()
 
@@ -310,29 +379,70 @@ class Runtime:
         ``defines`` are preprocessor definitions (``"NAME"`` or ``"NAME=VALUE"``) that choose
         which kernels a program instantiates (a source type, a filter), never runtime values.
         """
-        key = (name, tuple(defines))
+        defines = tuple(defines)
+        key = (name, defines, self.path_defines())
         with self._lock:
             prog = self._programs.get(key)
             if prog is None:
                 source = _kernel_source(name)
-                options = [f"-D{d}" for d in program_defines(name) + tuple(defines)]
-                try:
-                    prog = _build(self.context, source, options)
-                except cl.Error as exc:
-                    log = getattr(exc, "what", None)
-                    what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")
+                options = [f"-D{d}" for d in program_defines(name) + tuple(defines)
+                           + self.path_defines()]
+                what = f"kernels/{name}.cl" + (f" ({' '.join(options)})" if options else "")
+                start = time.perf_counter()
+                with _CapturedBuild() as captured:
+                    try:
+                        prog, binary_path = _build(self.context, source, options)
+                        error = None
+                    except cl.Error as exc:
+                        prog, binary_path, error = None, None, exc
+                log = "\n".join(t for t in (captured.text.strip(),
+                                            _program_log(prog) if prog is not None else
+                                            str(error)) if t)
+                self.build_logs[what] = log
+                if debug_builds():
+                    print(f"heightnorm: build log of {what} "
+                          f"({time.perf_counter() - start:.2f} s):\n{log}", file=sys.stderr)
+                if error is not None:
                     raise KernelBuildError(
                         f"OpenCL build of {what} failed on "
-                        f"{self.device.name.strip()}:\n{exc}", build_log=str(log or exc)) from None
+                        f"{self.device.name.strip()}:\n{error}", build_log=log) from None
                 self._programs[key] = prog
+                if binary_path is not None:
+                    self._unsaved.append((prog, binary_path))
             return prog
+
+    def save_binaries(self) -> None:
+        """Write the binaries of programs built from source in this process to the cache
+        (:func:`binary_cache_dir`), so that the next process loads them instead of building.
+
+        Called by :meth:`read_into`, i.e. once a program's kernels have run: PoCL compiles a
+        kernel for its work-group size at the first launch and puts that into the binary too,
+        so a later process compiles nothing. Fetching a PoCL binary compiles the program's
+        kernels that have not run yet (~0.3 s each), so this costs the first run, not the
+        second (benchmarks/RESULTS.md, round 8).
+        """
+        with self._lock:
+            unsaved, self._unsaved = self._unsaved, []
+            for prog, path in unsaved:
+                with _CapturedBuild():
+                    _save_binary(prog, path)
+
+    @property
+    def cpu_path(self) -> str | None:
+        """The CPU kernels' code path ("avx512", "avx2", "generic"; None on GPUs), see
+        :mod:`heightnorm.cl.cpu`."""
+        return _cpu.kernel_path(self.device) if self.cpu else None
+
+    def path_defines(self) -> tuple[str, ...]:
+        """The code-path define every program of this device is built with (CPUs only)."""
+        return _cpu.path_defines(self.device)
 
     def kernel(self, program: str, name: str, defines: tuple[str, ...] = ()) -> cl.Kernel:
         """This thread's :class:`pyopencl.Kernel` ``name`` from ``program`` (not shared)."""
         cache = getattr(self._local, "kernels", None)
         if cache is None:
             cache = self._local.kernels = {}
-        key = (program, tuple(defines), name)
+        key = (program, tuple(defines), self.path_defines(), name)
         kern = cache.get(key)
         if kern is None:
             kern = cache[key] = cl.Kernel(self.program(program, defines), name)
@@ -386,6 +496,8 @@ class Runtime:
             mapped.base.release(self.queue)
         else:
             cl.enqueue_copy(self.queue, array, buffer, wait_for=wait_for, is_blocking=True)
+        if self._unsaved:
+            self.save_binaries()
 
 
 class _HostPool:
@@ -484,5 +596,17 @@ def get_runtime(device: cl.Device | str | None = None) -> Runtime:
     with _runtimes_lock:
         rt = _runtimes.get(key)
         if rt is None:
+            if not _runtimes:
+                atexit.register(_save_binaries_at_exit)
             rt = _runtimes[key] = Runtime(dev)
         return rt
+
+
+def _save_binaries_at_exit() -> None:
+    """Programs built but never read back from (no :meth:`Runtime.read_into`) still get their
+    binaries saved when the interpreter exits normally."""
+    for rt in list(_runtimes.values()):
+        try:
+            rt.save_binaries()
+        except Exception:  # noqa: BLE001 - never fail an exit over a cache
+            pass

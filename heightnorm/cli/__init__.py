@@ -144,6 +144,7 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     if args.debug:
+        os.environ["HEIGHTNORM_DEBUG"] = "1"  # build logs too (heightnorm.cl.runtime)
         return _run(args, parser)
     with _NativeStderrSilenced():
         return _run(args, parser)

@@ -160,7 +160,9 @@ def run(args) -> int:
 
     apply_like(args, getattr(args, "command_line", None))
     inputs, problems = expand_inputs(args.inputs, suffix=args.suffix)
-    if args.output is not None and (len(inputs) != 1 or problems or args.out_dir):
+    if args.output is not None and problems:  # name what is wrong with the INPUT first
+        parser.error("; ".join(problems))
+    if args.output is not None and (len(inputs) != 1 or args.out_dir):
         parser.error("-o/--output takes exactly one INPUT file and no --out-dir; use "
                      "--out-dir for several inputs")
     for message in problems:

@@ -84,32 +84,38 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define TO_UINT(x) ((uint)(x))
 #define TO_UCHAR(x) ((uchar)(x))
 
+/* Helpers that take or give 16-lane vectors are macros (statement expressions, which clang
+ * and GCC accept), not functions: a float16 passed by value to a function, even one inlined,
+ * makes clang warn once per call that it "changes the ABI" without AVX-512 (hundreds of lines
+ * per build on AVX2 CPUs). The generated code is the same. */
+
 /* HN_MUL_ADD (common.h) on 16 lanes. */
 #ifdef HN_FMA_BUILTIN
-#define HN_FMA_LANE(i) __builtin_fmaf(a.s##i, b.s##i, c.s##i)
-__attribute__((always_inline)) inline float16 hn_mul_add16(float16 a, float16 b, float16 c)
-{
-    return (float16)(HN_FMA_LANE(0), HN_FMA_LANE(1), HN_FMA_LANE(2), HN_FMA_LANE(3),
-                     HN_FMA_LANE(4), HN_FMA_LANE(5), HN_FMA_LANE(6), HN_FMA_LANE(7),
-                     HN_FMA_LANE(8), HN_FMA_LANE(9), HN_FMA_LANE(a), HN_FMA_LANE(b),
-                     HN_FMA_LANE(c), HN_FMA_LANE(d), HN_FMA_LANE(e), HN_FMA_LANE(f));
-}
+#define HN_FMA_LANE(i) __builtin_fmaf(a_.s##i, b_.s##i, c_.s##i)
+#define hn_mul_add16(x, y, z) /* x * y + z; not a, b, c: those are lane names below */      \
+    ({                                                                                          \
+        float16 a_ = (x), b_ = (y), c_ = (z);                                                   \
+        (float16)(HN_FMA_LANE(0), HN_FMA_LANE(1), HN_FMA_LANE(2), HN_FMA_LANE(3),               \
+                  HN_FMA_LANE(4), HN_FMA_LANE(5), HN_FMA_LANE(6), HN_FMA_LANE(7),               \
+                  HN_FMA_LANE(8), HN_FMA_LANE(9), HN_FMA_LANE(a), HN_FMA_LANE(b),               \
+                  HN_FMA_LANE(c), HN_FMA_LANE(d), HN_FMA_LANE(e), HN_FMA_LANE(f));              \
+    })
 #define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
 #else
 #define HN_MUL_ADD16(a, b, c) HN_MUL_ADD((float16)(a), (float16)(b), (float16)(c))
 #endif
 
 /* hn_inv_length (common.h) on 16 lanes: the same operations, lane by lane. */
-inline float16 hn_inv_length16(float16 l2, float scale)
-{
 #ifdef HN_NEWTON_RSQRT
-    float16 r = __builtin_ia32_rsqrt14ps512_mask(l2, (float16)0.0f, (ushort)0xffff);
-    float16 s = HN_NEWTON_SCALE(l2, r, scale, HN_MUL_ADD16);
-    return l2 < INFINITY ? s : (float16)0.0f;
+#define hn_inv_length16(l2, scale)                                                              \
+    ({                                                                                          \
+        float16 l2v_ = (l2), rv_ = HN_RSQRT_EST16(l2v_);                                        \
+        float16 sv_ = HN_NEWTON_SCALE(l2v_, rv_, (scale), HN_MUL_ADD16);                        \
+        l2v_ < INFINITY ? sv_ : (float16)0.0f;                                                  \
+    })
 #else
-    return (1.0f / HN_SQRT16(l2)) * scale;
+#define hn_inv_length16(l2, scale) ((1.0f / HN_SQRT16((float16)(l2))) * (scale))
 #endif
-}
 
 /* ---- height sources -------------------------------------------------------------------- */
 
@@ -167,11 +173,12 @@ inline float16 hn_inv_length16(float16 l2, float scale)
 #define CHECK1_u8(s)
 #define CHECK1_u16(s)
 
-inline float16 hn_height16(uint16 value, float scale, int invert)
-{
-    float16 h = HN_SCALED16(value, scale);
-    return invert ? 1.0f - h : h;
-}
+#define hn_height16(value, scale, invert)                                                       \
+    ({                                                                                          \
+        uint16 value_ = (value);                                                                \
+        float16 h_ = HN_SCALED16(value_, (scale));                                              \
+        (invert) ? 1.0f - h_ : h_;                                                              \
+    })
 
 inline float hn_height1(float value, float scale, int invert)
 {
@@ -290,7 +297,7 @@ inline float hn_height1(float value, float scale, int invert)
  * block (2-5% faster than testing each row); the others test each row and store only new
  * pixels. */
 #define ROW_OUTS(FILT, OUT, T, SRC)                                                             \
-    if (y0 + ITEM_ROWS <= height && skip == 0) {                                                \
+    if (HN_MCA_INTERIOR || (y0 + ITEM_ROWS <= height && skip == 0)) {                           \
         ROW_OUTS_(FILT, OUT, T, SRC, 1)                                                         \
     } else {                                                                                    \
         ROW_OUTS_(FILT, OUT, T, SRC, 0)                                                         \
@@ -326,48 +333,71 @@ inline float hn_height1(float value, float scale, int invert)
  * lanes with scalar operations, extracts and inserts (for sobel5: ~60 more instructions per
  * work-item and 15% of its time). Radius 1 compiles well as it is and is ~6% slower with the
  * barrier. Only where a float16 fits one register (AVX-512). */
-#if defined(__clang__) && defined(__AVX512F__)
+#if defined(HN_AVX512)
 #define HN_OPAQUE(v) __asm__("" : "+v"(v))
 #else
 #define HN_OPAQUE(v) ((void)0)
 #endif
+/* The same barrier for the float outputs' interleave (INTERLEAVE3F): with AVX2 on each 8-lane
+ * half (a float16 is two ymm registers), else LLVM folds the interleaving shuffles into the
+ * multiply-adds of the packed-float output and rebuilds lanes with scalar fmas, inserts and
+ * extracts (48 scalar vfmadd213ss per work-item; llvm-mca 337 -> 155 cycles per 16 px and
+ * row on Zen 1, benchmarks/RESULTS.md round 8). */
+#if defined(HN_AVX512)
+#define HN_OPAQUE_OUT(v) HN_OPAQUE(v)
+#elif defined(HN_AVX2)
+#define HN_OPAQUE_OUT(v)                                                                        \
+    {                                                                                           \
+        float8 lo_ = (v).lo, hi_ = (v).hi;                                                      \
+        __asm__("" : "+x"(lo_));                                                                \
+        __asm__("" : "+x"(hi_));                                                                \
+        (v) = (float16)(lo_, hi_);                                                              \
+    }
+#else
+#define HN_OPAQUE_OUT(v) ((void)0)
+#endif
 
 /* Columns x + dx .. x + dx + 15 out of a = columns x - rad .., b = columns x + rad .. */
-inline float16 hn_between(float16 a, float16 b, int rad, int dx)
-{
-    int k = dx + rad;
-    if (rad == 2 && k > 0 && k < 4) { /* a shift of both (constant once inlined) */
-        HN_OPAQUE(a);
-        HN_OPAQUE(b);
-    }
-    return k == 0 ? a
-         : k == 2 * rad ? b
-         : k == 1 && rad == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9,
-                                           a.sa, a.sb, a.sc, a.sd, a.se, a.sf, b.se)
-         : k == 1 ? (float16)(a.s1, a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb,
-                              a.sc, a.sd, a.se, a.sf, b.sc)
-         : k == 2 ? (float16)(a.s2, a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc,
-                              a.sd, a.se, a.sf, b.sc, b.sd)
-         : (float16)(a.s3, a.s4, a.s5, a.s6, a.s7, a.s8, a.s9, a.sa, a.sb, a.sc, a.sd, a.se,
-                     a.sf, b.sc, b.sd, b.se);
-}
+#define hn_between(a, b, rad, dx)                                                               \
+    ({                                                                                          \
+        float16 a_ = (a), b_ = (b);                                                             \
+        const int rad_ = (rad), k_ = (dx) + (rad);                                              \
+        if (rad_ == 2 && k_ > 0 && k_ < 4) { /* a shift of both (constant) */                   \
+            HN_OPAQUE(a_);                                                                      \
+            HN_OPAQUE(b_);                                                                      \
+        }                                                                                       \
+        k_ == 0 ? a_                                                                            \
+        : k_ == 2 * rad_ ? b_                                                                   \
+        : k_ == 1 && rad_ == 1                                                                  \
+            ? (float16)(a_.s1, a_.s2, a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9, a_.sa,   \
+                        a_.sb, a_.sc, a_.sd, a_.se, a_.sf, b_.se)                               \
+        : k_ == 1 ? (float16)(a_.s1, a_.s2, a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9,    \
+                              a_.sa, a_.sb, a_.sc, a_.sd, a_.se, a_.sf, b_.sc)                  \
+        : k_ == 2 ? (float16)(a_.s2, a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9, a_.sa,    \
+                              a_.sb, a_.sc, a_.sd, a_.se, a_.sf, b_.sc, b_.sd)                  \
+                  : (float16)(a_.s3, a_.s4, a_.s5, a_.s6, a_.s7, a_.s8, a_.s9, a_.sa, a_.sb,    \
+                              a_.sc, a_.sd, a_.se, a_.sf, b_.sc, b_.sd, b_.se);                 \
+    })
 #define LD_EDGE(r, dx)                                                                          \
     hn_window(HLOAD16(p##r + x), HLOAD1(p##r + cl2), HLOAD1(p##r + cl1), HLOAD1(p##r + cr1),    \
               HLOAD1(p##r + cr2), dx)
 
 /* Columns dx .. dx + 15 of the window l2 l1 | c.s0 .. c.sf | r1 r2 (dx a constant). */
-inline float16 hn_window(float16 c, float l2, float l1, float r1, float r2, int dx)
-{
-    return dx == 0 ? c
-         : dx == -1 ? (float16)(l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9,
-                                c.sa, c.sb, c.sc, c.sd, c.se)
-         : dx == 1 ? (float16)(c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb,
-                               c.sc, c.sd, c.se, c.sf, r1)
-         : dx == -2 ? (float16)(l2, l1, c.s0, c.s1, c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8,
-                                c.s9, c.sa, c.sb, c.sc, c.sd)
-         : (float16)(c.s2, c.s3, c.s4, c.s5, c.s6, c.s7, c.s8, c.s9, c.sa, c.sb, c.sc, c.sd,
-                     c.se, c.sf, r1, r2);
-}
+#define hn_window(c, l2, l1, r1, r2, dx)                                                        \
+    ({                                                                                          \
+        float16 c_ = (c);                                                                       \
+        float l2_ = (l2), l1_ = (l1), r1_ = (r1), r2_ = (r2);                                   \
+        const int dx_ = (dx);                                                                   \
+        dx_ == 0 ? c_                                                                           \
+        : dx_ == -1 ? (float16)(l1_, c_.s0, c_.s1, c_.s2, c_.s3, c_.s4, c_.s5, c_.s6, c_.s7,    \
+                                c_.s8, c_.s9, c_.sa, c_.sb, c_.sc, c_.sd, c_.se)                \
+        : dx_ == 1 ? (float16)(c_.s1, c_.s2, c_.s3, c_.s4, c_.s5, c_.s6, c_.s7, c_.s8, c_.s9,   \
+                               c_.sa, c_.sb, c_.sc, c_.sd, c_.se, c_.sf, r1_)                   \
+        : dx_ == -2 ? (float16)(l2_, l1_, c_.s0, c_.s1, c_.s2, c_.s3, c_.s4, c_.s5, c_.s6,      \
+                                c_.s7, c_.s8, c_.s9, c_.sa, c_.sb, c_.sc, c_.sd)                \
+                    : (float16)(c_.s2, c_.s3, c_.s4, c_.s5, c_.s6, c_.s7, c_.s8, c_.s9, c_.sa,  \
+                                c_.sb, c_.sc, c_.sd, c_.se, c_.sf, r1_, r2_);                   \
+    })
 
 inline int hn_column(int i, int width, int edge)
 {
@@ -415,33 +445,36 @@ inline int hn_column(int i, int width, int edge)
 typedef uchar hn_uchar64 __attribute__((ext_vector_type(64)));
 #define HN_B3(i) 4 * (i), 4 * (i) + 1, 4 * (i) + 2
 #endif
-__attribute__((always_inline)) inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
-{
 #if defined(__clang__)
-    uint16 w = as_uint16(x) | (as_uint16(y) << 8) | (as_uint16(z) << 16);
-    hn_uchar64 b = __builtin_astype(w, hn_uchar64);
-    return __builtin_astype(__builtin_shufflevector(b, b, HN_B3(0), HN_B3(1), HN_B3(2), HN_B3(3),
-                                                    HN_B3(4), HN_B3(5), HN_B3(6), HN_B3(7),
-                                                    HN_B3(8), HN_B3(9), HN_B3(10), HN_B3(11),
-                                                    HN_B3(12), HN_B3(13), HN_B3(14), HN_B3(15),
-                                                    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-                                                    0),
-                            uint16);
+#define hn_interleave_bytes(x, y, z)                                                            \
+    ({                                                                                          \
+        uint16 w_ = as_uint16((int16)(x)) | (as_uint16((int16)(y)) << 8)                        \
+                  | (as_uint16((int16)(z)) << 16);                                              \
+        hn_uchar64 b_ = __builtin_astype(w_, hn_uchar64);                                       \
+        __builtin_astype(__builtin_shufflevector(b_, b_, HN_B3(0), HN_B3(1), HN_B3(2), HN_B3(3), \
+                                                 HN_B3(4), HN_B3(5), HN_B3(6), HN_B3(7),        \
+                                                 HN_B3(8), HN_B3(9), HN_B3(10), HN_B3(11),      \
+                                                 HN_B3(12), HN_B3(13), HN_B3(14), HN_B3(15), 0, \
+                                                 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0),  \
+                         uint16);                                                               \
+    })
 #else
+inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
+{
     uint16 w = (as_uint16(x) & 255u) | (as_uint16(y) << 8) | (as_uint16(z) << 16);
     return (w.s01245689acde0000
             >> (uint16)(0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 8u, 16u, 0u, 0u, 0u, 0u))
          | (w.s1235679abdef0000
             << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));
-#endif
 }
-#define STOREV_u8(q, nx, ny, l2, skip)                                                          \
+#endif
+#define STOREV_u8(q, nx, ny, nz, l2, skip)                                                          \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f);                                               \
         uint16 packed = hn_interleave_bytes(                                                    \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f))),                               \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f))),                               \
-            (int16)(LANES(TO_INT, HN_MUL_ADD16(1.0f, s_, 128.0f))));                            \
+            (int16)(LANES(TO_INT, HN_MUL_ADD16(nz, s_, 128.0f))));                              \
         if (skip == 0) {                                                                        \
             ST_PACKED(hn_uint8_p, q, packed.lo);                                                \
             ST_PACKED(hn_uint4_p, (q) + 32, packed.s89ab);                                      \
@@ -519,9 +552,9 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define HN_F3_XY2 0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0
 #define HN_F3_Z2 26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31
 #define INTERLEAVE3F(X, Y, Z)                                                                   \
-    HN_OPAQUE(X); /* else LLVM moves the shuffles into the multiply-adds and splits those */    \
-    HN_OPAQUE(Y);                                                                               \
-    HN_OPAQUE(Z);                                                                               \
+    HN_OPAQUE_OUT(X); /* else LLVM moves the shuffles into the multiply-adds, splits those */   \
+    HN_OPAQUE_OUT(Y);                                                                           \
+    HN_OPAQUE_OUT(Z);                                                                           \
     float16 o0 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY0), Z, HN_F3_Z0); \
     float16 o1 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY1), Z, HN_F3_Z1); \
     float16 o2 = __builtin_shufflevector(__builtin_shufflevector(X, Y, HN_F3_XY2), Z, HN_F3_Z2);
@@ -536,24 +569,24 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
     }
 #define INTERLEAVE3F(X, Y, Z) INTERLEAVE3(float16, X, Y, Z)
 #endif
-#define STOREV_u16(q, nx, ny, l2, skip)                                                         \
+#define STOREV_u16(q, nx, ny, nz, l2, skip)                                                         \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
         HN_STORE_U16(q, HN_MUL_ADD16(nx, s_, 32768.0f), HN_MUL_ADD16(ny, s_, 32768.0f),         \
-                     HN_MUL_ADD16(1.0f, s_, 32768.0f), skip)                                    \
+                     HN_MUL_ADD16(nz, s_, 32768.0f), skip)                                      \
     }
-#define STOREV_f32(q, nx, ny, l2, skip)                                                         \
+#define STOREV_f32(q, nx, ny, nz, l2, skip)                                                         \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 0.5f);                                                 \
         float16 X = HN_MUL_ADD16(nx, s_, 0.5f), Y = HN_MUL_ADD16(ny, s_, 0.5f);                 \
-        float16 Z = HN_MUL_ADD16(1.0f, s_, 0.5f);                                               \
+        float16 Z = HN_MUL_ADD16(nz, s_, 0.5f);                                                 \
         INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
-#define STOREV_normals(q, nx, ny, l2, skip)                                                     \
+#define STOREV_normals(q, nx, ny, nz, l2, skip)                                                     \
     {                                                                                           \
         float16 inv_ = hn_inv_length16(l2, 1.0f);                                               \
-        float16 X = (nx) * inv_, Y = (ny) * inv_, Z = inv_;                                     \
+        float16 X = (nx) * inv_, Y = (ny) * inv_, Z = (nz) * inv_;                              \
         INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
@@ -590,6 +623,13 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 
 /* ---- x16 kernels --------------------------------------------------------------------------- */
 
+/* HN_MCA_INTERIOR=1 (benchmarks/isa_counts.py only, never at run time): compile a work-item as
+ * if it lay wholly inside the image, so that its code is the straight-line common case whose
+ * instructions per 16 pixels llvm-mca can count for CPUs this machine is not. */
+#ifndef HN_MCA_INTERIOR
+#define HN_MCA_INTERIOR 0
+#endif
+
 #define X16_KERNEL(FILT, OUT, T, SRC) X16_KERNEL_(FILT, OUT, T, SRC)
 #define X16_KERNEL_(FILT, OUT, T, SRC)                                                          \
     __kernel void normals_##FILT##_##OUT##_##SRC##_x16(                                         \
@@ -604,12 +644,12 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
             int skip = x + 16 - width;                                                          \
             skip = skip > 0 ? skip : 0;                                                         \
             x -= skip;                                                                          \
-            int inside = y0 >= rad && y0 + ITEM_ROWS - 1 + rad < height;                        \
+            int inside = HN_MCA_INTERIOR || (y0 >= rad && y0 + ITEM_ROWS - 1 + rad < height);   \
             __global const SRC_T *row0 = src + (size_t)y0 * width;                              \
             TAPROWSV_##FILT                                                                     \
             GRAD_DECLS                                                                          \
             PREFETCH_INPUT_##SRC                                                                \
-            if (x >= rad && x + 16 + rad <= width) {                                            \
+            if (HN_MCA_INTERIOR || (x >= rad && x + 16 + rad <= width)) {                       \
                 GRADROWS_##FILT(LD_DIRECT)                                                      \
             } else {                                                                            \
                 int cl1 = hn_column(x - 1, width, edge), cr1 = hn_column(x + 16, width, edge);  \
@@ -669,8 +709,29 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
         CHECK16_ROW_##SRC(s)                                                                    \
         __global T *q = qrow0 + (size_t)(j) * 3 * width;                                        \
         PREFETCH_OUT(q, SRC)                                                                    \
-        STOREV_##OUT(q, nx, ny, s, (FULL ? 0 : skip))                                           \
+        if (HN_ANY16(!(s < INFINITY))) { /* HN_RESCALE1 of common.h, lane by lane */            \
+            int16 huge_ = !(s < INFINITY) & (nx == nx) & (ny == ny);                            \
+            nx = huge_ ? HN_FINITE(nx) * HN_HUGE_SCALE : nx;                                    \
+            ny = huge_ ? HN_FINITE(ny) * HN_HUGE_SCALE : ny;                                    \
+            float16 nz = huge_ ? (float16)HN_HUGE_SCALE : (float16)1.0f;                        \
+            s = huge_ ? HN_MUL_ADD16(nx, nx, HN_MUL_ADD16(ny, ny, nz * nz)) : s;                \
+            STOREV_##OUT(q, nx, ny, nz, s, (FULL ? 0 : skip))                                   \
+        } else {                                                                                \
+            STOREV_##OUT(q, nx, ny, 1.0f, s, (FULL ? 0 : skip))                                 \
+        }                                                                                       \
     }
+/* Whether any lane of an int16 comparison is true (never, for benchmarks/isa_counts.py's
+ * HN_MCA_INTERIOR builds: the rescue of overflowing slopes is a cold path). */
+#if defined(HN_MCA_INTERIOR) && HN_MCA_INTERIOR
+#define HN_ANY16(c) 0
+#elif defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_reduce_or)
+#define HN_ANY16(c) (__builtin_reduce_or(c) != 0)
+#endif
+#endif
+#ifndef HN_ANY16
+#define HN_ANY16(c) any(c)
+#endif
 
 /* ---- x16 kernels for colour images: heights through a local-memory tile ------------------ */
 
@@ -723,7 +784,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         const float norm = NORM_##FILT;                                                         \
         const float W0 = w0 * scale, W1 = w1 * scale, W2 = w2 * scale, W3 = w3 * scale;         \
         HN_MAGIC_MASK_DECL                                                                      \
-        int ly = (int)get_local_id(1);                                                          \
+        int ly = HN_MCA_INTERIOR ? 0 : (int)get_local_id(1);                                    \
         int y0 = ITEM_ROWS * (int)get_global_id(1);                                             \
         int x = 16 * (int)get_global_id(0);                                                     \
         int x0 = 16 * TILE_CHUNKS * (int)get_group_id(0);                                       \
@@ -735,9 +796,9 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
         int skip = x + 16 - width;                                                              \
         skip = skip > 0 ? skip : 0;                                                             \
         x -= skip; /* the last chunk of a row ends at the image's edge */                       \
-        int inside = yt >= 0 && yt + rows <= height;                                            \
+        int inside = HN_MCA_INTERIOR || (yt >= 0 && yt + rows <= height);                       \
         if (active) {                                                                           \
-            if (inside && yt + rows < height) { /* no row edge-mapped or the image's last */    \
+            if (HN_MCA_INTERIOR || (inside && yt + rows < height)) { /* no row edge-mapped */   \
                 __global const TILE_T *p = src + ((size_t)(yt + ly) * width + x) * TILE_NC;     \
                 for (int k = ly; k < rows; k += TILE_BLOCKS, p += TILE_BLOCKS * TILE_NC * width) \
                     ((__local hn_float16_lp *)(&tile[k][TCOL(x)]))->v =                         \
@@ -751,7 +812,7 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
                         W3, invert, magic_mask);                                                \
                 }                                                                               \
             }                                                                                   \
-            if (x == xt + rad || x + 16 == end) /* the group's first or last chunk */           \
+            if (!HN_MCA_INTERIOR && (x == xt + rad || x + 16 == end)) /* first or last chunk */ \
                 for (int k = ly; k < rows; k += TILE_BLOCKS) {                                  \
                     int row = inside ? yt + k : edge_index(yt + k, height, edge);               \
                     __global const TILE_T *p = src + (size_t)row * width * TILE_NC;             \
@@ -843,10 +904,11 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
             gy = gy * norm;                                                                     \
         }                                                                                       \
         float nx = kx * gx, ny = ky * gy;                                                       \
-        float s = HN_LENGTH2(nx, ny, HN_MUL_ADD);                                               \
+        float s = HN_LENGTH2(nx, ny, HN_MUL_ADD), nz;                                           \
         CHECK1_##SRC(s)                                                                         \
+        HN_RESCALE1(nx, ny, nz, s)                                                              \
         size_t o = 3 * ((size_t)y * width + x);                                                 \
-        STORE_NORMAL_##OUT(out, o, nx, ny, s)                                                   \
+        STORE_NORMAL_##OUT(out, o, nx, ny, nz, s)                                               \
     }
 
 /* ---- instantiation ------------------------------------------------------------------------ */
@@ -980,19 +1042,17 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 /* The same, channel 0 given as 16 integers (a fused multiply-add saves converting it). */
 #define HEIGHT_FOLDED16_U(u0, v1, v2, v3, NC)                                                   \
     hn_folded16(HN_SCALED16(u0, W0), v1, v2, v3, NC, W1, W2, W3, invert)
-__attribute__((always_inline)) inline float16
-hn_folded16(float16 h0, float16 v1, float16 v2, float16 v3, int nc, float W1, float W2, float W3,
-            int invert)
-{
-    float16 h = h0; /* W0 * v0 */
-    h = HN_MUL_ADD16(W1, v1, h);
-    h = HN_MUL_ADD16(W2, v2, h);
-    /* alpha's weight is 0 unless the source is alpha; adding 0 * v3 would not change h (>= 0,
-     * so never -0), so the alpha channel is not converted then */
-    if (nc > 3 && W3 != 0.0f)
-        h = HN_MUL_ADD16(W3, v3, h);
-    return invert ? 1.0f - h : h;
-}
+/* h0 = W0 * v0. Alpha's weight is 0 unless the source is alpha; adding 0 * v3 would not change
+ * h (>= 0, so never -0), so the alpha channel is not converted then. */
+#define hn_folded16(h0, v1, v2, v3, nc, W1, W2, W3, invert)                                     \
+    ({                                                                                          \
+        float16 h_ = (h0);                                                                      \
+        h_ = HN_MUL_ADD16((W1), (v1), h_);                                                      \
+        h_ = HN_MUL_ADD16((W2), (v2), h_);                                                      \
+        if ((nc) > 3 && (W3) != 0.0f)                                                           \
+            h_ = HN_MUL_ADD16((W3), (v3), h_);                                                  \
+        (invert) ? 1.0f - h_ : h_;                                                              \
+    })
 /* The height of the one pixel at p. */
 inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, float W2,
                         float W3, int invert)
@@ -1041,7 +1101,8 @@ typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
  * The mask comes from the kernel (HN_MAGIC_MASK_DECL), held in a mask register by an empty asm:
  * as a constant, LLVM loads it into the mask register at every call, inside the conversion loop
  * (2-3% slower). */
-#if defined(HN_SOURCE_u8c3) && defined(__AVX512VBMI__) && defined(HN_FMA_BUILTIN)
+#if defined(HN_SOURCE_u8c3) && defined(HN_AVX512) && defined(__AVX512VBMI__) \
+    && defined(HN_FMA_BUILTIN)
 typedef char hn_char64v __attribute__((vector_size(64)));
 #define HN_MAGIC_MASK 0x1111111111111111ul
 __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_char64v index,
@@ -1054,7 +1115,7 @@ __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_char64v
     return as_float16(m);
 }
 #define HN_MAGIC16(B, nc, k, mask) hn_magic16(B, (hn_char64v){HN_LANES(nc, k)}, mask)
-#elif defined(HN_SOURCE_u16c3) && defined(__AVX512BW__) && defined(HN_FMA_BUILTIN)
+#elif defined(HN_SOURCE_u16c3) && defined(HN_AVX512) && defined(HN_FMA_BUILTIN)
 typedef ushort hn_ushort32i __attribute__((ext_vector_type(32)));
 #define HN_MAGIC_MASK 0x55555555ul
 #define HN_WLANE(i, nc, k) (nc) * (i) + (k), 0x4B00

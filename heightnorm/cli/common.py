@@ -10,6 +10,7 @@ with a message naming the file or argument; :func:`heightnorm.cli.main` prints t
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..errors import HeightnormError
@@ -146,3 +147,11 @@ def note(message: str, bar=None) -> None:
         bar.write(f"heightnorm: {message}", file=sys.stderr)
     else:
         print(f"heightnorm: {message}", file=sys.stderr)
+
+
+def make_out_dir(path) -> None:
+    """Create the ``--out-dir`` folder (and its parents) if missing; OSError naming it if not."""
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as exc:
+        raise OSError(f"{path}: cannot create the output folder ({exc.strerror})") from None

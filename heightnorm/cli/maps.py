@@ -15,16 +15,18 @@ from pathlib import Path
 import numpy as np
 
 from .common import (
-    band_weights,
     device_parent,
+    directx_parent,
     error,
     finite_float,
     image_size,
     integer_in,
+    make_out_dir,
     overwrite_parent,
     quiet_parent,
     sigma_pixels,
 )
+from .normal import add_detail_options, add_height_options, add_normals_options
 
 #: Every map the command can write, in the order it writes them.
 MAP_NAMES = ("normal", "height", "ao", "curvature", "convexity", "concavity", "cavity")
@@ -51,10 +53,8 @@ def add_parser(subparsers) -> None:
         MAX_AO_DIRECTIONS,
         MAX_AO_RADIUS,
     )
-    from ..maps.height import SOURCES
-    from ..maps.normals import DEFAULT_STRENGTH, EDGES, FILTERS
     p = subparsers.add_parser(
-        "maps", parents=[device_parent(), overwrite_parent(), quiet_parent()],
+        "maps", parents=[directx_parent(), device_parent(), overwrite_parent(), quiet_parent()],
         help="make a material set (normal, height, AO, curvature, ...) from images",
         description="Make a set of material maps from each INPUT image, all from one height "
                     "field: '<stem>_normal.png' (OpenGL unless --directx), '<stem>_height.png' "
@@ -62,7 +62,8 @@ def add_parser(subparsers) -> None:
                     "'<stem>_curvature.png' (0.5 + K * mean curvature), '<stem>_convexity.png', "
                     "'<stem>_concavity.png' (2K * the positive / negative part), "
                     "'<stem>_cavity.png' (short-radius AO), written beside each input or in "
-                    "--out-dir, as linear data. See docs/maps.md for the definitions.")
+                    "--out-dir, as linear data; the .glb of --gltf always holds an OpenGL map, "
+                    "as glTF requires. See docs/maps.md for the definitions.")
     p.add_argument("inputs", nargs="+", metavar="INPUT",
                    help="image or height-map files, folders (their image files) or quoted glob "
                         "patterns such as 'textures/*.png'")
@@ -83,37 +84,9 @@ def add_parser(subparsers) -> None:
                         "input as albedo, shaded by the AO (one INPUT)")
     p.add_argument("--preview-size", type=image_size, default=(512, 512), metavar="WxH",
                    help="size of --preview (default: 512x512)")
-    g = p.add_argument_group("height (as for 'heightnorm normal')")
-    g.add_argument("--source", choices=SOURCES, default="luminance",
-                   help="how colour channels become height (default: %(default)s)")
-    g.add_argument("--srgb", action="store_true",
-                   help="decode sRGB-encoded colour to linear before combining channels")
-    g.add_argument("--invert-height", dest="invert", action="store_true",
-                   help="dark is high (h -> 1 - h)")
-    g.add_argument("--dequantize", action="store_true",
-                   help="smooth the staircase of 8-bit heights")
-    g.add_argument("--flatten", type=sigma_pixels, default=None, metavar="SIGMA",
-                   help="subtract the height blurred with this sigma in pixels (default: off)")
-    g.add_argument("--blur", type=sigma_pixels, default=0.0, metavar="SIGMA",
-                   help="Gaussian blur of the height, sigma in pixels (default: 0, off)")
-    g.add_argument("--detail", type=band_weights, default=None, metavar="W0,W1,W2,W3",
-                   help="weights of the four detail bands, fine to large (default: off)")
-    g = p.add_argument_group("relief and normals (as for 'heightnorm normal')")
-    g.add_argument("-s", "--strength", type=finite_float, default=DEFAULT_STRENGTH,
-                   metavar="S",
-                   help="gain on the slopes: heights are S * h pixels tall, for every map "
-                        "(default: %(default)g)")
-    g.add_argument("--filter", choices=tuple(FILTERS), default="sobel3",
-                   help="derivative filter of the normal map (default: %(default)s)")
-    g.add_argument("--edge", choices=tuple(EDGES), default="wrap",
-                   help="pixels beyond the border, for every map: wrap (tileable), clamp, "
-                        "mirror (default: %(default)s)")
-    g.add_argument("--directx", dest="convention", action="store_const", const="directx",
-                   default="opengl",
-                   help="DirectX normal map (Y-, green down); default OpenGL (Y+); the .glb "
-                        "always holds an OpenGL map, as glTF requires")
-    g.add_argument("--invert-x", action="store_true", help="negate the red (x) component")
-    g.add_argument("--invert-y", action="store_true", help="negate the green (y) component")
+    add_height_options(p)
+    add_normals_options(p)
+    add_detail_options(p)
     g = p.add_argument_group("ambient occlusion, curvature, cavity")
     g.add_argument("--ao-radius", type=_radius, default=DEFAULT_AO_RADIUS, metavar="R",
                    help=f"reach of the occlusion in pixels, 1-{MAX_AO_RADIUS:g} "
@@ -298,11 +271,7 @@ def run(args) -> int:
         except ImportError:
             raise ValueError("--gltf needs pygltflib: pip install pygltflib") from None
     if args.out_dir:
-        try:
-            os.makedirs(args.out_dir, exist_ok=True)
-        except OSError as exc:
-            raise OSError(f"{args.out_dir}: cannot create the output folder "
-                          f"({exc.strerror})") from None
+        make_out_dir(args.out_dir)
     failed = len(problems)
     done = 0
     owners: dict[str, Path] = {}

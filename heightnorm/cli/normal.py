@@ -24,6 +24,7 @@ from .common import (
     finite_float,
     image_size,
     light_direction,
+    make_out_dir,
     map_settings,
     note,
     overwrite_parent,
@@ -73,7 +74,10 @@ def add_parser(subparsers) -> None:
                         "in bands, with identical results (default: 2G)")
     g.add_argument("--tile-rows", type=positive_int, metavar="N",
                    help="process every image in bands of N rows")
-    _add_normal_options(p)
+    add_height_options(p)
+    add_normals_options(p)
+    add_detail_options(p)
+    _add_output_options(p)
     add_like_argument(p)
     _add_normal_preview_options(p)
     add_texture_options(p)
@@ -97,7 +101,9 @@ def _add_normal_preview_options(p: argparse.ArgumentParser) -> None:
                    help="background of --preview, sRGB 0-255 or #rrggbb")
 
 
-def _add_normal_options(p: argparse.ArgumentParser) -> None:
+def add_height_options(p: argparse.ArgumentParser) -> None:
+    """``--source``, ``--srgb``, ``--invert-height``: how an image becomes a height (shared by
+    every command that starts from an image)."""
     g = p.add_argument_group("height")
     g.add_argument("--source", choices=SOURCES, default="luminance",
                    help="how colour channels become height: Rec. 709 luminance, the average, "
@@ -107,6 +113,11 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                    help="decode sRGB-encoded colour to linear before combining channels")
     g.add_argument("--invert-height", dest="invert", action="store_true",
                    help="dark is high (h -> 1 - h)")
+
+
+def add_normals_options(p: argparse.ArgumentParser) -> None:
+    """``--strength``, ``--filter``, ``--edge``, ``--invert-x``, ``--invert-y`` (``--directx``
+    comes from :func:`heightnorm.cli.common.directx_parent`)."""
     g = p.add_argument_group("normals")
     g.add_argument("-s", "--strength", type=finite_float, default=DEFAULT_STRENGTH,
                    metavar="S", help="gain on the slopes, height units per pixel; negative "
@@ -119,6 +130,10 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                         "mirror (reflect about it) (default: %(default)s)")
     g.add_argument("--invert-x", action="store_true", help="negate the red (x) component")
     g.add_argument("--invert-y", action="store_true", help="negate the green (y) component")
+
+
+def add_detail_options(p: argparse.ArgumentParser) -> None:
+    """``--dequantize``, ``--flatten``, ``--blur``, ``--detail``: the detail stage on the height."""
     g = p.add_argument_group(
         "detail", "applied to the height before the normals, in this order: dequantize, flatten, "
                   "blur, detail bands (see the README's 'Settings for real height maps vs "
@@ -139,6 +154,9 @@ def _add_normal_options(p: argparse.ArgumentParser) -> None:
                         f"{bands} pixels; 1,1,1,1 is the plain height, 0.5,1,1.5,2 favours the "
                         f"large shapes; write --detail=-1,... for a negative first weight "
                         f"(default: off)")
+
+
+def _add_output_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("output")
     g.add_argument("--bits", type=int, choices=(8, 16, 32), default=8,
                    help="bits per channel: 8, 16 (PNG/TIFF; half for EXR) or 32 (float, EXR or "
@@ -169,11 +187,7 @@ def run(args) -> int:
         error(message)
     extension = "." + (args.format or ("exr" if args.bits == 32 else "png"))
     if args.out_dir:
-        try:
-            os.makedirs(args.out_dir, exist_ok=True)
-        except OSError as exc:
-            error(f"{args.out_dir}: cannot create the output folder ({exc.strerror})")
-            return EXIT_FAILED
+        make_out_dir(args.out_dir)
     pairs, owner = [], {}
     failed = len(problems)
     for name in inputs:

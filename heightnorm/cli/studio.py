@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import sys
 import threading
 
-from .common import device_parent, error
+from .common import byte_size, device_parent, error, integer_in, make_out_dir
 
 
 def add_parser(subparsers) -> None:
-    from .common import byte_size, integer_in
     p = subparsers.add_parser(
         "studio", parents=[device_parent()],
         help="live filter window: every option, a lit preview and the command line",
@@ -46,11 +44,7 @@ def run(args) -> int:
               f"machines on that network; anyone with the URL (its token) can read the image "
               f"and write maps into the save folder", file=sys.stderr)
     if args.out_dir:
-        try:
-            os.makedirs(args.out_dir, exist_ok=True)
-        except OSError as exc:
-            raise OSError(f"{args.out_dir}: cannot create the output folder "
-                          f"({exc.strerror})") from None
+        make_out_dir(args.out_dir)
     studio = Studio(out_dir=args.out_dir, device=args.device)
     try:
         if args.image is not None:

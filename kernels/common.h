@@ -37,6 +37,19 @@
 #error "EDGE_WRAP, EDGE_CLAMP, EDGE_MIRROR: defined by the host (heightnorm/cl/constants.py)"
 #endif
 
+/* Prefetches for reading and for writing (prefetchw where the CPU has it): hints only, nothing
+ * where the compiler has no prefetch builtin. */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_prefetch)
+#define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
+#define HN_PREFETCH_W(a) __builtin_prefetch(a, 1, 3)
+#endif
+#endif
+#ifndef HN_PREFETCH
+#define HN_PREFETCH(a) ((void)0)
+#define HN_PREFETCH_W(a) ((void)0)
+#endif
+
 /* Map any index i onto [0, n) by the edge rule. */
 inline int edge_index(int i, int n, int edge)
 {

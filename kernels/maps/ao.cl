@@ -94,19 +94,9 @@ typedef floatN floatN_unaligned __attribute__((aligned(4)));
 #endif
 #define ALWAYS_INLINE inline __attribute__((always_inline))
 
-/* Prefetch hints (nothing where the compiler has none; they never fault). Each sweep step moves
- * to another image row, a page away, where the hardware prefetchers stop: without them half of
- * a sweep's time here was waiting for the rows' loads. */
-#if defined(__clang__) && defined(__has_builtin)
-#if __has_builtin(__builtin_prefetch)
-#define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
-#define HN_PREFETCH_W(a) __builtin_prefetch(a, 1, 3)
-#endif
-#endif
-#ifndef HN_PREFETCH
-#define HN_PREFETCH(a) ((void)0)
-#define HN_PREFETCH_W(a) ((void)0)
-#endif
+/* Prefetch hints (HN_PREFETCH, common.h). Each sweep step moves to another image row, a page
+ * away, where the hardware prefetchers stop: without them half of a sweep's time here was
+ * waiting for the rows' loads. */
 #ifndef PREFETCH_STEPS
 #define PREFETCH_STEPS 8 /* steps ahead */
 #endif

@@ -51,19 +51,8 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define LD_PACKED(TYPE, p) (((__global const TYPE *)(p))->v)
 #define ST_PACKED(TYPE, p, value) (((__global TYPE *)(p))->v = (value))
 
-/* Prefetches for reading and for writing (prefetchw where the CPU has it): hints only, nothing
- * where the compiler has no prefetch. They never fault, so addresses past a row or the image
+/* HN_PREFETCH / HN_PREFETCH_W: common.h. They never fault, so addresses past a row or the image
  * need no check. */
-#if defined(__clang__) && defined(__has_builtin)
-#if __has_builtin(__builtin_prefetch)
-#define HN_PREFETCH(a) __builtin_prefetch(a, 0, 3)
-#define HN_PREFETCH_W(a) __builtin_prefetch(a, 1, 3)
-#endif
-#endif
-#ifndef HN_PREFETCH
-#define HN_PREFETCH(a) ((void)0)
-#define HN_PREFETCH_W(a) ((void)0)
-#endif
 
 /* HN_SQRT1 (common.h) on 16 lanes: clang's inline builtin where there is one (sqrt() is a call
  * PoCL does not inline, which costs ~10% here). */

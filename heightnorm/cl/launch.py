@@ -50,7 +50,7 @@ def typed_kernel(rt: Runtime, program: str, name: str, scalars: Sequence,
     cache = getattr(_local, "kernels", None)
     if cache is None:
         cache = _local.kernels = {}
-    key = (id(rt), program, name, tuple(defines))
+    key = (id(rt), program, name, tuple(defines), rt.path_defines())  # as Runtime.kernel
     entry = cache.get(key)
     if entry is None or entry[1] != tuple(scalars):
         kernel = rt.kernel(program, name, defines)

@@ -144,8 +144,15 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     if args.debug:
+        previous = os.environ.get("HEIGHTNORM_DEBUG")
         os.environ["HEIGHTNORM_DEBUG"] = "1"  # build logs too (heightnorm.cl.runtime)
-        return _run(args, parser)
+        try:
+            return _run(args, parser)
+        finally:  # main() may be called again in the same process (tests, the studio)
+            if previous is None:
+                del os.environ["HEIGHTNORM_DEBUG"]
+            else:
+                os.environ["HEIGHTNORM_DEBUG"] = previous
     with _NativeStderrSilenced():
         return _run(args, parser)
 

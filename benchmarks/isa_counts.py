@@ -32,6 +32,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from heightnorm.cl.constants import program_defines  # noqa: E402
 from heightnorm.cl.runtime import _kernel_source  # noqa: E402
 
 #: (label, -march / -mcpu, code path)
@@ -75,7 +76,8 @@ def count(source: str, march: str, path: str, filt: str, output: str, src: str,
           folder: Path) -> dict:
     cl = folder / "normals_vec.cl"
     cl.write_text(source, encoding="utf-8")
-    defines = [f"-DHN_FILTER={filt}", f"-DHN_OUTPUT={output}", f"-D{PATH_DEFINES[path]}",
+    defines = [*(f"-D{d}" for d in program_defines("maps/normals_vec")),
+               f"-DHN_FILTER={filt}", f"-DHN_OUTPUT={output}", f"-D{PATH_DEFINES[path]}",
                "-DHN_MCA_INTERIOR=1"]
     if src != "f32":
         defines.append(f"-DHN_SOURCE_{src}")

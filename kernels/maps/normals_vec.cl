@@ -1123,6 +1123,29 @@ __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_ushort3
 }
 #define HN_MAGIC16(B, nc, k, mask) hn_magic16(B, (hn_ushort32i){HN_WLANES(nc, k)}, mask)
 #endif
+/* 8-bit RGB on the AVX2 path: 8 pixels (24 bytes) as two 16-byte loads 12 bytes apart, one per
+ * 128-bit half of a 32-byte vector, so that each channel of the 8 pixels is one in-lane byte
+ * shuffle with zeros (`vpshufb`). Same values, same bits. The 64-byte shuffle above makes LLVM
+ * pick SSE4a's `insertq` for a part of it on AMD CPUs: a legacy (non-VEX) SSE instruction, which
+ * with the upper halves of the ymm registers in use costs ~80 ns each on an AMD EPYC (Zen 2)
+ * guest, where the whole conversion otherwise takes a few ns (8-bit RGB ran 5x slower than
+ * RGBA; benchmarks/RESULTS.md, round 9). */
+#if defined(HN_SOURCE_u8c3) && defined(HN_AVX2)
+#define HN_C3_PAIRS 1
+typedef uchar hn_uchar32v __attribute__((ext_vector_type(32)));
+#define HN_PAIR12(q)                                                                            \
+    __builtin_shufflevector(LD_PACKED(hn_uchar16_p, q), LD_PACKED(hn_uchar16_p, (q) + 12), 0, 1, \
+                            2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,  \
+                            21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31)
+/* Byte 3 * i + k of each half into lane i's low byte, zeros (index 32) above it. */
+#define HN_C3B(i, k) 3 * (i) + (k), 32, 32, 32
+#define HN_C3LANES(k)                                                                           \
+    HN_C3B(0, k), HN_C3B(1, k), HN_C3B(2, k), HN_C3B(3, k), HN_C3B(0, (k) + 16),                \
+        HN_C3B(1, (k) + 16), HN_C3B(2, (k) + 16), HN_C3B(3, (k) + 16)
+#define HN_C3_CHANNEL8(P, k)                                                                    \
+    __builtin_astype(__builtin_shufflevector(P, (hn_uchar32v)0, HN_C3LANES(k)), int8)
+#define HN_C3_CHANNEL16_I(P0, P1, k) ((int16)(HN_C3_CHANNEL8(P0, k), HN_C3_CHANNEL8(P1, k)))
+#endif
 #ifdef HN_MAGIC_MASK
 #define HN_MAGIC_MASK_DECL                                                                      \
     ulong magic_mask = HN_MAGIC_MASK;                                                           \
@@ -1147,6 +1170,12 @@ hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, fl
 #else
 #if defined(HN_WIDE64)
     if (!last) {
+#if defined(HN_C3_PAIRS)
+        hn_uchar32v P0 = HN_PAIR12(p), P1 = HN_PAIR12(p + 24);
+        return HEIGHT_FOLDED16_U(as_uint16(HN_C3_CHANNEL16_I(P0, P1, 0)),
+                                 convert_float16(HN_C3_CHANNEL16_I(P0, P1, 1)),
+                                 convert_float16(HN_C3_CHANNEL16_I(P0, P1, 2)), 0.0f, 3);
+#else
         hn_wide64 B = LD_PACKED(hn_wide64_p, p);
 #ifdef HN_MAGIC_MASK
         return hn_folded16(HN_SCALED16_MAGIC(HN_MAGIC16(B, 3, 0, magic_mask), W0),
@@ -1156,6 +1185,7 @@ hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, fl
 #else
         return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 3, 0), HN_CHANNEL16(B, 3, 1),
                                  HN_CHANNEL16(B, 3, 2), 0.0f, 3);
+#endif
 #endif
     }
 #endif

@@ -189,3 +189,42 @@ def test_errors_name_the_argument():
         hn.normal_to_height(np.zeros((4, 8, 3), np.uint8), edge="clamp", filter="sobel5")
     with pytest.raises(ValueError, match="float_encoding"):
         hn.normal_to_height(n.astype(np.float32), float_encoding="srgb")
+
+
+@pytest.mark.parametrize("filt", FILTERS)
+@pytest.mark.parametrize("shape", [(2, 3), (5, 7), (33, 17), (40, 64)])
+def test_divergence_kernel_is_the_adjoint_of_the_forward_filter(filt, shape):
+    """slopes.cl's divergence (interior and wrap borders) equals -(Dx p + Dy q) of the float64
+    sparse forward operators, i.e. Dx^T p + Dy^T q."""
+    from heightnorm.maps import integrate
+    rng = np.random.default_rng(3)
+    n = rng.normal(size=shape + (3,)) * [0.3, 0.3, 0.1] + [0, 0, 1]
+    n = (n / np.linalg.norm(n, axis=2, keepdims=True)).astype(np.float32)
+    normals, decode = integrate._decode_arguments(n, 3.0, "opengl", False, False, "unit")
+    p, q = integrate._slopes(normals, decode, None)
+    div = integrate._wrap_divergence(normals, decode, filt, None)
+    dx_p = forward_slopes(p, filter=filt, edge="wrap")[0]
+    dy_q = forward_slopes(q, filter=filt, edge="wrap")[1]
+    expected = -(dx_p + dy_q)
+    scale = np.abs(p).max() + np.abs(q).max()
+    np.testing.assert_allclose(div, expected, rtol=0, atol=2e-6 * scale)
+
+
+@pytest.mark.parametrize("filt", FILTERS)
+@pytest.mark.parametrize("bits", [8, 16])
+def test_quantised_wrap_divergence_route_equals_slopes_route(filt, bits):
+    """Quantised maps take the two-FFT route from the divergence; it gives the three-FFT
+    route's result (float maps keep that one: without regularization the divergence's rounding
+    would be amplified near Nyquist)."""
+    from heightnorm.maps import integrate
+    h = modes_height((48, 40), "wrap", seed=5)
+    n = hn.normal_map(h.astype(np.float32), filter=filt, bits=bits, strength=4.0)
+    lam = integrate.QUANTISED_REGULARIZATION[n.dtype]
+    assert integrate._divergence_is_stable((48, 40), filt, lam)
+    assert not integrate._divergence_is_stable((48, 40), "sobel3", 0.0)
+    got = hn.normal_to_height(n, filter=filt, strength=4.0)
+    p, q = integrate.slopes_from_normals(n, strength=4.0)
+    slopes_route = integrate._solve_wrap(p, q, filt, lam)
+    slopes_route -= slopes_route.mean(dtype=np.float64)
+    np.testing.assert_allclose(got, slopes_route, rtol=0,
+                               atol=2e-5 * np.abs(slopes_route).max())

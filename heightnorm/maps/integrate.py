@@ -55,6 +55,10 @@ FILTER_TAPS = {
 QUANTISED_REGULARIZATION = {np.dtype(np.uint8): 1e-2, np.dtype(np.uint16): 3e-4}
 #: Model responses below this fraction of the largest are treated as zeros (no content).
 _ZERO_RESPONSE = 1e-9
+#: Largest gain 1 / (|A|^2 + lam R) over the upper half of the spectrum for which the wrap
+#: solve starts from the divergence (two FFTs) instead of the slopes (three): see
+#: :func:`_divergence_is_stable`.
+_DIVERGENCE_MAX_GAIN = 1e3
 #: Smallest n_z taken as is; flatter normals (a 90-degree slope) are clamped to this.
 _MIN_NZ = 1e-3
 _CG_ITERATIONS = 300
@@ -147,7 +151,62 @@ def _solve_wrap(p: np.ndarray, q: np.ndarray, filt: str, lam: float) -> np.ndarr
     pf = sfft.rfft2(p, workers=workers)
     qf = sfft.rfft2(q, workers=workers)
     hf = _spectral_solve(pf, qf, "dft", (h, w), filt, lam)
-    return sfft.irfft2(hf, s=(h, w), workers=workers).astype(np.float32, copy=False)
+    return _irfft2_in_place(sfft, hf, w, workers)
+
+
+@functools.lru_cache(maxsize=8)
+def _wrap_inverse_response(shape: tuple[int, int], filt: str, lam: float) -> np.ndarray:
+    """float32 ``1 / (Ax^2 + Ay^2 + lam R)`` on the rfft2 grid (0 where the model has no
+    response): H = this times the transform of ``Dx^T p + Dy^T q``, which equals
+    :func:`_solve_coefficients`'s ``cx X + cy Y`` (the transform of ``Dx^T p`` is
+    ``conj(i Ax) X = -i Ax X``)."""
+    h, w = shape
+    wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+    sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
+    dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
+    response = (dx * sy) ** 2 + (sx * dy) ** 2
+    den = response.copy()
+    if lam:
+        den += lam * (_curvature_response(wx)[None, :] + _curvature_response(wy)[:, None])
+    zero = response <= _ZERO_RESPONSE * response.max()
+    inv = np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, den)).astype(np.float32)
+    inv.setflags(write=False)
+    return inv
+
+
+@functools.lru_cache(maxsize=8)
+def _divergence_is_stable(shape: tuple[int, int], filt: str, lam: float) -> bool:
+    """Whether the wrap solve may start from the divergence (:func:`_solve_wrap_divergence`).
+
+    Its float32 rounding is white, and the solve multiplies it by 1 / |A|^2 where the slopes'
+    route multiplies the slopes' rounding by 1 / |A|. That matters only near the filters' zeros
+    at Nyquist, where the height has no content: without regularization (the exact inverse of
+    float maps) the gain there reaches 1e9 (sobel3) and the noise would swamp the result. With
+    the quantised inputs' default regularization it stays near 100. So: the divergence where
+    the gain over the upper half of the spectrum is at most :data:`_DIVERGENCE_MAX_GAIN`.
+    """
+    h, w = shape
+    inv = _wrap_inverse_response(shape, filt, lam)
+    wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+    high = (np.abs(wy)[:, None] > np.pi / 2) | (np.abs(wx)[None, :] > np.pi / 2)
+    return not high.any() or float(inv[high].max()) <= _DIVERGENCE_MAX_GAIN
+
+
+def _solve_wrap_divergence(div: np.ndarray, filt: str, lam: float) -> np.ndarray:
+    """The wrap solve from the right-hand side ``Dx^T p + Dy^T q``: two real FFTs."""
+    import scipy.fft as sfft
+    workers = _workers()
+    hf = sfft.rfft2(div, workers=workers)
+    hf *= _wrap_inverse_response(div.shape, filt, float(lam))
+    return _irfft2_in_place(sfft, hf, div.shape[1], workers)
+
+
+def _irfft2_in_place(sfft, hf: np.ndarray, width: int, workers: int) -> np.ndarray:
+    """scipy's ``irfft2(hf, s=(h, width))`` in two steps that overwrite ``hf``: the same values,
+    ~25% faster at 4096^2 (benchmarks/RESULTS.md, "Toolkit")."""
+    hf = sfft.ifft(hf, axis=0, workers=workers, overwrite_x=True)
+    return sfft.irfft(hf, n=width, axis=1, workers=workers,
+                      overwrite_x=True).astype(np.float32, copy=False)
 
 
 def _odd_transform(sfft, v: np.ndarray, axis: int, kind: int, workers: int) -> np.ndarray:
@@ -340,8 +399,44 @@ def _gains(strength, convention, invert_x, invert_y) -> tuple[float, float]:
     return kx, ky
 
 
+#: Argument types of slopes.cl's slopes_divergence kernels (None: a buffer).
+_DIVERGENCE_ARGS = (None, None, None, np.int32, np.int32) + (np.float32,) * 6
+
 _SOURCE_TYPES = {np.dtype(np.uint8): "uchar", np.dtype(np.uint16): "ushort",
                  np.dtype(np.float32): "float"}
+
+
+def _decode_arguments(normals, strength, convention, invert_x, invert_y, float_encoding):
+    """The normals as a contiguous array, and (scale, offset, 1 / kx, 1 / ky) for slopes.cl."""
+    kx, ky = _gains(strength, convention, invert_x, invert_y)
+    normals = check_normal_array(normals)
+    check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
+    if normals.dtype.kind == "f" and normals.dtype != np.float32:
+        normals = normals.astype(np.float32)
+    normals = np.ascontiguousarray(normals)
+    if normals.shape[0] * normals.shape[1] >= 2**31:
+        raise ValueError("normals has more than 2**31 - 1 pixels")
+    if normals.dtype.kind == "u":
+        scale, offset = 2.0 / np.iinfo(normals.dtype).max, -1.0
+    elif float_encoding == "packed":
+        scale, offset = 2.0, -1.0
+    else:
+        scale, offset = 1.0, 0.0
+    return normals, (scale, offset, 1.0 / kx, 1.0 / ky)
+
+
+def _enqueue_slopes(rt, normals: np.ndarray, decode: tuple, p_buf, q_buf):
+    """Launch slopes.cl's normal_slopes on ``normals`` into the buffers; returns its event."""
+    import pyopencl as cl
+    height, width, channels = normals.shape
+    count = height * width
+    kernel = rt.kernel("maps/slopes", "normal_slopes",
+                       (f"HN_SOURCE_T={_SOURCE_TYPES[normals.dtype]}",))
+    scale, offset, gx, gy = decode
+    src = rt.input_buffer(normals)  # held until enqueued: kernel arguments hold no reference
+    kernel.set_args(src, p_buf, q_buf, np.int32(count), np.int32(channels), np.float32(scale),
+                    np.float32(offset), np.float32(gx), np.float32(gy), np.float32(_MIN_NZ))
+    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (count,), None)
 
 
 def slopes_from_normals(normals, *, strength: float = DEFAULT_STRENGTH,
@@ -359,37 +454,57 @@ def slopes_from_normals(normals, *, strength: float = DEFAULT_STRENGTH,
     >>> [float(v[0, 0]) for v in slopes_from_normals(n, strength=1)]
     [0.75, 0.0]
     """
-    import pyopencl as cl
+    normals, decode = _decode_arguments(normals, strength, convention, invert_x, invert_y,
+                                        float_encoding)
+    return _slopes(normals, decode, device)
 
+
+def _slopes(normals: np.ndarray, decode: tuple, device) -> tuple[np.ndarray, np.ndarray]:
+    """slopes_from_normals() of normals already checked by :func:`_decode_arguments`."""
     from ..cl.runtime import get_runtime, host_empty
-    kx, ky = _gains(strength, convention, invert_x, invert_y)
-    normals = check_normal_array(normals)
-    check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
-    if normals.dtype.kind == "f" and normals.dtype != np.float32:
-        normals = normals.astype(np.float32)
-    normals = np.ascontiguousarray(normals)
-    height, width, channels = normals.shape
-    count = height * width
-    if count >= 2**31:
-        raise ValueError("normals has more than 2**31 - 1 pixels")
-    if normals.dtype.kind == "u":
-        scale, offset = 2.0 / np.iinfo(normals.dtype).max, -1.0
-    elif float_encoding == "packed":
-        scale, offset = 2.0, -1.0
-    else:
-        scale, offset = 1.0, 0.0
+    height, width = normals.shape[:2]
     rt = get_runtime(device)
     p, q = host_empty((height, width), np.float32), host_empty((height, width), np.float32)
-    kernel = rt.kernel("maps/slopes", "normal_slopes",
-                       (f"HN_SOURCE_T={_SOURCE_TYPES[normals.dtype]}",))
-    src, dst_p, dst_q = rt.input_buffer(normals), rt.output_buffer(p), rt.output_buffer(q)
-    kernel.set_args(src, dst_p, dst_q, np.int32(count), np.int32(channels), np.float32(scale),
-                    np.float32(offset), np.float32(1.0 / kx), np.float32(1.0 / ky),
-                    np.float32(_MIN_NZ))
-    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (count,), None)
+    dst_p, dst_q = rt.output_buffer(p), rt.output_buffer(q)
+    event = _enqueue_slopes(rt, normals, decode, dst_p, dst_q)
     rt.read_into(p, dst_p, wait_for=[event])
     rt.read_into(q, dst_q, wait_for=[event])
     return p, q
+
+
+def _wrap_divergence(normals: np.ndarray, decode: tuple, filt: str, device) -> np.ndarray:
+    """``Dx^T p + Dy^T q`` with wrap edges (slopes.cl's slopes_divergence), straight from the
+    normals: the slopes stay on the device."""
+    from ..cl.launch import enqueue, split_rects, typed_kernel
+    from ..cl.runtime import get_runtime, host_empty
+    smooth, deriv, norm = FILTER_TAPS[filt]
+    height, width = normals.shape[:2]
+    rt = get_runtime(device)
+    nbytes = 4 * height * width
+    p_buf = rt.reusable_buffer("integrate-p", nbytes)
+    q_buf = rt.reusable_buffer("integrate-q", nbytes)
+    event = _enqueue_slopes(rt, normals, decode, p_buf, q_buf)
+    r = len(smooth) // 2
+    taps = [smooth[r + j] if j <= r else 0.0 for j in range(3)]
+    d = list(deriv) + [0.0] * (2 - len(deriv))
+    defines = ("HN_SOURCE_T=float", f"HN_SMOOTH_R={r}", f"HN_DERIV_R={len(deriv)}")
+    div = host_empty((height, width), np.float32)
+    out = rt.output_buffer(div)
+    args = (p_buf, q_buf, out, width, height, *taps, *d, norm)
+    reach = max(r, len(deriv))
+    interior, borders = split_rects(width, height, reach, reach)
+    events = []
+    if interior is not None:
+        kernel = typed_kernel(rt, "maps/slopes", "slopes_divergence_interior", _DIVERGENCE_ARGS,
+                              defines)
+        x, y, w, h = interior
+        events.append(enqueue(rt, kernel, args, (w, h), offset=(x, y), wait_for=[event]))
+    kernel = typed_kernel(rt, "maps/slopes", "slopes_divergence_border", _DIVERGENCE_ARGS,
+                          defines)
+    for x, y, w, h in borders:
+        events.append(enqueue(rt, kernel, args, (w, h), offset=(x, y), wait_for=[event]))
+    rt.read_into(div, out, wait_for=events)
+    return div
 
 
 def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str = "sobel3",
@@ -443,11 +558,9 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
     """
     check_choice("filter", filter, tuple(FILTERS))
     check_choice("edge", edge, tuple(EDGES))
-    check_choice("float_encoding", float_encoding, FLOAT_ENCODINGS)
-    p, q = slopes_from_normals(normals, strength=strength, convention=convention,
-                               invert_x=invert_x, invert_y=invert_y,
-                               float_encoding=float_encoding, device=device)
-    shape = p.shape
+    normals, decode = _decode_arguments(normals, strength, convention, invert_x, invert_y,
+                                        float_encoding)
+    shape = normals.shape[:2]
     if regularization is None:
         lam = QUANTISED_REGULARIZATION.get(normals.dtype, 0.0)
     else:
@@ -464,6 +577,14 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
         weights = weights.astype(np.float64)
         if not np.isfinite(weights).all() or (weights < 0).any() or not weights.any():
             raise ValueError("weights must be finite, >= 0 and not all zero")
+    if (weights is None and edge == "wrap" and min(shape) >= 2
+            and _divergence_is_stable(tuple(shape), filter, lam)):
+        # A constant slope has no divergence under wrap, so remove_slope_bias changes nothing.
+        height = _solve_wrap_divergence(_wrap_divergence(normals, decode, filter, device),
+                                        filter, lam)
+        height -= height.mean(dtype=np.float64)
+        return height.astype(np.float32, copy=False)
+    p, q = _slopes(normals, decode, device)
     if remove_slope_bias:
         if weights is None:
             p -= p.mean(dtype=np.float64)

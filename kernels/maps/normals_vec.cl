@@ -1123,14 +1123,15 @@ __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_ushort3
 }
 #define HN_MAGIC16(B, nc, k, mask) hn_magic16(B, (hn_ushort32i){HN_WLANES(nc, k)}, mask)
 #endif
-/* 8-bit RGB on the AVX2 path: 8 pixels (24 bytes) as two 16-byte loads 12 bytes apart, one per
- * 128-bit half of a 32-byte vector, so that each channel of the 8 pixels is one in-lane byte
- * shuffle with zeros (`vpshufb`). Same values, same bits. The 64-byte shuffle above makes LLVM
- * pick SSE4a's `insertq` for a part of it on AMD CPUs: a legacy (non-VEX) SSE instruction, which
- * with the upper halves of the ymm registers in use costs ~80 ns each on an AMD EPYC (Zen 2)
- * guest, where the whole conversion otherwise takes a few ns (8-bit RGB ran 5x slower than
- * RGBA; benchmarks/RESULTS.md, round 9). */
-#if defined(HN_SOURCE_u8c3) && defined(HN_AVX2)
+/* 8-bit RGB on AVX2 CPUs (every path but the AVX-512 one, which keeps its code): 8 pixels
+ * (24 bytes) as two 16-byte loads 12 bytes apart, one per 128-bit half of a 32-byte vector, so
+ * that each channel of the 8 pixels is one in-lane byte shuffle with zeros (`vpshufb`). Same
+ * values, same bits. The 64-byte shuffle above makes LLVM pick SSE4a's `insertq` for a part of
+ * it on AMD CPUs: a legacy (non-VEX) SSE instruction, which with the upper halves of the ymm
+ * registers in use costs ~80 ns each on an AMD EPYC (Zen 2) guest, where the whole conversion
+ * otherwise takes a few ns (8-bit RGB ran 5x slower than RGBA; benchmarks/RESULTS.md, round 9;
+ * benchmarks/legacy_sse_scan.py finds such instructions in the compiled kernels). */
+#if defined(HN_SOURCE_u8c3) && defined(__AVX2__) && !defined(HN_AVX512)
 #define HN_C3_PAIRS 1
 typedef uchar hn_uchar32v __attribute__((ext_vector_type(32)));
 #define HN_PAIR12(q)                                                                            \

@@ -30,3 +30,56 @@ __kernel void normal_slopes(__global const HN_SOURCE_T *src, __global float *p,
         q[i] = (y * inv) * gy;
     }
 }
+
+/* The right-hand side of the normal equations for edge="wrap": div = Dx^T p + Dy^T q, which
+ * for the antisymmetric derivative filters is -(Dx p + Dy q), with Dx = norm * (s along rows,
+ * d along columns) as in kernels/maps/normals.cl and Dy its transpose. One pixel per work-item,
+ * launched over the interior (no wrapping, so the loops vectorise) and the border rectangles
+ * (heightnorm/cl/launch.py's split_rects, with the global offset). The integration then needs
+ * one forward FFT (of div) instead of two (of p and q). HN_SMOOTH_R (0..2) and HN_DERIV_R (1..2),
+ * the filter's radii, are build-time constants, so the loops unroll; the taps are arguments
+ * (s0 the centre, s1, s2; d1, d2). The border kernel needs width, height >= both radii (each
+ * wrapped index is at most one period away). */
+#if defined(HN_SMOOTH_R) && defined(HN_DERIV_R)
+#define HN_WRAP(i, n) ((i) < 0 ? (i) + (n) : ((i) >= (n) ? (i) - (n) : (i)))
+#define HN_SMOOTH_TAP(j) ((j) == 0 ? s0 : ((j) == 1 || (j) == -1 ? s1 : s2))
+#define HN_DERIV_TAP(k) ((k) == 1 ? d1 : d2)
+/* Tap (j, k) of div at one pixel, given the p and q values P(row, column offset) and
+ * Q(row, column offset); taps beyond the filter's radii are 0 and read nothing (the conditions
+ * are constants), so the kernels are straight-line code that PoCL vectorises across pixels. */
+#define HN_DIV_TAP(j, k)                                                                        \
+    ((k) <= HN_DERIV_R ? HN_DERIV_TAP(k) * ((P(j, k) - P(j, -(k))) + (Q(k, j) - Q(-(k), j)))    \
+                       : 0.0f)
+#define HN_DIV_ROW(j)                                                                           \
+    ((j) <= HN_SMOOTH_R && (j) >= -HN_SMOOTH_R                                                  \
+         ? HN_SMOOTH_TAP(j) * (HN_DIV_TAP(j, 1) + HN_DIV_TAP(j, 2))                             \
+         : 0.0f)
+#define HN_DIV_SUM                                                                              \
+    (((HN_DIV_ROW(-2) + HN_DIV_ROW(-1)) + HN_DIV_ROW(0)) + (HN_DIV_ROW(1) + HN_DIV_ROW(2)))
+
+__kernel void slopes_divergence_interior(__global const float *p, __global const float *q,
+                                         __global float *out, int width, int height, float s0,
+                                         float s1, float s2, float d1, float d2, float norm)
+{
+    int x = get_global_id(0), y = get_global_id(1);
+    size_t i = (size_t)y * width + x;
+    __global const float *pc = p + i, *qc = q + i;
+#define P(r, c) pc[(r) * width + (c)]
+#define Q(r, c) qc[(r) * width + (c)]
+    out[i] = -norm * HN_DIV_SUM;
+#undef P
+#undef Q
+}
+
+__kernel void slopes_divergence_border(__global const float *p, __global const float *q,
+                                       __global float *out, int width, int height, float s0,
+                                       float s1, float s2, float d1, float d2, float norm)
+{
+    int x = get_global_id(0), y = get_global_id(1);
+#define P(r, c) p[(size_t)HN_WRAP(y + (r), height) * width + HN_WRAP(x + (c), width)]
+#define Q(r, c) q[(size_t)HN_WRAP(y + (r), height) * width + HN_WRAP(x + (c), width)]
+    out[(size_t)y * width + x] = -norm * HN_DIV_SUM;
+#undef P
+#undef Q
+}
+#endif

@@ -202,7 +202,7 @@ def test_divergence_kernel_is_the_adjoint_of_the_forward_filter(filt, shape):
     n = (n / np.linalg.norm(n, axis=2, keepdims=True)).astype(np.float32)
     normals, decode = integrate._decode_arguments(n, 3.0, "opengl", False, False, "unit")
     p, q = integrate._slopes(normals, decode, None)
-    div = integrate._wrap_divergence(normals, decode, filt, None)
+    div = integrate._divergence(normals, decode, filt, "wrap", None)
     dx_p = forward_slopes(p, filter=filt, edge="wrap")[0]
     dy_q = forward_slopes(q, filter=filt, edge="wrap")[1]
     expected = -(dx_p + dy_q)
@@ -212,19 +212,25 @@ def test_divergence_kernel_is_the_adjoint_of_the_forward_filter(filt, shape):
 
 @pytest.mark.parametrize("filt", FILTERS)
 @pytest.mark.parametrize("bits", [8, 16])
-def test_quantised_wrap_divergence_route_equals_slopes_route(filt, bits):
-    """Quantised maps take the two-FFT route from the divergence; it gives the three-FFT
-    route's result (float maps keep that one: without regularization the divergence's rounding
-    would be amplified near Nyquist)."""
+@pytest.mark.parametrize("edge", EDGES)
+def test_quantised_divergence_route_equals_slopes_route(filt, bits, edge):
+    """Quantised maps take the route from the divergence (one transform and its inverse); it
+    gives the slopes' route's result (three transforms). Float maps keep that one: without
+    regularization the divergence's rounding would be amplified near Nyquist. clamp with 5x5
+    filters is solved by conjugate gradients either way."""
     from heightnorm.maps import integrate
-    h = modes_height((48, 40), "wrap", seed=5)
-    n = hn.normal_map(h.astype(np.float32), filter=filt, bits=bits, strength=4.0)
+    shape = (48, 40)
+    h = modes_height(shape, edge, seed=5)
+    n = hn.normal_map(h.astype(np.float32), filter=filt, bits=bits, strength=4.0, edge=edge)
     lam = integrate.QUANTISED_REGULARIZATION[n.dtype]
-    assert integrate._divergence_is_stable((48, 40), filt, lam)
-    assert not integrate._divergence_is_stable((48, 40), "sobel3", 0.0)
-    got = hn.normal_to_height(n, filter=filt, strength=4.0)
+    grid = integrate._EDGE_GRIDS[edge]
+    assert integrate._divergence_is_stable(grid, shape, filt, lam)
+    assert not integrate._divergence_is_stable(grid, shape, "sobel3", 0.0)
+    got = hn.normal_to_height(n, filter=filt, strength=4.0, edge=edge)
+    if edge == "clamp" and hn.FILTERS[filt] > 1:
+        return
     p, q = integrate.slopes_from_normals(n, strength=4.0)
-    slopes_route = integrate._solve_wrap(p, q, filt, lam)
+    slopes_route = integrate._solve_fast(p, q, filt, edge, lam)
     slopes_route -= slopes_route.mean(dtype=np.float64)
     np.testing.assert_allclose(got, slopes_route, rtol=0,
                                atol=2e-5 * np.abs(slopes_route).max())

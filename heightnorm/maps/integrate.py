@@ -20,6 +20,14 @@ shapes alone). The solve is diagonal:
 
 Frequencies where the model has no response (DC; every filter's Nyquist row and column) are
 set to zero: the result has zero mean and no content there.
+
+The diagonal solves take one of two routes to the same result: from the slopes (the transforms
+of p and q, then the inverse: three transforms), or from the normal equations' right-hand side
+``Dx^T p + Dy^T q`` computed on the device on the transform's extension (one transform and the
+inverse: ~1.5x faster at 4096^2). The second amplifies its float32 rounding by 1 / |A|^2 rather
+than 1 / |A|, which is harmless wherever regularization bounds the gain near the filters' zeros
+(the default for 8- and 16-bit maps) and is not taken elsewhere (the exact inverse of float
+maps; see ``_divergence_is_stable``).
 """
 
 from __future__ import annotations
@@ -154,14 +162,27 @@ def _solve_wrap(p: np.ndarray, q: np.ndarray, filt: str, lam: float) -> np.ndarr
     return _irfft2_in_place(sfft, hf, w, workers)
 
 
+def _grid_frequencies(grid: str, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(wy, wx), the frequencies of the rows and columns of ``grid``'s coefficients."""
+    if grid == "dft":
+        return 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+    if grid == "dct1":
+        return np.pi * np.arange(h) / max(h - 1, 1), np.pi * np.arange(w) / max(w - 1, 1)
+    return np.pi * np.arange(h) / h, np.pi * np.arange(w) / w
+
+
+#: The transform grid of each edge mode's diagonal solve (clamp: radius-1 filters only).
+_EDGE_GRIDS = {"wrap": "dft", "mirror": "dct1", "clamp": "dct2"}
+
+
 @functools.lru_cache(maxsize=8)
-def _wrap_inverse_response(shape: tuple[int, int], filt: str, lam: float) -> np.ndarray:
-    """float32 ``1 / (Ax^2 + Ay^2 + lam R)`` on the rfft2 grid (0 where the model has no
-    response): H = this times the transform of ``Dx^T p + Dy^T q``, which equals
-    :func:`_solve_coefficients`'s ``cx X + cy Y`` (the transform of ``Dx^T p`` is
-    ``conj(i Ax) X = -i Ax X``)."""
-    h, w = shape
-    wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+def _inverse_response(grid: str, shape: tuple[int, int], filt: str, lam: float) -> np.ndarray:
+    """float32 ``1 / (Ax^2 + Ay^2 + lam R)`` on ``grid`` (0 where the model has no response):
+    the height's coefficients are this times the transform of ``Dx^T p + Dy^T q``, which equals
+    :func:`_solve_coefficients`'s ``cx X + cy Y`` (on the DFT grid the transform of ``Dx^T p`` is
+    ``conj(i Ax) X = -i Ax X``; on the DCT grids the odd extensions' -i cancels in the same
+    way)."""
+    wy, wx = _grid_frequencies(grid, *shape)
     sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
     dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
     response = (dx * sy) ** 2 + (sx * dy) ** 2
@@ -175,8 +196,8 @@ def _wrap_inverse_response(shape: tuple[int, int], filt: str, lam: float) -> np.
 
 
 @functools.lru_cache(maxsize=8)
-def _divergence_is_stable(shape: tuple[int, int], filt: str, lam: float) -> bool:
-    """Whether the wrap solve may start from the divergence (:func:`_solve_wrap_divergence`).
+def _divergence_is_stable(grid: str, shape: tuple[int, int], filt: str, lam: float) -> bool:
+    """Whether the diagonal solve may start from the divergence (:func:`_solve_divergence`).
 
     Its float32 rounding is white, and the solve multiplies it by 1 / |A|^2 where the slopes'
     route multiplies the slopes' rounding by 1 / |A|. That matters only near the filters' zeros
@@ -185,20 +206,28 @@ def _divergence_is_stable(shape: tuple[int, int], filt: str, lam: float) -> bool
     the quantised inputs' default regularization it stays near 100. So: the divergence where
     the gain over the upper half of the spectrum is at most :data:`_DIVERGENCE_MAX_GAIN`.
     """
-    h, w = shape
-    inv = _wrap_inverse_response(shape, filt, lam)
-    wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+    inv = _inverse_response(grid, shape, filt, lam)
+    wy, wx = _grid_frequencies(grid, *shape)
     high = (np.abs(wy)[:, None] > np.pi / 2) | (np.abs(wx)[None, :] > np.pi / 2)
     return not high.any() or float(inv[high].max()) <= _DIVERGENCE_MAX_GAIN
 
 
-def _solve_wrap_divergence(div: np.ndarray, filt: str, lam: float) -> np.ndarray:
-    """The wrap solve from the right-hand side ``Dx^T p + Dy^T q``: two real FFTs."""
+def _solve_divergence(div: np.ndarray, filt: str, edge: str, lam: float) -> np.ndarray:
+    """The diagonal solve from the right-hand side ``Dx^T p + Dy^T q`` (overwritten): one
+    transform and its inverse (two real FFTs for wrap, two 2-D DCTs otherwise)."""
     import scipy.fft as sfft
     workers = _workers()
-    hf = sfft.rfft2(div, workers=workers)
-    hf *= _wrap_inverse_response(div.shape, filt, float(lam))
-    return _irfft2_in_place(sfft, hf, div.shape[1], workers)
+    grid = _EDGE_GRIDS[edge]
+    inv = _inverse_response(grid, div.shape, filt, float(lam))
+    if grid == "dft":
+        hf = sfft.rfft2(div, workers=workers)
+        hf *= inv
+        return _irfft2_in_place(sfft, hf, div.shape[1], workers)
+    kind = 1 if grid == "dct1" else 2
+    ht = sfft.dctn(div, type=kind, workers=workers, overwrite_x=True)
+    ht *= inv
+    return sfft.idctn(ht, type=kind, workers=workers,
+                      overwrite_x=True).astype(np.float32, copy=False)
 
 
 def _irfft2_in_place(sfft, hf: np.ndarray, width: int, workers: int) -> np.ndarray:
@@ -472,9 +501,10 @@ def _slopes(normals: np.ndarray, decode: tuple, device) -> tuple[np.ndarray, np.
     return p, q
 
 
-def _wrap_divergence(normals: np.ndarray, decode: tuple, filt: str, device) -> np.ndarray:
-    """``Dx^T p + Dy^T q`` with wrap edges (slopes.cl's slopes_divergence), straight from the
-    normals: the slopes stay on the device."""
+def _divergence(normals: np.ndarray, decode: tuple, filt: str, edge: str, device
+                ) -> np.ndarray:
+    """``Dx^T p + Dy^T q`` on ``edge``'s extension (slopes.cl's slopes_divergence), straight
+    from the normals: the slopes stay on the device."""
     from ..cl.launch import enqueue, split_rects, typed_kernel
     from ..cl.runtime import get_runtime, host_empty
     smooth, deriv, norm = FILTER_TAPS[filt]
@@ -487,11 +517,13 @@ def _wrap_divergence(normals: np.ndarray, decode: tuple, filt: str, device) -> n
     r = len(smooth) // 2
     taps = [smooth[r + j] if j <= r else 0.0 for j in range(3)]
     d = list(deriv) + [0.0] * (2 - len(deriv))
-    defines = ("HN_SOURCE_T=float", f"HN_SMOOTH_R={r}", f"HN_DERIV_R={len(deriv)}")
+    defines = ("HN_SOURCE_T=float", f"HN_SMOOTH_R={r}", f"HN_DERIV_R={len(deriv)}",
+               f"HN_DIV_EDGE={EDGES[edge]}")
     div = host_empty((height, width), np.float32)
     out = rt.output_buffer(div)
     args = (p_buf, q_buf, out, width, height, *taps, *d, norm)
-    reach = max(r, len(deriv))
+    # mirror's odd extension is 0 on the first and last slopes: the interior never reads them
+    reach = max(r, len(deriv)) + (edge == "mirror")
     interior, borders = split_rects(width, height, reach, reach)
     events = []
     if interior is not None:
@@ -577,11 +609,14 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
         weights = weights.astype(np.float64)
         if not np.isfinite(weights).all() or (weights < 0).any() or not weights.any():
             raise ValueError("weights must be finite, >= 0 and not all zero")
-    if (weights is None and edge == "wrap" and min(shape) >= 2
-            and _divergence_is_stable(tuple(shape), filter, lam)):
+    radius = FILTERS[filter]
+    symmetric = edge == "mirror" or (edge == "clamp" and radius == 1)
+    if (weights is None and (edge == "wrap" or (symmetric and not remove_slope_bias))
+            and min(shape) > max(2, radius)
+            and _divergence_is_stable(_EDGE_GRIDS[edge], tuple(shape), filter, lam)):
         # A constant slope has no divergence under wrap, so remove_slope_bias changes nothing.
-        height = _solve_wrap_divergence(_wrap_divergence(normals, decode, filter, device),
-                                        filter, lam)
+        div = _divergence(normals, decode, filter, edge, device)
+        height = _solve_divergence(div, filter, edge, lam)
         height -= height.mean(dtype=np.float64)
         return height.astype(np.float32, copy=False)
     p, q = _slopes(normals, decode, device)
@@ -592,7 +627,6 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
         else:
             p -= np.float32(np.average(p, weights=weights))
             q -= np.float32(np.average(q, weights=weights))
-    radius = FILTERS[filter]
     if edge == "mirror" and min(shape) < 2:
         raise ValueError(f"normals of shape {shape} are too small for edge='mirror' (at least "
                          f"2 pixels each way)")

@@ -31,17 +31,24 @@ __kernel void normal_slopes(__global const HN_SOURCE_T *src, __global float *p,
     }
 }
 
-/* The right-hand side of the normal equations for edge="wrap": div = Dx^T p + Dy^T q, which
- * for the antisymmetric derivative filters is -(Dx p + Dy q), with Dx = norm * (s along rows,
- * d along columns) as in kernels/maps/normals.cl and Dy its transpose. One pixel per work-item,
- * launched over the interior (no wrapping, so the loops vectorise) and the border rectangles
- * (heightnorm/cl/launch.py's split_rects, with the global offset). The integration then needs
- * one forward FFT (of div) instead of two (of p and q). HN_SMOOTH_R (0..2) and HN_DERIV_R (1..2),
- * the filter's radii, are build-time constants, so the loops unroll; the taps are arguments
- * (s0 the centre, s1, s2; d1, d2). The border kernel needs width, height >= both radii (each
- * wrapped index is at most one period away). */
-#if defined(HN_SMOOTH_R) && defined(HN_DERIV_R)
-#define HN_WRAP(i, n) ((i) < 0 ? (i) + (n) : ((i) >= (n) ? (i) - (n) : (i)))
+/* The right-hand side of the normal equations of the fast solvers: div = Dx^T p + Dy^T q on
+ * the symmetric extension the edge mode's transform diagonalises, which for the antisymmetric
+ * derivative filters is -(Dx p^ + Dy q^), with Dx = norm * (s along rows, d along columns) as in
+ * kernels/maps/normals.cl, Dy its transpose, and p^, q^ the slopes extended beyond the image:
+ *   HN_DIV_EDGE == EDGE_WRAP: periodically (the DFT);
+ *   HN_DIV_EDGE == EDGE_MIRROR: whole-sample symmetric across the slope (p^ even in rows, as
+ *     h's DCT-I) and antisymmetric along it (odd, with p^ = 0 on the first and last column: the
+ *     DST-I of the inner columns);
+ *   HN_DIV_EDGE == EDGE_CLAMP (radius-1 filters only): half-sample symmetric (DCT-II) across and
+ *     antisymmetric (DST-II) along.
+ * The solve is then one transform of div and one inverse instead of three transforms. One pixel
+ * per work-item, launched over the interior (no extension, so the loops vectorise; for mirror it
+ * also avoids the zeroed first and last slopes) and the border rectangles (heightnorm/cl/
+ * launch.py's split_rects, with the global offset). HN_SMOOTH_R (0..2) and HN_DERIV_R (1..2),
+ * the filter's radii, are build-time constants; the taps are arguments (s0 the centre, s1, s2;
+ * d1, d2). The border kernel needs width, height >= 2 and > both radii (each mapped index is at
+ * most one period away). */
+#if defined(HN_SMOOTH_R) && defined(HN_DERIV_R) && defined(HN_DIV_EDGE)
 #define HN_SMOOTH_TAP(j) ((j) == 0 ? s0 : ((j) == 1 || (j) == -1 ? s1 : s2))
 #define HN_DERIV_TAP(k) ((k) == 1 ? d1 : d2)
 /* Tap (j, k) of div at one pixel, given the p and q values P(row, column offset) and
@@ -71,13 +78,51 @@ __kernel void slopes_divergence_interior(__global const float *p, __global const
 #undef Q
 }
 
+/* Index i of the extension across a slope (even) and along it (odd: the index, and the sign
+ * through *sign, 0 where the extension is 0), for an image of n samples; |i - n/2| < 3n/2. */
+inline int hn_even_index(int i, int n)
+{
+#if HN_DIV_EDGE == EDGE_WRAP
+    return i < 0 ? i + n : (i >= n ? i - n : i);
+#elif HN_DIV_EDGE == EDGE_MIRROR
+    return i < 0 ? -i : (i >= n ? 2 * (n - 1) - i : i);
+#else
+    return i < 0 ? -1 - i : (i >= n ? 2 * n - 1 - i : i);
+#endif
+}
+inline int hn_odd_index(int i, int n, float *sign)
+{
+#if HN_DIV_EDGE == EDGE_WRAP
+    *sign = 1.0f;
+    return i < 0 ? i + n : (i >= n ? i - n : i);
+#elif HN_DIV_EDGE == EDGE_MIRROR
+    *sign = (i <= 0 || i >= n - 1) ? (i == 0 || i == n - 1 ? 0.0f : -1.0f) : 1.0f;
+    return i < 0 ? -i : (i >= n ? 2 * (n - 1) - i : i);
+#else
+    *sign = (i < 0 || i >= n) ? -1.0f : 1.0f;
+    return i < 0 ? -1 - i : (i >= n ? 2 * n - 1 - i : i);
+#endif
+}
+inline float hn_p_at(__global const float *p, int row, int col, int width, int height)
+{
+    float sign;
+    int c = hn_odd_index(col, width, &sign);
+    return sign * p[(size_t)hn_even_index(row, height) * width + c];
+}
+inline float hn_q_at(__global const float *q, int row, int col, int width, int height)
+{
+    float sign;
+    int r = hn_odd_index(row, height, &sign);
+    return sign * q[(size_t)r * width + hn_even_index(col, width)];
+}
+
 __kernel void slopes_divergence_border(__global const float *p, __global const float *q,
                                        __global float *out, int width, int height, float s0,
                                        float s1, float s2, float d1, float d2, float norm)
 {
     int x = get_global_id(0), y = get_global_id(1);
-#define P(r, c) p[(size_t)HN_WRAP(y + (r), height) * width + HN_WRAP(x + (c), width)]
-#define Q(r, c) q[(size_t)HN_WRAP(y + (r), height) * width + HN_WRAP(x + (c), width)]
+#define P(r, c) hn_p_at(p, y + (r), x + (c), width, height)
+#define Q(r, c) hn_q_at(q, y + (r), x + (c), width, height)
     out[(size_t)y * width + x] = -norm * HN_DIV_SUM;
 #undef P
 #undef Q

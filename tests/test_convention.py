@@ -109,6 +109,22 @@ def test_separable_textures_have_no_signal(kind):
         assert guess.confidence < 0.2
 
 
+@pytest.mark.parametrize("strength", [2.0, 8.0, 32.0])
+def test_steep_maps_after_bc5_compression(strength):
+    """Two-channel BC5 maps rebuild z from compressed x and y: on steep pixels the slopes are
+    mostly compression error, and a few of them must not drown the signal (the gravel photo's
+    map at strength 8 gave None, confidence 0.07, before they were left out)."""
+    from pathlib import Path
+
+    from heightnorm.formats.images import read_image
+    gravel = read_image(Path(__file__).parent.parent / "examples" / "gravel.png")[..., 0]
+    n = hn.normal_map(gravel, strength=strength)
+    decoded = hn.decode_bc5(hn.encode_bc5(n), n.shape[1], n.shape[0])
+    guess = hn.detect_convention(decoded)
+    assert guess.convention == "opengl" and guess.confidence > 0.5, guess
+    assert hn.detect_convention(hn.flip_green(decoded)).convention == "directx"
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_noise_has_no_signal(seed):
     rng = np.random.default_rng(seed)

@@ -10,7 +10,8 @@ anything (noise) give no signal.
 
 The correlation is measured on the map and on 2x2-averaged copies (8-bit rounding noise
 dominates the mixed derivatives at full resolution on gentle maps); pixels where both mixed
-derivatives are zero (flat areas, exact stripes) are left out. The scale with the most
+derivatives are zero (flat areas, exact stripes) and pixels steeper than :data:`_MAX_SLOPE` are
+left out, and the largest mixed derivatives are clipped (winsorised). The scale with the most
 significant correlation (largest ``z = |r| sqrt(n)``) decides; below :data:`MIN_Z_SCORE` or
 :data:`MIN_CORRELATION` there is no signal. The confidence is ``|r| min(1, z / MIN_Z_SCORE)``.
 """
@@ -34,6 +35,13 @@ MIN_CORRELATION = 0.2
 #: Coarsest level: stop halving below this many pixels on the short side.
 _MIN_SIDE = 8
 _LEVELS = 5
+#: Slopes steeper than this (n_z below ~0.05) are left out: there the slope n_x / n_z is
+#: mostly the map's rounding or compression error (two-channel maps rebuild z from x and y, so
+#: BC5's error in x and y moves z most where it is small), and a few such pixels decided the
+#: correlation (an 8-bit gravel map at strength 8 after BC5: 0.01 instead of 0.90).
+_MAX_SLOPE = 20.0
+#: Mixed derivatives are clipped at this percentile of their magnitudes.
+_WINSOR_PERCENTILE = 99.0
 
 
 class ConventionGuess(NamedTuple):
@@ -52,15 +60,27 @@ def _halve(v: np.ndarray) -> np.ndarray:
     return 0.25 * (v[0::2, 0::2] + v[1::2, 0::2] + v[0::2, 1::2] + v[1::2, 1::2])
 
 
-def _mixed_correlation(p: np.ndarray, q: np.ndarray) -> tuple[float, int]:
-    """corr(dp/drow, dq/dcolumn) over pixels where either is non-zero, and their count."""
+def _halve_valid(v: np.ndarray) -> np.ndarray:
+    h, w = (v.shape[0] // 2) * 2, (v.shape[1] // 2) * 2
+    v = v[:h, :w]
+    return v[0::2, 0::2] & v[1::2, 0::2] & v[0::2, 1::2] & v[1::2, 1::2]
+
+
+def _mixed_correlation(p: np.ndarray, q: np.ndarray, valid: np.ndarray) -> tuple[float, int]:
+    """corr(dp/drow, dq/dcolumn) over pixels where either is non-zero and every slope involved
+    is ``valid``, each winsorised at its :data:`_WINSOR_PERCENTILE` of magnitudes; and the
+    number of pixels."""
     a = 0.5 * (p[2:, 1:-1] - p[:-2, 1:-1])
     b = 0.5 * (q[1:-1, 2:] - q[1:-1, :-2])
-    keep = (np.abs(a) + np.abs(b)) > 1e-12
+    keep = ((np.abs(a) + np.abs(b)) > 1e-12) & valid[2:, 1:-1] & valid[:-2, 1:-1] \
+        & valid[1:-1, 2:] & valid[1:-1, :-2]
     a, b = a[keep], b[keep]
     n = a.size
     if n < 16:
         return 0.0, n
+    for v in (a, b):  # a few large slopes (steep or badly compressed pixels) must not decide
+        limit = np.percentile(np.abs(v), _WINSOR_PERCENTILE)
+        np.clip(v, -limit, limit, out=v)
     saa, sbb = float(np.dot(a, a)), float(np.dot(b, b))
     if saa == 0 or sbb == 0:
         return 0.0, n
@@ -105,15 +125,16 @@ def detect_convention(normal_map, *, float_encoding: str = "unit",
     p, q = slopes_from_normals(normal_map, strength=1.0, float_encoding=float_encoding,
                                device=device)
     p, q = p.astype(np.float64), q.astype(np.float64)
+    valid = np.hypot(p, q) < _MAX_SLOPE
     best_z, best_r = 0.0, 0.0
     for _ in range(_LEVELS):
-        r, n = _mixed_correlation(p, q)
+        r, n = _mixed_correlation(p, q, valid)
         z = r * math.sqrt(max(n - 2, 0))
         if abs(z) > abs(best_z):
             best_z, best_r = z, r
         if min(p.shape) // 2 < _MIN_SIDE:
             break
-        p, q = _halve(p), _halve(q)
+        p, q, valid = _halve(p), _halve(q), _halve_valid(valid)
     # an insignificant correlation (few samples at a coarse scale) is no signal: scale it down
     confidence = float(min(1.0, abs(best_r) * min(1.0, abs(best_z) / MIN_Z_SCORE)))
     if abs(best_z) < MIN_Z_SCORE or confidence < MIN_CORRELATION:

@@ -383,7 +383,14 @@ def _solve_cg(p, q, filt, edge, lam, weights) -> np.ndarray:
     n = h * w
     a_op = spl.LinearOperator((n, n), matvec=normal, dtype=np.float64)
     m_op = spl.LinearOperator((n, n), matvec=precondition, dtype=np.float64)
-    x, _ = spl.cg(a_op, rhs, M=m_op, rtol=_CG_TOLERANCE, maxiter=_CG_ITERATIONS)
+    x0 = None
+    if weights is None and edge == "clamp":
+        # the half-sample symmetric problem's exact solution differs from clamp's only near
+        # the border (where 5x5 filters read index -2 as 0 instead of 1): start there
+        x0 = _solve_symmetric(p.astype(np.float32), q.astype(np.float32), filt, lam,
+                              2).astype(np.float64).ravel()
+        x0 -= x0.mean()
+    x, _ = spl.cg(a_op, rhs, x0=x0, M=m_op, rtol=_CG_TOLERANCE, maxiter=_CG_ITERATIONS)
     x = x.reshape(h, w)
     return (x - x.mean()).astype(np.float32)
 

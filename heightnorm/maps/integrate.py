@@ -384,9 +384,10 @@ def _solve_cg(p, q, filt, edge, lam, weights) -> np.ndarray:
     a_op = spl.LinearOperator((n, n), matvec=normal, dtype=np.float64)
     m_op = spl.LinearOperator((n, n), matvec=precondition, dtype=np.float64)
     x0 = None
-    if weights is None and edge == "clamp":
+    if weights is None and edge == "clamp" and lam > 0:
         # the half-sample symmetric problem's exact solution differs from clamp's only near
-        # the border (where 5x5 filters read index -2 as 0 instead of 1): start there
+        # the border (where 5x5 filters read index -2 as 0 instead of 1): start there. Not
+        # without regularization: its unbounded gain near Nyquist would blow up the mismatch
         x0 = _solve_symmetric(p.astype(np.float32), q.astype(np.float32), filt, lam,
                               2).astype(np.float64).ravel()
         x0 -= x0.mean()

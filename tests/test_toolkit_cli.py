@@ -83,6 +83,22 @@ def test_height_round_trip_16bit_and_exr(height_file, tmp_path, capsys):
     assert "already exists" in capsys.readouterr().err
 
 
+def test_height_says_when_the_solve_is_iterative(height_file, tmp_path, capsys, monkeypatch):
+    from heightnorm.cli import height as height_command
+    monkeypatch.setattr(height_command, "_SLOW_NOTE_PIXELS", 96 * 96)
+    for filt, edge, noted in (("sobel5", "clamp", True), ("sobel3", "clamp", False),
+                              ("sobel5", "mirror", False)):
+        normal = tmp_path / f"n_{filt}_{edge}.png"
+        assert main(["normal", str(height_file), "-o", str(normal), "--filter", filt,
+                     "--edge", edge]) == 0
+        capsys.readouterr()
+        assert main(["height", str(normal)]) == 0
+        err = capsys.readouterr().err
+        assert ("solved iteratively" in err) == noted, (filt, edge, err)
+        assert main(["height", str(normal), "-q", "--overwrite"]) == 0
+        assert capsys.readouterr().err == ""
+
+
 def test_convert_flips_green_exactly(height_file, tmp_path, capsys):
     normal = tmp_path / "n.png"
     assert main(["normal", str(height_file), "-o", str(normal)]) == 0

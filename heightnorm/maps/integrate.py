@@ -71,6 +71,8 @@ _DIVERGENCE_MAX_GAIN = 1e3
 _MIN_NZ = 1e-3
 _CG_ITERATIONS = 300
 _CG_TOLERANCE = 1e-7
+#: ... and for regularised (quantised) maps started from the DCT-II solution.
+_CG_TOLERANCE_QUANTISED = 1e-5
 #: The preconditioner's response floor, as a fraction of its peak.
 _PRECONDITIONER_FLOOR = 1e-2
 
@@ -391,7 +393,10 @@ def _solve_cg(p, q, filt, edge, lam, weights) -> np.ndarray:
         x0 = _solve_symmetric(p.astype(np.float32), q.astype(np.float32), filt, lam,
                               2).astype(np.float64).ravel()
         x0 -= x0.mean()
-    x, _ = spl.cg(a_op, rhs, x0=x0, M=m_op, rtol=_CG_TOLERANCE, maxiter=_CG_ITERATIONS)
+    # quantised maps (regularised) carry ~1e-2 of error anyway: from x0, 1e-5 gives ~5
+    # iterations and a height within 1e-5 of the range of the 1e-7 solution (RESULTS.md)
+    rtol = _CG_TOLERANCE_QUANTISED if x0 is not None else _CG_TOLERANCE
+    x, _ = spl.cg(a_op, rhs, x0=x0, M=m_op, rtol=rtol, maxiter=_CG_ITERATIONS)
     x = x.reshape(h, w)
     return (x - x.mean()).astype(np.float32)
 

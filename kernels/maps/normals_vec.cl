@@ -1123,6 +1123,8 @@ __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_ushort3
 }
 #define HN_MAGIC16(B, nc, k, mask) hn_magic16(B, (hn_ushort32i){HN_WLANES(nc, k)}, mask)
 #endif
+typedef uchar hn_uchar32v __attribute__((ext_vector_type(32)));
+typedef struct __attribute__((packed)) { ushort8 v; } hn_ushort8_p;
 /* 8-bit RGB on AVX2 CPUs (every path but the AVX-512 one, which keeps its code): 8 pixels
  * (24 bytes) as two 16-byte loads 12 bytes apart, one per 128-bit half of a 32-byte vector, so
  * that each channel of the 8 pixels is one in-lane byte shuffle with zeros (`vpshufb`). Same
@@ -1133,7 +1135,6 @@ __attribute__((always_inline)) inline float16 hn_magic16(hn_wide64 B, hn_ushort3
  * benchmarks/legacy_sse_scan.py finds such instructions in the compiled kernels). */
 #if defined(HN_SOURCE_u8c3) && defined(__AVX2__) && !defined(HN_AVX512)
 #define HN_C3_PAIRS 1
-typedef uchar hn_uchar32v __attribute__((ext_vector_type(32)));
 #define HN_PAIR12(q)                                                                            \
     __builtin_shufflevector(LD_PACKED(hn_uchar16_p, q), LD_PACKED(hn_uchar16_p, (q) + 12), 0, 1, \
                             2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20,  \
@@ -1146,6 +1147,40 @@ typedef uchar hn_uchar32v __attribute__((ext_vector_type(32)));
 #define HN_C3_CHANNEL8(P, k)                                                                    \
     __builtin_astype(__builtin_shufflevector(P, (hn_uchar32v)0, HN_C3LANES(k)), int8)
 #define HN_C3_CHANNEL16_I(P0, P1, k) ((int16)(HN_C3_CHANNEL8(P0, k), HN_C3_CHANNEL8(P1, k)))
+#endif
+/* 16-bit RGB and RGBA on AVX2 CPUs, the same idea: 2 pixels (12 or 16 bytes) per 16-byte load,
+ * paired so that one 32-byte vector holds pixels 0-1 and 4-5 and another pixels 2-3 and 6-7;
+ * each channel is then two in-lane byte shuffles with zeros (into 32-bit lanes 0-1 of each
+ * half, and into lanes 2-3) and an OR, in pixel order. Same values, same bits; instructions per
+ * 16 pixels and row on Zen 2 (clang 14): 16-bit RGB 178 -> 140, RGBA 211 -> 145, where the
+ * 64-value shuffle with zeros above took many word shuffles and blends (RESULTS.md, round 9). */
+#if (defined(HN_SOURCE_u16c3) || defined(HN_SOURCE_u16c4)) && defined(__AVX2__) \
+    && !defined(HN_AVX512)
+#define HN_WORD_PAIRS 1
+#define HN_LD8W(q) LD_PACKED(hn_ushort8_p, q)
+/* The 16-byte loads at values a and b of q as one 32-byte vector. */
+#define HN_W16(q, a, b)                                                                          \
+    __builtin_astype(__builtin_shufflevector(HN_LD8W((q) + (a)), HN_LD8W((q) + (b)), 0, 1, 2, 3, \
+                                             4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),          \
+                     hn_uchar32v)
+/* Value w of a half (16-bit) into one 32-bit lane; zeros (index 32) elsewhere. */
+#define HN_WB(w) 2 * (w), 2 * (w) + 1, 32, 32
+#define HN_WZ 32, 32, 32, 32
+#define HN_W_LO(nc, k)                                                                          \
+    HN_WB(k), HN_WB((nc) + (k)), HN_WZ, HN_WZ, HN_WB(8 + (k)), HN_WB(8 + (nc) + (k)), HN_WZ, HN_WZ
+#define HN_W_HI(nc, k)                                                                          \
+    HN_WZ, HN_WZ, HN_WB(k), HN_WB((nc) + (k)), HN_WZ, HN_WZ, HN_WB(8 + (k)), HN_WB(8 + (nc) + (k))
+/* Channel k of 8 pixels from the pairs PAC (pixels 0-1 | 4-5) and PBD (2-3 | 6-7). */
+#define HN_W_CHANNEL8(PAC, PBD, nc, k)                                                          \
+    (__builtin_astype(__builtin_shufflevector(PAC, (hn_uchar32v)0, HN_W_LO(nc, k)), int8)       \
+     | __builtin_astype(__builtin_shufflevector(PBD, (hn_uchar32v)0, HN_W_HI(nc, k)), int8))
+#define HN_W_CHANNEL16_I(nc, k)                                                                 \
+    ((int16)(HN_W_CHANNEL8(A0, B0, nc, k), HN_W_CHANNEL8(A1, B1, nc, k)))
+/* The four pairs of 16 pixels at p with nc channels: pixels 0-1 | 4-5, 2-3 | 6-7, 8-9 | 12-13,
+ * 10-11 | 14-15. */
+#define HN_W_PAIRS(nc)                                                                          \
+    hn_uchar32v A0 = HN_W16(p, 0, 4 * (nc)), B0 = HN_W16(p, 2 * (nc), 6 * (nc));                \
+    hn_uchar32v A1 = HN_W16(p, 8 * (nc), 12 * (nc)), B1 = HN_W16(p, 10 * (nc), 14 * (nc));
 #endif
 #ifdef HN_MAGIC_MASK
 #define HN_MAGIC_MASK_DECL                                                                      \
@@ -1164,14 +1199,25 @@ __attribute__((always_inline)) inline float16
 hn_colour16(__global const TILE_T *p, int last, float W0, float W1, float W2, float W3, int invert,
             ulong magic_mask)
 {
-#if defined(HN_WIDE64) && TILE_NC == 4
+#if defined(HN_WORD_PAIRS) && TILE_NC == 4
+    HN_W_PAIRS(4)
+    return HEIGHT_FOLDED16_U(as_uint16(HN_W_CHANNEL16_I(4, 0)),
+                             convert_float16(HN_W_CHANNEL16_I(4, 1)),
+                             convert_float16(HN_W_CHANNEL16_I(4, 2)),
+                             convert_float16(HN_W_CHANNEL16_I(4, 3)), 4);
+#elif defined(HN_WIDE64) && TILE_NC == 4
     hn_wide64 B = LD_PACKED(hn_wide64_p, p);
     return HEIGHT_FOLDED16_U(HN_CHANNEL16_U(B, 4, 0), HN_CHANNEL16(B, 4, 1),
                              HN_CHANNEL16(B, 4, 2), HN_CHANNEL16(B, 4, 3), 4);
 #else
 #if defined(HN_WIDE64)
     if (!last) {
-#if defined(HN_C3_PAIRS)
+#if defined(HN_WORD_PAIRS)
+        HN_W_PAIRS(3)
+        return HEIGHT_FOLDED16_U(as_uint16(HN_W_CHANNEL16_I(3, 0)),
+                                 convert_float16(HN_W_CHANNEL16_I(3, 1)),
+                                 convert_float16(HN_W_CHANNEL16_I(3, 2)), 0.0f, 3);
+#elif defined(HN_C3_PAIRS)
         hn_uchar32v P0 = HN_PAIR12(p), P1 = HN_PAIR12(p + 24);
         return HEIGHT_FOLDED16_U(as_uint16(HN_C3_CHANNEL16_I(P0, P1, 0)),
                                  convert_float16(HN_C3_CHANNEL16_I(P0, P1, 1)),

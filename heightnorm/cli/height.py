@@ -14,7 +14,7 @@ from .maps_io import output_path, read_normal_file, write_recorded
 #: The normals options taken from the map's recorded settings unless given.
 _RECORDED = ("strength", "filter", "edge", "convention", "invert_x", "invert_y")
 #: Maps at least this large get a note first when their solve is iterative (clamp with a 5x5
-#: filter: ~3.6 s at 1024^2 and 12 s at 2048^2 on 2 cores, benchmarks/RESULTS.md "Toolkit").
+#: filter: ~1.2 s at 1024^2, 5-6 s at 2048^2, 26 s at 4096^2 on 2 cores; RESULTS.md "Toolkit").
 _SLOW_NOTE_PIXELS = 1024 * 1024
 _DEFAULTS = dict(strength=DEFAULT_STRENGTH, filter="sobel3", edge="wrap", convention="opengl",
                  invert_x=False, invert_y=False)
@@ -69,7 +69,7 @@ def run(args) -> int:
     if (not args.quiet and pixels >= _SLOW_NOTE_PIXELS and options["edge"] == "clamp"
             and FILTERS[options["filter"]] > 1):
         note(f"{args.map}: clamp with {options['filter']} is solved iteratively (conjugate "
-             f"gradients): about {4e-6 * pixels:.0f} s for {normals.shape[1]}x"
+             f"gradients): about {1.5e-6 * pixels:.0f} s for {normals.shape[1]}x"
              f"{normals.shape[0]}; wrap, mirror or a 3x3 filter take under a second")
     height = normal_to_height(normals, float_encoding=encoding,
                               regularization=args.regularization,

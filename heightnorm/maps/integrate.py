@@ -344,35 +344,75 @@ def forward_slopes(height: np.ndarray, *, filter: str = "sobel3", edge: str = "w
     return sy @ (dx @ h.T).T, dy @ (sx @ h.T).T
 
 
+def _bands(matrix) -> list[tuple[int, np.ndarray]]:
+    """The non-zero diagonals ``(k, m[j, j + k])`` of a sparse (n, n) matrix (a few for the
+    1-D operators: their taps, and for wrap the corners' far diagonals)."""
+    coo = matrix.tocoo()
+    out = []
+    for k in np.unique(coo.col - coo.row):
+        d = np.asarray(matrix.diagonal(int(k)), np.float64)
+        if np.any(d):
+            out.append((int(k), d))
+    return out
+
+
+def _right_product(m: np.ndarray, bands) -> np.ndarray:
+    """``m @ a.T`` for the banded (w, w) matrix ``a`` given by :func:`_bands`: column j of the
+    result is ``sum_k a[j, j + k] m[:, j + k]``."""
+    w = m.shape[1]
+    out = np.zeros_like(m)
+    for k, d in bands:
+        if k >= 0:
+            out[:, :w - k] += m[:, k:] * d
+        else:
+            out[:, -k:] += m[:, :w + k] * d
+    return out
+
+
 def _solve_cg(p, q, filt, edge, lam, weights) -> np.ndarray:
     """Conjugate gradients on the normal equations with the exact sparse operators, the
     diagonal solve of the nearest symmetric-extension problem as preconditioner."""
-    import scipy.sparse as sp
     import scipy.sparse.linalg as spl
     h, w = p.shape
     smooth, deriv = _filter_taps(filt)
-    dx_op = sp.kron(_matrix_1d(h, smooth, edge), _matrix_1d(w, deriv, edge), format="csr")
-    dy_op = sp.kron(_matrix_1d(h, deriv, edge), _matrix_1d(w, smooth, edge), format="csr")
-    wv = None if weights is None else weights.ravel()
-    second = np.array([1.0, -2.0, 1.0])
-    terms = []
+    # The 2-D operators are Kronecker products of 1-D ones, applied as such (no 2-D matrix
+    # is built): Dx H = Sy H Dcol^T, Dy H = Drow H Scol^T, and their transposes.
+    s_row, s_col = _matrix_1d(h, smooth, edge), _matrix_1d(w, smooth, edge)
+    d_row, d_col = _matrix_1d(h, deriv, edge), _matrix_1d(w, deriv, edge)
+    s_row_t, d_row_t = s_row.T.tocsr(), d_row.T.tocsr()
+    # right-hand factors as bands (no transposed copies of the image)
+    d_col_b, s_col_b = _bands(d_col), _bands(s_col)
+    d_col_tb, s_col_tb = _bands(d_col.T), _bands(s_col.T)
+
+    def forward(x):
+        return _right_product(s_row @ x, d_col_b), _right_product(d_row @ x, s_col_b)
+
+    def adjoint(a, b):
+        out = _right_product(s_row_t @ a, d_col_tb)
+        out += _right_product(d_row_t @ b, s_col_tb)
+        return out
+
+    curvature = None
     if lam:
-        terms = [sp.kron(sp.identity(h), _matrix_1d(w, second, edge), format="csr"),
-                 sp.kron(_matrix_1d(h, second, edge), sp.identity(w), format="csr")]
+        second = np.array([1.0, -2.0, 1.0])
+        l_row, l_col = _matrix_1d(h, second, edge), _matrix_1d(w, second, edge)
+        curvature = ((l_row.T @ l_row).tocsr(), _bands((l_col.T @ l_col).tocsr()))
+    wv = None if weights is None else weights
 
     def normal(x):
-        a, b = dx_op @ x, dy_op @ x
+        x = x.reshape(h, w)
+        a, b = forward(x)
         if wv is not None:
             a, b = a * wv, b * wv
-        out = dx_op.T @ a + dy_op.T @ b
-        for t in terms:
-            out += lam * (t.T @ (t @ x))
+        out = adjoint(a, b)
+        if curvature is not None:
+            out += lam * (_right_product(x, curvature[1]) + curvature[0] @ x)
+        out = out.ravel()
         return out - out.mean()
 
-    pv, qv = p.ravel(), q.ravel()
     if wv is not None:
-        pv, qv = pv * wv, qv * wv
-    rhs = dx_op.T @ pv + dy_op.T @ qv
+        p, q = p * wv, q * wv
+    rhs = adjoint(p, q).ravel()
     rhs -= rhs.mean()
     scale = 1.0 if weights is None else max(float(weights.mean()), 1e-6)
     symbol = _normal_symbol(filt, edge, h, w, lam) / scale

@@ -62,8 +62,8 @@ def main(argv=None) -> int:
         for function, n in scan(path).items():
             if function.endswith(("_workgroup", "_workgroup_fast")):
                 continue  # the same code again, in PoCL's work-group wrappers
-            found[function.removeprefix("_pocl_kernel_")] = max(
-                n, found.get(function.removeprefix("_pocl_kernel_"), 0))
+            name = function.removeprefix("_pocl_kernel_")
+            found[name] = max(n, found.get(name, 0))
     print(f"{len(objects)} compiled kernels in {folder}")
     for function, n in sorted(found.items()):
         print(f"  {n:3d}  {function}")

@@ -211,6 +211,26 @@ def test_divergence_kernel_is_the_adjoint_of_the_forward_filter(filt, shape):
 
 
 @pytest.mark.parametrize("filt", FILTERS)
+@pytest.mark.parametrize("edge", EDGES)
+@pytest.mark.parametrize("shape", [(3, 9), (9, 3), (3, 3), (4, 9), (5, 5), (6, 17)])
+def test_divergence_route_on_small_maps(filt, edge, shape):
+    """The border kernel's extensions at sizes where a 5x5 filter's reflections reach the far
+    side (mirror: i = -2 is the last sample of 3, where the odd extension is 0)."""
+    from heightnorm.maps import integrate
+    if edge == "clamp" and hn.FILTERS[filt] > 1:
+        return  # conjugate gradients (and too small for them below 5 pixels)
+    h = modes_height(shape, edge, seed=2, kmax=2)
+    n = hn.normal_map(h.astype(np.float32), filter=filt, strength=4.0, edge=edge)
+    got = hn.normal_to_height(n, filter=filt, strength=4.0, edge=edge)
+    p, q = integrate.slopes_from_normals(n, strength=4.0)
+    slopes_route = integrate._solve_fast(p, q, filt, edge, integrate.QUANTISED_REGULARIZATION[
+        n.dtype])
+    slopes_route -= slopes_route.mean(dtype=np.float64)
+    np.testing.assert_allclose(got, slopes_route, rtol=0,
+                               atol=1e-5 * max(np.abs(slopes_route).max(), 1e-3))
+
+
+@pytest.mark.parametrize("filt", FILTERS)
 @pytest.mark.parametrize("bits", [8, 16])
 @pytest.mark.parametrize("edge", EDGES)
 def test_quantised_divergence_route_equals_slopes_route(filt, bits, edge):

@@ -222,7 +222,8 @@ print("ok")
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="mprotect guard page (Linux)")
 def test_vector_kernels_read_nothing_past_the_image():
-    # The colour kernels load 64 bytes per 16 RGB pixels; in the image's last row that would
+    # The colour kernels load up to 64 values per 16 RGB pixels (48 needed; AVX2: 52 bytes or
+    # 50 words); in the image's last row that would
     # pass its end. A guard page after the array turns any such read into a crash (in a child
     # process, which is zero-copy on the CPU device).
     result = subprocess.run([sys.executable, "-c", _GUARD_SCRIPT], capture_output=True,

@@ -54,16 +54,20 @@ class ConventionGuess(NamedTuple):
     confidence: float
 
 
+def _quads(v: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The four pixels of each 2x2 block (an odd last row or column dropped)."""
+    v = v[:(v.shape[0] // 2) * 2, :(v.shape[1] // 2) * 2]
+    return v[0::2, 0::2], v[1::2, 0::2], v[0::2, 1::2], v[1::2, 1::2]
+
+
 def _halve(v: np.ndarray) -> np.ndarray:
-    h, w = (v.shape[0] // 2) * 2, (v.shape[1] // 2) * 2
-    v = v[:h, :w]
-    return 0.25 * (v[0::2, 0::2] + v[1::2, 0::2] + v[0::2, 1::2] + v[1::2, 1::2])
+    a, b, c, d = _quads(v)
+    return 0.25 * (a + b + c + d)
 
 
 def _halve_valid(v: np.ndarray) -> np.ndarray:
-    h, w = (v.shape[0] // 2) * 2, (v.shape[1] // 2) * 2
-    v = v[:h, :w]
-    return v[0::2, 0::2] & v[1::2, 0::2] & v[0::2, 1::2] & v[1::2, 1::2]
+    a, b, c, d = _quads(v)
+    return a & b & c & d
 
 
 def _mixed_correlation(p: np.ndarray, q: np.ndarray, valid: np.ndarray) -> tuple[float, int]:
@@ -80,7 +84,8 @@ def _mixed_correlation(p: np.ndarray, q: np.ndarray, valid: np.ndarray) -> tuple
         return 0.0, n
     for v in (a, b):  # a few large slopes (steep or badly compressed pixels) must not decide
         limit = np.percentile(np.abs(v), _WINSOR_PERCENTILE)
-        np.clip(v, -limit, limit, out=v)
+        if limit > 0:  # (a mostly-zero derivative keeps its few values)
+            np.clip(v, -limit, limit, out=v)
     saa, sbb = float(np.dot(a, a)), float(np.dot(b, b))
     if saa == 0 or sbb == 0:
         return 0.0, n

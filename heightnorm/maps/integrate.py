@@ -63,16 +63,17 @@ FILTER_TAPS = {
 QUANTISED_REGULARIZATION = {np.dtype(np.uint8): 1e-2, np.dtype(np.uint16): 3e-4}
 #: Model responses below this fraction of the largest are treated as zeros (no content).
 _ZERO_RESPONSE = 1e-9
-#: Largest gain 1 / (|A|^2 + lam R) over the upper half of the spectrum for which the wrap
-#: solve starts from the divergence (two FFTs) instead of the slopes (three): see
+#: Largest gain 1 / (|A|^2 + lam R) over the upper half of the spectrum for which a diagonal
+#: solve starts from the divergence (one transform and its inverse) instead of the slopes
+#: (three), and conjugate gradients start from the DCT-II solution: see
 #: :func:`_divergence_is_stable`.
 _DIVERGENCE_MAX_GAIN = 1e3
 #: Smallest n_z taken as is; flatter normals (a 90-degree slope) are clamped to this.
 _MIN_NZ = 1e-3
 _CG_ITERATIONS = 300
 _CG_TOLERANCE = 1e-7
-#: ... and for regularised (quantised) maps started from the DCT-II solution.
-_CG_TOLERANCE_QUANTISED = 1e-5
+#: ... and for regularised maps (quantised ones by default) started from the DCT-II solution.
+_CG_TOLERANCE_REGULARISED = 1e-5
 #: The preconditioner's response floor, as a fraction of its peak.
 _PRECONDITIONER_FLOOR = 1e-2
 
@@ -106,24 +107,21 @@ def _curvature_response(w: np.ndarray) -> np.ndarray:
     return 16.0 * np.sin(w / 2.0) ** 4
 
 
-@functools.lru_cache(maxsize=8)
-def _solve_coefficients(grid: tuple, shape: tuple[int, int], filt: str, lam: float
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """(cx, cy) with H = cx X + cy Y for the slopes' transforms X, Y on ``grid``.
-
-    With the model's real responses ``Ax = Dr(wx) S(wy)``, ``Ay = S(wx) Dr(wy)`` (the
-    derivative's transfer function is ``i Dr``), ``c = -i A / (Ax^2 + Ay^2 + lam R)`` on the DFT
-    grid (complex64; conj(i A) = -i A) and ``c = -A / (...)`` on the DCT grids (float32; the odd
-    extensions' transforms are -i times the DST, and (-i)(-i) = -1); zero where the model has
-    no response (below ``_ZERO_RESPONSE`` of its peak). Cached: one size is often solved again.
-    """
-    h, w = shape
+def _grid_frequencies(grid: str, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(wy, wx), the frequencies of the rows and columns of ``grid``'s coefficients."""
     if grid == "dft":
-        wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
-    elif grid == "dct1":
-        wy, wx = np.pi * np.arange(h) / max(h - 1, 1), np.pi * np.arange(w) / max(w - 1, 1)
-    else:
-        wy, wx = np.pi * np.arange(h) / h, np.pi * np.arange(w) / w
+        return 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
+    if grid == "dct1":
+        return np.pi * np.arange(h) / max(h - 1, 1), np.pi * np.arange(w) / max(w - 1, 1)
+    return np.pi * np.arange(h) / h, np.pi * np.arange(w) / w
+
+
+def _model(grid: str, shape: tuple[int, int], filt: str, lam: float):
+    """(ax, ay, inv) on ``grid``: the model's real responses ``Ax = Dr(wx) S(wy)``,
+    ``Ay = S(wx) Dr(wy)`` (the derivative's transfer function is ``i Dr``) and float64
+    ``1 / (Ax^2 + Ay^2 + lam R)``, 0 where the model has no response (below
+    ``_ZERO_RESPONSE`` of its peak)."""
+    wy, wx = _grid_frequencies(grid, *shape)
     sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
     dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
     ax, ay = dx * sy, sx * dy
@@ -132,7 +130,20 @@ def _solve_coefficients(grid: tuple, shape: tuple[int, int], filt: str, lam: flo
     if lam:
         den += lam * (_curvature_response(wx)[None, :] + _curvature_response(wy)[:, None])
     zero = response <= _ZERO_RESPONSE * response.max()
-    inv = np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, den))
+    return ax, ay, np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, den))
+
+
+@functools.lru_cache(maxsize=4)
+def _solve_coefficients(grid: str, shape: tuple[int, int], filt: str, lam: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """(cx, cy) with H = cx X + cy Y for the slopes' transforms X, Y on ``grid``.
+
+    ``c = -i A inv`` on the DFT grid (complex64; conj(i A) = -i A) and ``c = -A inv`` on the
+    DCT grids (float32; the odd extensions' transforms are -i times the DST, and
+    (-i)(-i) = -1), with ``A`` and ``inv`` from :func:`_model`. Cached: one size is often
+    solved again.
+    """
+    ax, ay, inv = _model(grid, shape, filt, lam)
     if grid == "dft":
         cx, cy = (-1j * ax * inv).astype(np.complex64), (-1j * ay * inv).astype(np.complex64)
     else:
@@ -164,35 +175,17 @@ def _solve_wrap(p: np.ndarray, q: np.ndarray, filt: str, lam: float) -> np.ndarr
     return _irfft2_in_place(sfft, hf, w, workers)
 
 
-def _grid_frequencies(grid: str, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
-    """(wy, wx), the frequencies of the rows and columns of ``grid``'s coefficients."""
-    if grid == "dft":
-        return 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
-    if grid == "dct1":
-        return np.pi * np.arange(h) / max(h - 1, 1), np.pi * np.arange(w) / max(w - 1, 1)
-    return np.pi * np.arange(h) / h, np.pi * np.arange(w) / w
-
-
 #: The transform grid of each edge mode's diagonal solve (clamp: radius-1 filters only).
 _EDGE_GRIDS = {"wrap": "dft", "mirror": "dct1", "clamp": "dct2"}
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=4)
 def _inverse_response(grid: str, shape: tuple[int, int], filt: str, lam: float) -> np.ndarray:
-    """float32 ``1 / (Ax^2 + Ay^2 + lam R)`` on ``grid`` (0 where the model has no response):
-    the height's coefficients are this times the transform of ``Dx^T p + Dy^T q``, which equals
-    :func:`_solve_coefficients`'s ``cx X + cy Y`` (on the DFT grid the transform of ``Dx^T p`` is
-    ``conj(i Ax) X = -i Ax X``; on the DCT grids the odd extensions' -i cancels in the same
-    way)."""
-    wy, wx = _grid_frequencies(grid, *shape)
-    sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
-    dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
-    response = (dx * sy) ** 2 + (sx * dy) ** 2
-    den = response.copy()
-    if lam:
-        den += lam * (_curvature_response(wx)[None, :] + _curvature_response(wy)[:, None])
-    zero = response <= _ZERO_RESPONSE * response.max()
-    inv = np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, den)).astype(np.float32)
+    """float32 ``inv`` of :func:`_model` on ``grid``: the height's coefficients are this times
+    the transform of ``Dx^T p + Dy^T q``, which equals :func:`_solve_coefficients`'s
+    ``cx X + cy Y`` (on the DFT grid the transform of ``Dx^T p`` is ``conj(i Ax) X = -i Ax X``;
+    on the DCT grids the odd extensions' -i cancels in the same way)."""
+    inv = _model(grid, shape, filt, lam)[2].astype(np.float32)
     inv.setflags(write=False)
     return inv
 
@@ -205,9 +198,13 @@ def _divergence_is_stable(grid: str, shape: tuple[int, int], filt: str, lam: flo
     route multiplies the slopes' rounding by 1 / |A|. That matters only near the filters' zeros
     at Nyquist, where the height has no content: without regularization (the exact inverse of
     float maps) the gain there reaches 1e9 (sobel3) and the noise would swamp the result. With
-    the quantised inputs' default regularization it stays near 100. So: the divergence where
-    the gain over the upper half of the spectrum is at most :data:`_DIVERGENCE_MAX_GAIN`.
+    the quantised inputs' default regularization it stays at 100-550 (8- and 16-bit). So: the
+    divergence where the gain over the upper half of the spectrum is at most
+    :data:`_DIVERGENCE_MAX_GAIN`; never without regularization (no full-size response is built
+    for those: the answer would be no for nearly every filter and size).
     """
+    if not lam:
+        return False
     inv = _inverse_response(grid, shape, filt, lam)
     wy, wx = _grid_frequencies(grid, *shape)
     high = (np.abs(wy)[:, None] > np.pi / 2) | (np.abs(wx)[None, :] > np.pi / 2)
@@ -426,16 +423,17 @@ def _solve_cg(p, q, filt, edge, lam, weights) -> np.ndarray:
     a_op = spl.LinearOperator((n, n), matvec=normal, dtype=np.float64)
     m_op = spl.LinearOperator((n, n), matvec=precondition, dtype=np.float64)
     x0 = None
-    if weights is None and edge == "clamp" and lam > 0:
+    if weights is None and edge == "clamp" and _divergence_is_stable("dct2", (h, w), filt, lam):
         # the half-sample symmetric problem's exact solution differs from clamp's only near
         # the border (where 5x5 filters read index -2 as 0 instead of 1): start there. Not
-        # without regularization: its unbounded gain near Nyquist would blow up the mismatch
+        # where its gain near Nyquist is unbounded (no or little regularization): that would
+        # blow up the mismatch
         x0 = _solve_symmetric(p.astype(np.float32), q.astype(np.float32), filt, lam,
                               2).astype(np.float64).ravel()
         x0 -= x0.mean()
-    # quantised maps (regularised) carry ~1e-2 of error anyway: from x0, 1e-5 gives ~5
-    # iterations and a height within 1e-5 of the range of the 1e-7 solution (RESULTS.md)
-    rtol = _CG_TOLERANCE_QUANTISED if x0 is not None else _CG_TOLERANCE
+    # regularised maps (quantised ones by default) carry ~1e-2 of error anyway: from x0, 1e-5
+    # gives ~5 iterations and a height within 1e-5 of the range of the 1e-7 one (RESULTS.md)
+    rtol = _CG_TOLERANCE_REGULARISED if x0 is not None else _CG_TOLERANCE
     x, _ = spl.cg(a_op, rhs, x0=x0, M=m_op, rtol=rtol, maxiter=_CG_ITERATIONS)
     x = x.reshape(h, w)
     return (x - x.mean()).astype(np.float32)
@@ -450,12 +448,7 @@ def _apply_symbol(r: np.ndarray, symbol: np.ndarray, kind: int) -> np.ndarray:
 
 def _normal_symbol(filt: str, edge: str, h: int, w: int, lam: float) -> np.ndarray:
     """1 / (|Dx|^2 + |Dy|^2 + lam R) of the diagonal model, floored so it stays bounded."""
-    if edge == "wrap":
-        wy, wx = 2 * np.pi * np.fft.fftfreq(h), 2 * np.pi * np.fft.rfftfreq(w)
-    elif edge == "mirror":
-        wy, wx = np.pi * np.arange(h) / max(h - 1, 1), np.pi * np.arange(w) / max(w - 1, 1)
-    else:
-        wy, wx = np.pi * np.arange(h) / h, np.pi * np.arange(w) / w
+    wy, wx = _grid_frequencies(_EDGE_GRIDS[edge], h, w)
     sx, sy = _smooth_response(filt, wx)[None, :], _smooth_response(filt, wy)[:, None]
     dx, dy = _derivative_response(filt, wx)[None, :], _derivative_response(filt, wy)[:, None]
     den = (dx * sy) ** 2 + (sx * dy) ** 2
@@ -625,7 +618,8 @@ def normal_to_height(normals, *, strength: float = DEFAULT_STRENGTH, filter: str
         (H, W) non-negative weight per pixel (0: unreliable, ignored); solved by conjugate
         gradients.
     device : pyopencl.Device or str, optional
-        OpenCL device for decoding the map into slopes (the solve runs on the host).
+        OpenCL device for decoding the map into slopes and, for the diagonal solves of
+        regularised maps, their divergence (the transforms run on the host).
 
     Returns
     -------

@@ -1054,8 +1054,8 @@ inline float hn_folded1(__global const TILE_T *p, int nc, float W0, float W1, fl
 /* With clang's vector extensions: the 16 pixels' 64 values in one vector (48 or 64 bytes of
  * 8-bit pixels, 96 or 128 of 16-bit ones), and each channel as 16 zero-extended 32-bit lanes
  * by one shuffle with zeros (what LLVM makes of it: below). A 64-value load
- * of RGB pixels reads 16 values beyond them, so the chunks of the image's last row whose load
- * would pass its end take the 16-value loads (`last`). */
+ * of RGB pixels reads 16 values beyond them (the AVX2 paths below: 4 or 2), so the chunks of the
+ * image's last row whose load would pass its end take the 16-value loads (`last`). */
 #if defined(__clang__)
 typedef TILE_T hn_wide64 __attribute__((ext_vector_type(64)));
 typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;

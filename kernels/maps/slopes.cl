@@ -46,8 +46,8 @@ __kernel void normal_slopes(__global const HN_SOURCE_T *src, __global float *p,
  * also avoids the zeroed first and last slopes) and the border rectangles (heightnorm/cl/
  * launch.py's split_rects, with the global offset). HN_SMOOTH_R (0..2) and HN_DERIV_R (1..2),
  * the filter's radii, are build-time constants; the taps are arguments (s0 the centre, s1, s2;
- * d1, d2). The border kernel needs width, height >= 2 and > both radii (each mapped index is at
- * most one period away). */
+ * d1, d2). The border kernel needs width, height > both radii and >= 3 (each mapped index is
+ * at most one period away). */
 #if defined(HN_SMOOTH_R) && defined(HN_DERIV_R) && defined(HN_DIV_EDGE)
 #define HN_SMOOTH_TAP(j) ((j) == 0 ? s0 : ((j) == 1 || (j) == -1 ? s1 : s2))
 #define HN_DERIV_TAP(k) ((k) == 1 ? d1 : d2)
@@ -96,8 +96,11 @@ inline int hn_odd_index(int i, int n, float *sign)
     *sign = 1.0f;
     return i < 0 ? i + n : (i >= n ? i - n : i);
 #elif HN_DIV_EDGE == EDGE_MIRROR
-    *sign = (i <= 0 || i >= n - 1) ? (i == 0 || i == n - 1 ? 0.0f : -1.0f) : 1.0f;
-    return i < 0 ? -i : (i >= n ? 2 * (n - 1) - i : i);
+    /* odd about samples 0 and n - 1, so 0 wherever the reflected index is one of them (also
+     * for reflections from beyond: i = -2 is sample 2, the last one of an image of 3) */
+    int c = i < 0 ? -i : (i >= n ? 2 * (n - 1) - i : i);
+    *sign = (c == 0 || c == n - 1) ? 0.0f : ((i < 0 || i >= n) ? -1.0f : 1.0f);
+    return c;
 #else
     *sign = (i < 0 || i >= n) ? -1.0f : 1.0f;
     return i < 0 ? -1 - i : (i >= n ? 2 * n - 1 - i : i);

@@ -394,21 +394,20 @@ def _solve_cg(p, q, filt, edge, lam, weights) -> np.ndarray:
         second = np.array([1.0, -2.0, 1.0])
         l_row, l_col = _matrix_1d(h, second, edge), _matrix_1d(w, second, edge)
         curvature = ((l_row.T @ l_row).tocsr(), _bands((l_col.T @ l_col).tocsr()))
-    wv = None if weights is None else weights
 
     def normal(x):
         x = x.reshape(h, w)
         a, b = forward(x)
-        if wv is not None:
-            a, b = a * wv, b * wv
+        if weights is not None:
+            a, b = a * weights, b * weights
         out = adjoint(a, b)
         if curvature is not None:
             out += lam * (_right_product(x, curvature[1]) + curvature[0] @ x)
         out = out.ravel()
         return out - out.mean()
 
-    if wv is not None:
-        p, q = p * wv, q * wv
+    if weights is not None:
+        p, q = p * weights, q * weights
     rhs = adjoint(p, q).ravel()
     rhs -= rhs.mean()
     scale = 1.0 if weights is None else max(float(weights.mean()), 1e-6)
@@ -501,17 +500,19 @@ def _decode_arguments(normals, strength, convention, invert_x, invert_y, float_e
 
 
 def _enqueue_slopes(rt, normals: np.ndarray, decode: tuple, p_buf, q_buf):
-    """Launch slopes.cl's normal_slopes on ``normals`` into the buffers; returns its event."""
+    """Launch slopes.cl's normal_slopes on ``normals`` into the buffers. Returns its event and
+    the buffer of ``normals``, which the caller holds until the event has completed (kernel
+    arguments do not keep a buffer alive)."""
     import pyopencl as cl
     height, width, channels = normals.shape
     count = height * width
     kernel = rt.kernel("maps/slopes", "normal_slopes",
                        (f"HN_SOURCE_T={_SOURCE_TYPES[normals.dtype]}",))
     scale, offset, gx, gy = decode
-    src = rt.input_buffer(normals)  # held until enqueued: kernel arguments hold no reference
+    src = rt.input_buffer(normals)
     kernel.set_args(src, p_buf, q_buf, np.int32(count), np.int32(channels), np.float32(scale),
                     np.float32(offset), np.float32(gx), np.float32(gy), np.float32(_MIN_NZ))
-    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (count,), None)
+    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (count,), None), src
 
 
 def slopes_from_normals(normals, *, strength: float = DEFAULT_STRENGTH,
@@ -541,7 +542,7 @@ def _slopes(normals: np.ndarray, decode: tuple, device) -> tuple[np.ndarray, np.
     rt = get_runtime(device)
     p, q = host_empty((height, width), np.float32), host_empty((height, width), np.float32)
     dst_p, dst_q = rt.output_buffer(p), rt.output_buffer(q)
-    event = _enqueue_slopes(rt, normals, decode, dst_p, dst_q)
+    event, _src = _enqueue_slopes(rt, normals, decode, dst_p, dst_q)
     rt.read_into(p, dst_p, wait_for=[event])
     rt.read_into(q, dst_q, wait_for=[event])
     return p, q
@@ -559,7 +560,7 @@ def _divergence(normals: np.ndarray, decode: tuple, filt: str, edge: str, device
     nbytes = 4 * height * width
     p_buf = rt.reusable_buffer("integrate-p", nbytes)
     q_buf = rt.reusable_buffer("integrate-q", nbytes)
-    event = _enqueue_slopes(rt, normals, decode, p_buf, q_buf)
+    event, _src = _enqueue_slopes(rt, normals, decode, p_buf, q_buf)
     r = len(smooth) // 2
     taps = [smooth[r + j] if j <= r else 0.0 for j in range(3)]
     d = list(deriv) + [0.0] * (2 - len(deriv))

@@ -92,19 +92,17 @@ inline int hn_even_index(int i, int n)
 }
 inline int hn_odd_index(int i, int n, float *sign)
 {
+    int c = hn_even_index(i, n);
 #if HN_DIV_EDGE == EDGE_WRAP
     *sign = 1.0f;
-    return i < 0 ? i + n : (i >= n ? i - n : i);
 #elif HN_DIV_EDGE == EDGE_MIRROR
     /* odd about samples 0 and n - 1, so 0 wherever the reflected index is one of them (also
      * for reflections from beyond: i = -2 is sample 2, the last one of an image of 3) */
-    int c = i < 0 ? -i : (i >= n ? 2 * (n - 1) - i : i);
     *sign = (c == 0 || c == n - 1) ? 0.0f : ((i < 0 || i >= n) ? -1.0f : 1.0f);
-    return c;
 #else
     *sign = (i < 0 || i >= n) ? -1.0f : 1.0f;
-    return i < 0 ? -1 - i : (i >= n ? 2 * n - 1 - i : i);
 #endif
+    return c;
 }
 inline float hn_p_at(__global const float *p, int row, int col, int width, int height)
 {

@@ -176,9 +176,16 @@ def test_bad_heights():
 
 
 def line_sweep_reference(h, scale, radius, direction, edge):
+    """AO of one direction (weight 2) from :func:`line_sweep_occlusion`."""
+    return ao_from_occlusion(h, scale, line_sweep_occlusion(h, scale, radius, direction, edge),
+                             2.0, edge)
+
+
+def line_sweep_occlusion(h, scale, radius, direction, edge):
     """The kernel's sampling with brute-force horizons (float64): lines along ``direction``
-    one pixel apart, heights interpolated across them, the highest slope over every sample
-    within the radius, each sample's occlusion split between its two pixels."""
+    one pixel apart, through whole minor positions at the middle major index, heights
+    interpolated across them, the highest slope over every sample within the radius, each
+    sample's occlusion split between its two pixels."""
     rows, cols = h.shape
     ux, uy = direction
     x_major = abs(ux) >= abs(uy)
@@ -189,12 +196,15 @@ def line_sweep_reference(h, scale, radius, direction, edge):
     steps = max(1, int(math.floor(radius / length + 1e-9)))
     sign = 1 if major > 0 else -1
     first = 0 if sign > 0 else na - 1
+    middle = (na - 1) // 2
+    anchor = -float(step) * (middle if sign > 0 else na - 1 - middle)
+    phase = float(np.float32(anchor - math.floor(anchor)))
 
     def index(i, n):
         return i % n if edge == "wrap" else min(max(i, 0), n - 1)
 
     def height(k, line):
-        b = line + float(np.float32(step * np.float32(k)))
+        b = line + phase + float(step) * k
         b0 = math.floor(b)
         a = index(first + sign * k, na)
         z0, z1 = ((h[index(b0, nb), a], h[index(b0 + 1, nb), a]) if x_major
@@ -217,6 +227,11 @@ def line_sweep_reference(h, scale, radius, direction, edge):
             for row, w in ((b0, 1 - f), (b0 + 1, f)):
                 if 0 <= row < nb:
                     acc[(row, a) if x_major else (a, row)] += occ * w
+    return acc
+
+
+def ao_from_occlusion(h, scale, acc, weight, edge):
+    rows, cols = h.shape
     z = scale * h.astype(np.float64)
     e = np.arange(cols)
     r = np.arange(rows)
@@ -226,7 +241,7 @@ def line_sweep_reference(h, scale, radius, direction, edge):
     else:
         zx = (z[:, np.minimum(e + 1, cols - 1)] - z[:, np.maximum(e - 1, 0)]) / 2
         zy = (z[np.minimum(r + 1, rows - 1)] - z[np.maximum(r - 1, 0)]) / 2
-    return np.clip((1 - 2 * acc) / np.sqrt(1 + zx**2 + zy**2), 0, 1)
+    return np.clip((1 - weight * acc) / np.sqrt(1 + zx**2 + zy**2), 0, 1)
 
 
 @pytest.mark.parametrize("edge", ["wrap", "clamp"])
@@ -238,6 +253,21 @@ def test_equals_brute_force_line_sweep(monkeypatch, edge, angle):
     got = heightnorm.ambient_occlusion(z, strength=6.0, radius=8, directions=1, edge=edge)
     want = line_sweep_reference(z, 6.0, 8, direction, edge)
     np.testing.assert_allclose(got, want, atol=2e-5)
+
+
+@pytest.mark.parametrize("edge", ["wrap", "clamp"])
+@pytest.mark.parametrize("angle", [0.0, 30.0, 45.0, 110.0, 200.0])
+def test_paired_sweep_equals_both_brute_force_sweeps(monkeypatch, edge, angle):
+    """An even number of directions sweeps each opposite pair once (the horizons ahead of
+    each sample on the same lines): the float64 sweeps of both directions, each on its own."""
+    z = fourier_surface(20, amplitude=1.0, seed=5)[:17, :].astype(np.float32)
+    c, s = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+    pair = [(c, s), (-c, -s)]
+    monkeypatch.setattr(ao_module, "sweep_directions", lambda n: pair)
+    got = heightnorm.ambient_occlusion(z, strength=6.0, radius=6, directions=2, edge=edge)
+    acc = sum(line_sweep_occlusion(z, 6.0, 6, d, edge) for d in pair)
+    np.testing.assert_allclose(got, ao_from_occlusion(z, 6.0, acc, 1.0, edge), atol=2e-5)
+    assert got.min() < 0.95
 
 
 @pytest.mark.parametrize("edge", ["wrap", "clamp", "mirror"])

@@ -32,6 +32,7 @@ with a float64 ray-marching reference).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pyopencl as cl
@@ -55,13 +56,14 @@ DEFAULT_CAVITY_RADIUS = 4.0
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024
-#: Side of the transpose kernel's tiles (TILE in kernels/maps/ao.cl).
-TRANSPOSE_TILE = 16
+#: Side of the square tile one work-item of the transpose and finish kernels takes (2 x 2 of
+#: the 8 x 8 in-register transposes of kernels/maps/ao.cl, TILE_BLOCKS there).
+BLOCK = 16
 #: Work-items (each LANES lines) per work-group of the sweep kernel: small, so that a launch
 #: has many work-groups to balance over the cores (diagonal lines differ in length).
 SWEEP_GROUP = 4
 #: Vectors of LANES adjacent lines that one sweep work-item walks in lockstep (a band).
-SWEEP_GROUPS = 4
+SWEEP_GROUPS = 2
 
 
 def check_real(name: str, value, *, low: float, high: float) -> float:
@@ -147,55 +149,96 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     nbytes = rows * cols * 4
     lanes = sweep_lanes(rt.device)
     plan = sweep_directions(directions)
-    longest = max(_radius_steps(radius, ux, uy) for ux, uy in plan)
+    # An even number of directions comes in opposite pairs (k and k + directions / 2): one
+    # sweep along the first of a pair gives the horizons of both (PAIRED in the kernel).
+    paired = directions % 2 == 0
+    sweeps = plan[:directions // 2] if paired else plan
+    longest = max(_radius_steps(radius, ux, uy) for ux, uy in sweeps)
     defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"GROUPS={SWEEP_GROUPS}",
-               f"TILE={TRANSPOSE_TILE}")
+               f"PAIRED={int(paired)}")
     sweep = rt.kernel("maps/ao", "ao_sweep", defines)
-    transpose = rt.kernel("maps/ao", "transpose", defines)
-    acc = rt.scratch_buffer(nbytes)
-    events = [cl.enqueue_fill_buffer(rt.queue, acc, np.float32(0), 0, nbytes)]
     # Each sweep needs its lines' minor axis contiguous: directions closer to the rows (x-major)
-    # run on the transposed image, whose rows are the image's columns.
+    # run on the transposed image, whose rows are the image's columns, and add into a
+    # transposed accumulator that the finish pass reads transposed.
     rows_major = any(abs(ux) >= abs(uy) for ux, uy in plan)
+    columns_major = any(abs(ux) < abs(uy) for ux, uy in plan)
+    acc = rt.reusable_buffer("ao-acc", nbytes)
+    acc_t = rt.reusable_buffer("ao-acc-t", nbytes) if rows_major else acc
+    src_t = rt.reusable_buffer("ao-src-t", nbytes) if rows_major else src
+    events = []
+    if columns_major:
+        events.append(cl.enqueue_fill_buffer(rt.queue, acc, np.float32(0), 0, nbytes))
     if rows_major:
-        src_t, acc_t = rt.scratch_buffer(nbytes), rt.scratch_buffer(nbytes)
         events.append(cl.enqueue_fill_buffer(rt.queue, acc_t, np.float32(0), 0, nbytes))
-        events.append(_transpose(rt, transpose, src, src_t, cols, rows, False, events[:1]))
-    for ux, uy in plan:
-        x_major = abs(ux) >= abs(uy)
-        major, minor = (ux, uy) if x_major else (uy, ux)
-        na, nb = (cols, rows) if x_major else (rows, cols)
-        heights, sums = (src_t, acc_t) if x_major else (src, acc)
-        minor_step = minor / abs(major)
-        step_length = 1.0 / abs(major)
+        events.append(_transpose(rt, rt.kernel("maps/ao", "transpose", defines), src, src_t,
+                                 cols, rows))
+    for ux, uy in sweeps:
+        lines = sweep_lines(ux, uy, rows, cols)
+        heights, sums = (src_t, acc_t) if lines.x_major else (src, acc)
         radius_steps = _radius_steps(radius, ux, uy)
-        # Lines passing minor position `line` at the first major index cover every pixel
-        # they come within one pixel of; these are all the lines that reach the image.
-        drift = math.ceil(abs(minor_step) * (na - 1) - 1e-9)
-        first = -1 - drift if minor_step > 0 else -1
-        last = nb if minor_step > 0 else nb + drift
-        bands = -(-(last - first + 1) // (lanes * SWEEP_GROUPS))
+        bands = -(-lines.count // (lanes * SWEEP_GROUPS))
         for parity in (0, 1):
             items = (bands - parity + 1) // 2
             if items <= 0:
                 continue
-            sweep.set_args(heights, sums, np.int32(na), np.int32(nb), np.int32(EDGES[edge]),
-                           np.float32(scale), np.int32(1 if major > 0 else -1),
-                           np.float32(minor_step), np.float32(step_length),
-                           np.int32(radius_steps), np.int32(first), np.int32(bands),
-                           np.int32(parity))
+            sweep.set_args(heights, sums, np.int32(lines.na), np.int32(lines.nb),
+                           np.int32(EDGES[edge]), np.float32(scale), np.int32(lines.a_sign),
+                           np.float32(lines.minor_step), np.float32(lines.phase),
+                           np.float32(lines.step_length), np.int32(radius_steps),
+                           np.int32(lines.first), np.int32(bands), np.int32(parity))
             size = SWEEP_GROUP
             events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-items // size) * size,),
                                                  (size,), wait_for=events)]
-    if rows_major:
-        events = [_transpose(rt, transpose, acc_t, acc, rows, cols, True, events)]
     finish = rt.kernel("maps/ao", "ao_finish", defines)
-    finish.set_args(src, acc, dst, np.int32(cols), np.int32(rows), np.int32(EDGES[edge]),
-                    np.float32(scale), np.float32(2.0 / directions))
-    events = [cl.enqueue_nd_range_kernel(rt.queue, finish, (cols, rows), None,
+    finish.set_args(src, acc, acc_t, dst, np.int32(cols), np.int32(rows), np.int32(EDGES[edge]),
+                    np.float32(scale), np.float32(2.0 / directions),
+                    np.int32(columns_major), np.int32(rows_major))
+    events = [cl.enqueue_nd_range_kernel(rt.queue, finish, _block_grid(cols, rows), None,
                                          wait_for=events)]
     rt.read_into(out, dst, wait_for=events)
     return out
+
+
+class SweepLines(NamedTuple):
+    """The parallel lines, one pixel apart, that cover the image for one direction.
+
+    A line walks the major axis (``x_major``: the columns' index, else the rows'), one pixel
+    per step from major index 0 (``a_sign`` 1) or ``na - 1`` (-1), and is at minor position
+    ``line + phase + minor_step * k`` at step k, for the integer lines ``first`` ..
+    ``first + count - 1``. The phase anchors the lines at whole minor positions in the
+    image's middle, so that a direction and its opposite have the same lines and the
+    transposed image the transposed lines.
+    """
+
+    x_major: bool
+    na: int
+    nb: int
+    a_sign: int
+    minor_step: float
+    phase: float
+    step_length: float
+    first: int
+    count: int
+
+
+def sweep_lines(ux: float, uy: float, rows: int, cols: int) -> SweepLines:
+    """The lines of direction (ux, uy) over a (rows, cols) image (see :class:`SweepLines`)."""
+    x_major = abs(ux) >= abs(uy)
+    major, minor = (ux, uy) if x_major else (uy, ux)
+    na, nb = (cols, rows) if x_major else (rows, cols)
+    minor_step = float(np.float32(minor / abs(major)))
+    # The lines pass whole minor positions at the middle major index (its lower one for even
+    # sizes): a direction and its opposite walk the same lines, the transposed image has the
+    # transposed lines, and the diagonals' samples fall on pixels.
+    middle = (na - 1) // 2
+    centre = -minor_step * (middle if major > 0 else na - 1 - middle)
+    # Every line that comes within one pixel of the image: minor positions in (-1, nb) at
+    # some step (one line more than for phase 0).
+    drift = math.ceil(abs(minor_step) * (na - 1) - 1e-9)
+    first = (-1 - drift if minor_step > 0 else -1) - 1
+    last = nb if minor_step > 0 else nb + drift
+    return SweepLines(x_major, na, nb, 1 if major > 0 else -1, minor_step,
+                      centre - math.floor(centre), 1.0 / abs(major), first, last - first + 1)
 
 
 def _radius_steps(radius: float, ux: float, uy: float) -> int:
@@ -205,11 +248,9 @@ def _radius_steps(radius: float, ux: float, uy: float) -> int:
 
 
 def _ring_size(radius_steps: int) -> int:
-    """The sweep's ring length: the smallest power of two above ``radius_steps``."""
-    size = 2
-    while size <= radius_steps:
-        size *= 2
-    return size
+    """The sweep's ring length: ``radius_steps + 2`` (the window and the sample before it)
+    rounded up to a multiple of 16, so that nearby radii share one build."""
+    return -(-(radius_steps + 2) // 16) * 16
 
 
 def sweep_lanes(device) -> int:
@@ -222,13 +263,16 @@ def sweep_lanes(device) -> int:
     return 16 if preferred >= 16 else 8
 
 
-def _transpose(rt, kernel, src, dst, cols: int, rows: int, add: bool, wait_for):
-    """Enqueue dst = src.T (``add``: dst += src.T) for a (rows, cols) float32 src."""
-    tile = TRANSPOSE_TILE
-    kernel.set_args(src, dst, np.int32(cols), np.int32(rows), np.int32(add))
-    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-cols // tile) * tile,
-                                                         -(-rows // tile) * tile),
-                                      (tile, tile), wait_for=wait_for)
+def _block_grid(cols: int, rows: int) -> tuple[int, int]:
+    """The global size of a kernel whose work-items each take one BLOCK x BLOCK block."""
+    return -(-cols // BLOCK), -(-rows // BLOCK)
+
+
+def _transpose(rt, kernel, src, dst, cols: int, rows: int):
+    """Enqueue dst = src.T for a (rows, cols) float32 ``src`` (in order after what the queue
+    holds)."""
+    kernel.set_args(src, dst, np.int32(cols), np.int32(rows))
+    return cl.enqueue_nd_range_kernel(rt.queue, kernel, _block_grid(cols, rows), None)
 
 
 def cavity(height, *, strength: float = DEFAULT_STRENGTH, radius: float = DEFAULT_CAVITY_RADIUS,

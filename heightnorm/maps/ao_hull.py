@@ -18,12 +18,11 @@ from .ao import (
     DEFAULT_AO_DIRECTIONS,
     DEFAULT_AO_RADIUS,
     MAX_AO_RADIUS,
-    TRANSPOSE_TILE,
     _check_directions,
-    _transpose,
     check_real,
     check_strength,
     sweep_directions,
+    sweep_lines,
 )
 from .normals import DEFAULT_STRENGTH, _prepare_height
 
@@ -31,6 +30,17 @@ __all__ = ["ambient_occlusion_hull"]
 
 #: Work-items (lines) per work-group of the hull sweep.
 SWEEP_GROUP = 32
+#: Side of the transpose kernel's tiles (TILE in kernels/maps/ao_hull.cl).
+TRANSPOSE_TILE = 16
+
+
+def _transpose(rt, kernel, src, dst, cols: int, rows: int, add: bool, wait_for):
+    """Enqueue dst = src.T (``add``: dst += src.T) for a (rows, cols) float32 src."""
+    tile = TRANSPOSE_TILE
+    kernel.set_args(src, dst, np.int32(cols), np.int32(rows), np.int32(add))
+    return cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-cols // tile) * tile,
+                                                         -(-rows // tile) * tile),
+                                      (tile, tile), wait_for=wait_for)
 
 
 def _hull_size(radius_steps: int) -> int:
@@ -74,31 +84,23 @@ def ambient_occlusion_hull(height, *, strength: float = DEFAULT_STRENGTH,
         events.append(cl.enqueue_fill_buffer(rt.queue, acc_t, np.float32(0), 0, nbytes))
         events.append(_transpose(rt, transpose, src, src_t, cols, rows, False, events[:1]))
     for ux, uy in plan:
-        x_major = abs(ux) >= abs(uy)
-        major, minor = (ux, uy) if x_major else (uy, ux)
-        na, nb = (cols, rows) if x_major else (rows, cols)
-        strides = (1, cols) if x_major else (1, rows)
-        heights, sums = (src, acc) if x_major else (src_t, acc_t)
-        minor_step = minor / abs(major)
-        step_length = 1.0 / abs(major)
-        radius_steps = max(1, math.floor(radius / step_length + 1e-9))
-        # Lines passing minor position `line` at the first major index cover every pixel
-        # they come within one pixel of; these are all the lines that reach the image.
-        drift = math.ceil(abs(minor_step) * (na - 1) - 1e-9)
-        first = -1 - drift if minor_step > 0 else -1
-        last = nb if minor_step > 0 else nb + drift
-        count = last - first + 1
+        lines = sweep_lines(ux, uy, rows, cols)
+        strides = (1, cols) if lines.x_major else (1, rows)
+        heights, sums = (src, acc) if lines.x_major else (src_t, acc_t)
+        radius_steps = max(1, math.floor(radius / lines.step_length + 1e-9))
+        count = lines.count
         for parity in (0, 1):
-            lines = (count - parity + 1) // 2
-            if lines <= 0:
+            items = (count - parity + 1) // 2
+            if items <= 0:
                 continue
-            sweep.set_args(heights, sums, np.int32(na), np.int32(nb), np.int32(strides[0]),
-                           np.int32(strides[1]), np.int32(EDGES[edge]), np.float32(scale),
-                           np.int32(1 if major > 0 else -1), np.float32(minor_step),
-                           np.float32(step_length), np.int32(radius_steps),
-                           np.int32(first + parity), np.int32(count - parity))
+            sweep.set_args(heights, sums, np.int32(lines.na), np.int32(lines.nb),
+                           np.int32(strides[0]), np.int32(strides[1]), np.int32(EDGES[edge]),
+                           np.float32(scale), np.int32(lines.a_sign),
+                           np.float32(lines.minor_step), np.float32(lines.phase),
+                           np.float32(lines.step_length), np.int32(radius_steps),
+                           np.int32(lines.first + parity), np.int32(count - parity))
             group = SWEEP_GROUP
-            events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-lines // group) * group,),
+            events = [cl.enqueue_nd_range_kernel(rt.queue, sweep, (-(-items // group) * group,),
                                                  (group,), wait_for=events)]
     if columns:
         events = [_transpose(rt, transpose, acc_t, acc, rows, cols, True, events)]

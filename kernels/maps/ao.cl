@@ -33,7 +33,7 @@
 #include "common.h"
 
 #ifndef RING_SIZE
-#error "RING_SIZE (a power of two > radius_steps) must be defined by the host"
+#error "RING_SIZE (at least radius_steps + 2) must be defined by the host"
 #endif
 #ifndef GROUPS
 #error "GROUPS (vectors of LANES lines per work-item) must be defined by the host"
@@ -41,7 +41,6 @@
 #ifndef LANES
 #error "LANES (4, 8 or 16: lines per work-item) must be defined by the host"
 #endif
-#define RING_MASK (RING_SIZE - 1)
 #define PI_F 3.14159265358979f
 
 /* Vector loads and stores of LANES floats at any float alignment. PoCL compiles the vloadN /
@@ -148,15 +147,56 @@ ALWAYS_INLINE floatN lines_sample(__global const float *row, int b0, float f, in
     return scale * (z0 + f * (z1 - z0));
 }
 
+/* The half-slice occlusion of a sample whose horizon slope is s (at least g), g the tangent
+ * plane's slope toward the horizon's side (see the header). */
+ALWAYS_INLINE floatN slice_occlusion(floatN s, floatN g)
+{
+    floatN q = 1.0f / (1.0f + s * s);
+    return 0.5f * s * s * q + 0.25f * g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
+}
+
+/* Adds occ * (1 - f) to the LANES pixels b0 .. of `row` and occ * f to the pixels after them
+ * (the two pixels each line's sample lies between), skipping pixels outside [0, nb). */
+ALWAYS_INLINE void add_occlusion(__global float *row, int b0, float f, floatN occ, int nb)
+{
+    floatN low = occ * (1.0f - f), high = occ * f;
+    if (b0 >= 0 && b0 + LANES < nb) {
+        STOREN_GLOBAL(LOADN_GLOBAL(row + b0) + low + SHIFT_IN(high), row + b0);
+        row[b0 + LANES] += LAST(high);
+    } else {
+        float tl[LANES], th[LANES];
+        STOREN(low, tl);
+        STOREN(high, th);
+        for (int i = 0; i < LANES; i++) {
+            int b = b0 + i;
+            if (b >= 0 && b < nb)
+                row[b] += tl[i];
+            if (b + 1 >= 0 && b + 1 < nb)
+                row[b + 1] += th[i];
+        }
+    }
+}
+
+#ifndef PAIRED
+#error "PAIRED (1: each sweep also gives the opposite direction's horizons) must be defined"
+#endif
+#define MAX_N(a, b) ((a) > (b) ? (a) : (b))
+
 /* Work-item gid sweeps BAND = LANES x GROUPS adjacent lines, line0 .. line0 + BAND - 1 with
  * line0 = line_first + BAND * (parity + 2 gid), in GROUPS vectors of LANES lines: one step of
  * a band reads and writes BAND + 1 consecutive floats of one image row, so the row (a new page
  * and new cache lines at every step along the major axis) is paid for once per BAND lines. A
  * line passes minor position `line` at major index a_first (0 or na - 1) and moves `a_sign`
- * per step. Image element (major a, minor b) is h[a * nb + b]; acc likewise. */
+ * per step. Image element (major a, minor b) is h[a * nb + b]; acc likewise.
+ *
+ * Step k stores sample k in the ring and finds the horizon of sample k toward the samples
+ * behind it (k - L .. k - 1: the sweep's own direction). With PAIRED, the same window also
+ * gives the horizon of sample k - L toward the samples ahead of it (k - L + 1 .. k: the
+ * opposite direction's), on the same lines: each window sample is loaded once for both, and
+ * the lines are walked L steps further so that the last samples see theirs. */
 __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb, int edge,
-                       float scale, int a_sign, float minor_step, float step_length,
-                       int radius_steps, int line_first, int band_count, int parity)
+                       float scale, int a_sign, float minor_step, float phase,
+                       float step_length, int radius_steps, int line_first, int band_count, int parity)
 {
     int band = parity + 2 * (int)get_global_id(0);
     if (band < band_count) {
@@ -164,17 +204,19 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
         int line0 = line_first + LANES * GROUPS * band;
         floatN ring[GROUPS][2 * RING_SIZE];
         floatN z_cur[GROUPS];
-        /* [t]: 1 / ((L - t) step_length) in every lane, for window slot t (as vectors, so that
-         * the loop's multiply takes them straight from memory). */
-        floatN inv_distance[RING_SIZE];
+        /* [t]: 1 / ((L - t) step_length) and 1 / (t step_length) in every lane: the reciprocal
+         * distances of window slot t (sample k - L + t) from samples k and k - L. */
+        floatN inv_behind[RING_SIZE], inv_ahead[RING_SIZE];
         for (int t = 0; t < L; t++)
-            inv_distance[t] = (floatN)(1.0f / ((float)(L - t) * step_length));
+            inv_behind[t] = (floatN)(1.0f / ((float)(L - t) * step_length));
+        for (int t = 1; t <= L; t++)
+            inv_ahead[t] = (floatN)(1.0f / ((float)t * step_length));
         int a_first = a_sign > 0 ? 0 : na - 1;
         int k_lo = 0, k_hi = na - 1;
         if (minor_step != 0.0f) {
             /* Steps where some line's pixels b0, b0 + 1 reach [0, nb). */
-            float k0 = (-1.0f - (float)(line0 + LANES * GROUPS - 1)) / minor_step;
-            float k1 = ((float)nb - (float)line0) / minor_step;
+            float k0 = (-1.0f - (float)(line0 + LANES * GROUPS - 1) - phase) / minor_step;
+            float k1 = ((float)nb - (float)line0 - phase) / minor_step;
             float lo = k0 < k1 ? k0 : k1, hi = k0 < k1 ? k1 : k0;
             lo = lo > -2.0f ? lo : -2.0f;
             hi = hi < (float)na + 1.0f ? hi : (float)na + 1.0f;
@@ -183,29 +225,29 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
             k_hi = ihi < na - 1 ? ihi : na - 1;
         }
         int k_start = k_lo - L;
-        float pos = minor_step * (float)k_start;
+        int k_end = PAIRED ? k_hi + L : k_hi;
+        float pos = minor_step * (float)k_start + phase;
         float fl = FLOOR_F(pos);
         __global const float *row0 = h + edge_fast(a_first + a_sign * k_start, na, edge) * nb;
+#pragma unroll
         for (int g = 0; g < GROUPS; g++)
             z_cur[g] = lines_sample(row0, line0 + LANES * g + (int)fl, pos - fl, nb, edge, scale);
         float half_inv_step = 0.5f / step_length;
-        for (int k = k_start; k <= k_hi; k++) {
-            float pos_next = minor_step * (float)(k + 1);
+        /* Ring slots of steps k, k - 1, k - L and k - L - 1 (step i in slot (i - k_start) mod
+         * RING_SIZE). */
+        int slot = 0, previous = RING_SIZE - 1, first = RING_SIZE - L;
+        int before_first = RING_SIZE - L - 1;
+        for (int k = k_start; k <= k_end; k++) {
+            float pos_next = minor_step * (float)(k + 1) + phase;
             float fl_next = FLOOR_F(pos_next);
             float f_next = pos_next - fl_next;
             __global const float *row_next = h + edge_fast(a_first + a_sign * (k + 1), na, edge)
                                                  * nb;
-            pos = minor_step * (float)k;
-            fl = FLOOR_F(pos);
-            float f = pos - fl;
-            int slot = k & RING_MASK;
-            int first = (k - L) & RING_MASK; /* the window: steps k - L .. k - 1 */
-            int previous = (k - 1) & RING_MASK;
-            __global float *out_row = acc + (a_first + a_sign * k) * nb;
             {
                 int a_ahead = a_first + a_sign * (k + PREFETCH_STEPS + 1);
                 if (a_ahead >= 0 && a_ahead < na) {
-                    int b_ahead = line0 + (int)FLOOR_F(minor_step * (float)(k + PREFETCH_STEPS));
+                    int b_ahead = line0
+                                  + (int)FLOOR_F(minor_step * (float)(k + PREFETCH_STEPS) + phase);
                     for (int o = 0; o <= LANES * GROUPS + 1; o += 16) {
                         HN_PREFETCH(h + a_ahead * nb + b_ahead + o);
                         HN_PREFETCH_W(acc + (a_ahead - a_sign) * nb + b_ahead + o);
@@ -214,92 +256,244 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
                     HN_PREFETCH_W(acc + (a_ahead - a_sign) * nb + b_ahead + LANES * GROUPS + 1);
                 }
             }
+            floatN z_next[GROUPS];
+#pragma unroll
             for (int g = 0; g < GROUPS; g++) {
-                floatN z = z_cur[g];
-                floatN z_next = lines_sample(row_next, line0 + LANES * g + (int)fl_next, f_next,
-                                             nb, edge, scale);
-                if (k >= k_lo) {
-                    floatN slope_g = (ring[g][previous] - z_next) * half_inv_step;
-                    /* Four running maxima, so that the max chain does not bound the loop. */
-                    floatN s = slope_g, s1 = slope_g, s2 = slope_g, s3 = slope_g;
-                    int t = 0;
-                    for (; t + 4 <= L; t += 4) {
-                        floatN c0 = (ring[g][first + t] - z) * inv_distance[t];
-                        floatN c1 = (ring[g][first + t + 1] - z) * inv_distance[t + 1];
-                        floatN c2 = (ring[g][first + t + 2] - z) * inv_distance[t + 2];
-                        floatN c3 = (ring[g][first + t + 3] - z) * inv_distance[t + 3];
-                        s = c0 > s ? c0 : s;
-                        s1 = c1 > s1 ? c1 : s1;
-                        s2 = c2 > s2 ? c2 : s2;
-                        s3 = c3 > s3 ? c3 : s3;
-                    }
-                    for (; t < L; t++) {
-                        floatN c0 = (ring[g][first + t] - z) * inv_distance[t];
-                        s = c0 > s ? c0 : s;
-                    }
-                    s1 = s1 > s3 ? s1 : s3;
-                    s = s > s2 ? s : s2;
-                    s = s > s1 ? s : s1;
-                    floatN q = 1.0f / (1.0f + s * s);
-                    floatN occ = 0.5f * s * s * q
-                                 + 0.25f * slope_g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
-                    int b0 = line0 + LANES * g + (int)fl;
-                    floatN low = occ * (1.0f - f), high = occ * f;
-                    if (b0 >= 0 && b0 + LANES < nb) {
-                        STOREN_GLOBAL(LOADN_GLOBAL(out_row + b0) + low + SHIFT_IN(high), out_row + b0);
-                        out_row[b0 + LANES] += LAST(high);
-                    } else {
-                        float tl[LANES], th[LANES];
-                        STOREN(low, tl);
-                        STOREN(high, th);
-                        for (int i = 0; i < LANES; i++) {
-                            int b = b0 + i;
-                            if (b >= 0 && b < nb)
-                                out_row[b] += tl[i];
-                            if (b + 1 >= 0 && b + 1 < nb)
-                                out_row[b + 1] += th[i];
-                        }
+                z_next[g] = lines_sample(row_next, line0 + LANES * g + (int)fl_next, f_next, nb,
+                                         edge, scale);
+                ring[g][slot] = z_cur[g];
+                ring[g][slot + RING_SIZE] = z_cur[g];
+            }
+            int behind_out = k >= k_lo && k <= k_hi;
+            int ahead_out = PAIRED && k - L >= k_lo && k - L <= k_hi;
+            if (behind_out || ahead_out) {
+                /* The running maxima start from the tangent planes' slopes (central
+                 * differences); slot 0 is behind k only, slot L ahead of k - L only. */
+                floatN behind[GROUPS];
+#if PAIRED
+                floatN ahead[GROUPS], z_back[GROUPS];
+#endif
+#pragma unroll
+                for (int g = 0; g < GROUPS; g++) {
+                    behind[g] = (ring[g][previous] - z_next[g]) * half_inv_step;
+#if PAIRED
+                    z_back[g] = ring[g][first];
+                    ahead[g] = (ring[g][first + 1] - ring[g][before_first]) * half_inv_step;
+                    floatN d = (z_back[g] - z_cur[g]) * inv_behind[0];
+                    behind[g] = MAX_N(behind[g], d);
+                    ahead[g] = MAX_N(ahead[g], -d);
+#endif
+                }
+                /* One load of each window sample serves both horizons; the groups give the
+                 * independent max chains. */
+                for (int t = PAIRED; t < L; t++) {
+                    floatN to_behind = inv_behind[t];
+#if PAIRED
+                    floatN to_ahead = inv_ahead[t];
+#endif
+#pragma unroll
+                    for (int g = 0; g < GROUPS; g++) {
+                        floatN r = ring[g][first + t];
+                        behind[g] = MAX_N(behind[g], (r - z_cur[g]) * to_behind);
+#if PAIRED
+                        ahead[g] = MAX_N(ahead[g], (r - z_back[g]) * to_ahead);
+#endif
                     }
                 }
-                ring[g][slot] = z;
-                ring[g][slot + RING_SIZE] = z;
-                z_cur[g] = z_next;
+                if (behind_out) {
+                    pos = minor_step * (float)k + phase;
+                    fl = FLOOR_F(pos);
+                    __global float *out_row = acc + (a_first + a_sign * k) * nb;
+#pragma unroll
+                    for (int g = 0; g < GROUPS; g++) {
+                        floatN slope = (ring[g][previous] - z_next[g]) * half_inv_step;
+                        floatN s = behind[g];
+                        add_occlusion(out_row, line0 + LANES * g + (int)fl, pos - fl,
+                                      slice_occlusion(s, slope), nb);
+                    }
+                }
+#if PAIRED
+                if (ahead_out) {
+                    pos = minor_step * (float)(k - L) + phase;
+                    fl = FLOOR_F(pos);
+                    __global float *out_row = acc + (a_first + a_sign * (k - L)) * nb;
+#pragma unroll
+                    for (int g = 0; g < GROUPS; g++) {
+                        floatN slope = (ring[g][first + 1] - ring[g][before_first])
+                                       * half_inv_step;
+                        floatN s = ahead[g];
+                        add_occlusion(out_row, line0 + LANES * g + (int)fl, pos - fl,
+                                      slice_occlusion(s, slope), nb);
+                    }
+                }
+#endif
+            }
+#pragma unroll
+            for (int g = 0; g < GROUPS; g++)
+                z_cur[g] = z_next[g];
+            previous = slot;
+            before_first = first;
+            slot = slot + 1 == RING_SIZE ? 0 : slot + 1;
+            first = first + 1 == RING_SIZE ? 0 : first + 1;
+        }
+    }
+}
+
+/* The 8 x 8 block r[0..7] (rows) transposed in place: three stages of two-vector shuffles
+ * (what clang lowers to vunpck / vshufps / vperm2f128 on x86; plain component moves elsewhere). */
+ALWAYS_INLINE void transpose8x8(float8 *r)
+{
+    float8 t[8], u[8];
+#pragma unroll
+    for (int i = 0; i < 8; i += 2) {
+        t[i] = (float8)(r[i].s0, r[i + 1].s0, r[i].s1, r[i + 1].s1,
+                        r[i].s4, r[i + 1].s4, r[i].s5, r[i + 1].s5);
+        t[i + 1] = (float8)(r[i].s2, r[i + 1].s2, r[i].s3, r[i + 1].s3,
+                            r[i].s6, r[i + 1].s6, r[i].s7, r[i + 1].s7);
+    }
+#pragma unroll
+    for (int i = 0; i < 8; i += 4) {
+#pragma unroll
+        for (int j = 0; j < 2; j++) {
+            float8 a = t[i + j], b = t[i + j + 2];
+            u[i + 2 * j] = (float8)(a.s0, a.s1, b.s0, b.s1, a.s4, a.s5, b.s4, b.s5);
+            u[i + 2 * j + 1] = (float8)(a.s2, a.s3, b.s2, b.s3, a.s6, a.s7, b.s6, b.s7);
+        }
+    }
+#pragma unroll
+    for (int j = 0; j < 4; j++) {
+        r[j] = (float8)(u[j].lo, u[j + 4].lo);
+        r[j + 4] = (float8)(u[j].hi, u[j + 4].hi);
+    }
+}
+
+/* sqrt of 8 lanes, inline (HN_SQRT1 of common.h per lane) where clang has the builtin. */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_sqrtf)
+#define SQRT8(v) ((float8)(HN_SQRT1((v).s0), HN_SQRT1((v).s1), HN_SQRT1((v).s2), \
+                           HN_SQRT1((v).s3), HN_SQRT1((v).s4), HN_SQRT1((v).s5), \
+                           HN_SQRT1((v).s6), HN_SQRT1((v).s7)))
+#endif
+#endif
+#ifndef SQRT8
+#define SQRT8(v) sqrt(v)
+#endif
+
+#if defined(__clang__)
+typedef float8 float8_unaligned __attribute__((aligned(4)));
+#define LOAD8_GLOBAL(p) (*(__global const float8_unaligned *)(p))
+#define STORE8_GLOBAL(v, p) (*(__global float8_unaligned *)(p) = (v))
+#else
+#define LOAD8_GLOBAL(p) vload8(0, p)
+#define STORE8_GLOBAL(v, p) vstore8(v, 0, p)
+#endif
+
+/* Work-items of the transpose and finish kernels take TILE_BLOCKS x TILE_BLOCKS blocks of
+ * 8 x 8 (16 x 16 pixels): the transposed side's rows are then read or written a whole cache
+ * line (64 bytes) at a time. */
+#define TILE_BLOCKS 2
+
+/* dst (cols x rows) = src (rows x cols) transposed, for the 8 x 8 block at column x0, row y0
+ * (vector loads, an in-register transpose, vector stores; element by element where the block
+ * crosses the border). */
+ALWAYS_INLINE void transpose_block(__global const float *src, __global float *dst, int cols,
+                                   int rows, int x0, int y0)
+{
+    if (x0 + 8 <= cols && y0 + 8 <= rows) {
+        float8 r[8];
+#pragma unroll
+        for (int i = 0; i < 8; i++)
+            r[i] = LOAD8_GLOBAL(src + (size_t)(y0 + i) * cols + x0);
+        transpose8x8(r);
+#pragma unroll
+        for (int j = 0; j < 8; j++)
+            STORE8_GLOBAL(r[j], dst + (size_t)(x0 + j) * rows + y0);
+    } else {
+        for (int i = 0; i < 8 && y0 + i < rows; i++)
+            for (int j = 0; j < 8 && x0 + j < cols; j++)
+                dst[(size_t)(x0 + j) * rows + y0 + i] = src[(size_t)(y0 + i) * cols + x0 + j];
+    }
+}
+
+/* dst (cols x rows) = src (rows x cols) transposed. The sweeps of directions closer to the
+ * rows run on the transposed image, whose lines' minor axis is contiguous. */
+__kernel void transpose(__global const float *src, __global float *dst, int cols, int rows)
+{
+    int x0 = 8 * TILE_BLOCKS * (int)get_global_id(0), y0 = 8 * TILE_BLOCKS * (int)get_global_id(1);
+#pragma unroll
+    for (int bj = 0; bj < TILE_BLOCKS; bj++)
+#pragma unroll
+        for (int bi = 0; bi < TILE_BLOCKS; bi++)
+            if (x0 + 8 * bi < cols && y0 + 8 * bj < rows)
+                transpose_block(src, dst, cols, rows, x0 + 8 * bi, y0 + 8 * bj);
+}
+
+/* ao_finish for the 8 x 8 block at column x0, row y0: vector loads and an in-register
+ * transpose of acc_t inside the image, element by element (edge rule) where the block or its
+ * neighbours cross the border. */
+ALWAYS_INLINE void finish_block(__global const float *h, __global const float *acc,
+                                __global const float *acc_t, __global float *out, int width,
+                                int height, int edge, float scale, float weight, int has_acc,
+                                int has_t, int x0, int y0)
+{
+    float half_scale = 0.5f * scale;
+    if (x0 >= 1 && x0 + 9 <= width && y0 >= 1 && y0 + 9 <= height) {
+        float8 t[8];
+        if (has_t) {
+#pragma unroll
+            for (int j = 0; j < 8; j++)
+                t[j] = LOAD8_GLOBAL(acc_t + (size_t)(x0 + j) * height + y0);
+            transpose8x8(t);
+        } else {
+#pragma unroll
+            for (int i = 0; i < 8; i++)
+                t[i] = (float8)(0.0f);
+        }
+#pragma unroll
+        for (int i = 0; i < 8; i++) {
+            size_t row = (size_t)(y0 + i) * width + x0;
+            float8 gx = half_scale * (LOAD8_GLOBAL(h + row + 1) - LOAD8_GLOBAL(h + row - 1));
+            float8 gy = half_scale * (LOAD8_GLOBAL(h + row + width)
+                                      - LOAD8_GLOBAL(h + row - width));
+            float8 l2 = 1.0f + gx * gx + gy * gy;
+            float8 nz = 1.0f / SQRT8(l2);
+            float8 sum = has_acc ? LOAD8_GLOBAL(acc + row) + t[i] : t[i];
+            float8 ao = nz * (1.0f - weight * sum);
+            ao = ao < (float8)(0.0f) ? (float8)(0.0f) : ao;
+            ao = ao > (float8)(1.0f) ? (float8)(1.0f) : ao;
+            STORE8_GLOBAL(ao, out + row);
+        }
+    } else {
+        for (int y = y0; y < y0 + 8 && y < height; y++) {
+            int yu = edge_index(y - 1, height, edge), yd = edge_index(y + 1, height, edge);
+            for (int x = x0; x < x0 + 8 && x < width; x++) {
+                int xl = edge_index(x - 1, width, edge), xr = edge_index(x + 1, width, edge);
+                float gx = half_scale * (h[(size_t)y * width + xr] - h[(size_t)y * width + xl]);
+                float gy = half_scale * (h[(size_t)yd * width + x] - h[(size_t)yu * width + x]);
+                float nz = 1.0f / HN_SQRT1(1.0f + gx * gx + gy * gy);
+                float sum = (has_acc ? acc[(size_t)y * width + x] : 0.0f)
+                            + (has_t ? acc_t[(size_t)x * height + y] : 0.0f);
+                float ao = nz * (1.0f - weight * sum);
+                out[(size_t)y * width + x] = ao < 0.0f ? 0.0f : (ao > 1.0f ? 1.0f : ao);
             }
         }
     }
 }
 
-/* dst (cols x rows) = src (rows x cols) transposed, through TILE x TILE tiles of local memory
- * (work-groups of TILE x TILE); with `add`, dst += transposed src instead. The sweeps along
- * the image's columns run on the transposed image, whose lines are contiguous rows: walking a
- * column of a wide image touches a new page at every step. */
-__kernel void transpose(__global const float *src, __global float *dst, int cols, int rows,
-                        int add)
+/* ao = n_z * (1 - weight * (acc + acc_t^T)), n_z of the central-difference gradient, clamped to
+ * [0, 1]: acc holds the sweeps of the directions closer to the columns (read when has_acc),
+ * acc_t (width x height, transposed; read when has_t) those of the directions closer to the
+ * rows. */
+__kernel void ao_finish(__global const float *h, __global const float *acc,
+                        __global const float *acc_t, __global float *out, int width, int height,
+                        int edge, float scale, float weight, int has_acc, int has_t)
 {
-    __local float tile[TILE][TILE + 1];
-    int lx = (int)get_local_id(0), ly = (int)get_local_id(1);
-    int x = (int)get_group_id(0) * TILE + lx, y = (int)get_group_id(1) * TILE + ly;
-    tile[ly][lx] = (x < cols && y < rows) ? src[y * cols + x] : 0.0f;
-    barrier(CLK_LOCAL_MEM_FENCE);
-    int tx = (int)get_group_id(1) * TILE + lx, ty = (int)get_group_id(0) * TILE + ly;
-    if (tx < rows && ty < cols) {
-        float v = tile[lx][ly];
-        dst[ty * rows + tx] = add ? dst[ty * rows + tx] + v : v;
-    }
-}
-
-/* ao = n_z * (1 - weight * acc), n_z of the central-difference gradient, clamped to [0, 1]. */
-__kernel void ao_finish(__global const float *h, __global const float *acc, __global float *out,
-                        int width, int height, int edge, float scale, float weight)
-{
-    int x = (int)get_global_id(0), y = (int)get_global_id(1);
-    if (x < width && y < height) {
-        int xl = edge_index(x - 1, width, edge), xr = edge_index(x + 1, width, edge);
-        int yu = edge_index(y - 1, height, edge), yd = edge_index(y + 1, height, edge);
-        float gx = 0.5f * scale * (h[y * width + xr] - h[y * width + xl]);
-        float gy = 0.5f * scale * (h[yd * width + x] - h[yu * width + x]);
-        float nz = 1.0f / sqrt(1.0f + gx * gx + gy * gy);
-        float ao = nz * (1.0f - weight * acc[y * width + x]);
-        out[y * width + x] = ao < 0.0f ? 0.0f : (ao > 1.0f ? 1.0f : ao);
-    }
+    int x0 = 8 * TILE_BLOCKS * (int)get_global_id(0), y0 = 8 * TILE_BLOCKS * (int)get_global_id(1);
+#pragma unroll
+    for (int bj = 0; bj < TILE_BLOCKS; bj++)
+#pragma unroll
+        for (int bi = 0; bi < TILE_BLOCKS; bi++)
+            if (x0 + 8 * bi < width && y0 + 8 * bj < height)
+                finish_block(h, acc, acc_t, out, width, height, edge, scale, weight, has_acc,
+                             has_t, x0 + 8 * bi, y0 + 8 * bj);
 }

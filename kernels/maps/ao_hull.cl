@@ -76,8 +76,8 @@ inline float line_sample(__global const float *h, int a, int b0, float f, int na
  * binary search. O(log L) per step. */
 __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb,
                        int major_stride, int minor_stride, int edge, float scale, int a_sign,
-                       float minor_step, float step_length, int radius_steps, int line_first,
-                       int line_count)
+                       float minor_step, float phase, float step_length, int radius_steps,
+                       int line_first, int line_count)
 {
     int gid = (int)get_global_id(0);
     int line = line_first + 2 * gid;
@@ -92,7 +92,8 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
         int a_first = a_sign > 0 ? 0 : na - 1;
         int k_lo = 0, k_hi = na - 1;
         if (minor_step != 0.0f) {
-            float k0 = (-1.0f - (float)line) / minor_step, k1 = ((float)nb - (float)line) / minor_step;
+            float k0 = (-1.0f - (float)line - phase) / minor_step;
+            float k1 = ((float)nb - (float)line - phase) / minor_step;
             float lo = k0 < k1 ? k0 : k1, hi = k0 < k1 ? k1 : k0;
             lo = lo > -2.0f ? lo : -2.0f;
             hi = hi < (float)na + 1.0f ? hi : (float)na + 1.0f;
@@ -101,18 +102,18 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
             k_hi = ihi < na - 1 ? ihi : na - 1;
         }
         int k_start = k_lo - radius_steps;
-        float pos = minor_step * (float)(k_start - 1);
+        float pos = minor_step * (float)(k_start - 1) + phase;
         float fl = floor(pos);
         float z_prev = line_sample(h, a_first + a_sign * (k_start - 1), line + (int)fl, pos - fl,
                                    na, nb, major_stride, minor_stride, edge, scale);
-        pos = minor_step * (float)k_start;
+        pos = minor_step * (float)k_start + phase;
         fl = floor(pos);
         float z_cur = line_sample(h, a_first + a_sign * k_start, line + (int)fl, pos - fl, na,
                                   nb, major_stride, minor_stride, edge, scale);
         float inv_step = 1.0f / step_length;
         int offset = 0; /* k - (start of k's block) */
         for (int k = k_start; k <= k_hi; k++) {
-            float pos_next = minor_step * (float)(k + 1);
+            float pos_next = minor_step * (float)(k + 1) + phase;
             float fl_next = floor(pos_next);
             float z_next = line_sample(h, a_first + a_sign * (k + 1), line + (int)fl_next,
                                        pos_next - fl_next, na, nb, major_stride, minor_stride,
@@ -189,7 +190,7 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
                 float occ = 0.5f * s * s * q;
                 if (g != 0.0f)
                     occ += 0.25f * g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
-                pos = minor_step * (float)k;
+                pos = minor_step * (float)k + phase;
                 fl = floor(pos);
                 float f = pos - fl;
                 int b0 = line + (int)fl;

@@ -68,21 +68,21 @@
 #define intN int4
 #define vloadN vload4
 #define vstoreN vstore4
-#define SHIFT_IN(v) ((float4)(0.0f, (v).s0, (v).s1, (v).s2))
+#define SHIFT_IN(v, x) ((float4)(x, (v).s0, (v).s1, (v).s2))
 #define LAST(v) ((v).s3)
 #elif LANES == 8
 #define floatN float8
 #define intN int8
 #define vloadN vload8
 #define vstoreN vstore8
-#define SHIFT_IN(v) ((float8)(0.0f, (v).s0, (v).s1, (v).s2, (v).s3, (v).s4, (v).s5, (v).s6))
+#define SHIFT_IN(v, x) ((float8)(x, (v).s0, (v).s1, (v).s2, (v).s3, (v).s4, (v).s5, (v).s6))
 #define LAST(v) ((v).s7)
 #elif LANES == 16
 #define floatN float16
 #define intN int16
 #define vloadN vload16
 #define vstoreN vstore16
-#define SHIFT_IN(v) ((float16)(0.0f, (v).s0, (v).s1, (v).s2, (v).s3, (v).s4, (v).s5, (v).s6, \
+#define SHIFT_IN(v, x) ((float16)(x, (v).s0, (v).s1, (v).s2, (v).s3, (v).s4, (v).s5, (v).s6, \
                                (v).s7, (v).s8, (v).s9, (v).sa, (v).sb, (v).sc, (v).sd, (v).se))
 #define LAST(v) ((v).sf)
 #else
@@ -104,26 +104,6 @@ typedef floatN floatN_unaligned __attribute__((aligned(4)));
 ALWAYS_INLINE int edge_fast(int i, int n, int edge)
 {
     return (i >= 0 && i < n) ? i : edge_index(i, n, edge);
-}
-
-/* atan(x) for any x, per lane: the odd minimax polynomial on [-1, 1] (error below 1e-5 rad)
- * and atan(x) = +-pi/2 - atan(1/x) outside. */
-ALWAYS_INLINE floatN atan_fast(floatN x)
-{
-    intN negative = x < (floatN)0.0f;
-    floatN ax = negative ? -x : x;
-    intN big = ax > (floatN)1.0f;
-    floatN t = big ? (floatN)1.0f / ax : ax;
-    floatN t2 = t * t;
-    floatN p = (floatN)-0.01172120f;
-    p = p * t2 + 0.05265332f;
-    p = p * t2 - 0.11643287f;
-    p = p * t2 + 0.19354346f;
-    p = p * t2 - 0.33262347f;
-    p = p * t2 + 0.99997726f;
-    p = p * t;
-    p = big ? (floatN)1.57079633f - p : p;
-    return negative ? -p : p;
 }
 
 /* The LANES samples of lines b0 - line0 + i at major index a, fractional minor position f, in
@@ -148,26 +128,57 @@ ALWAYS_INLINE floatN lines_sample(__global const float *row, int b0, float f, in
 }
 
 /* The half-slice occlusion of a sample whose horizon slope is s (at least g), g the tangent
- * plane's slope toward the horizon's side (see the header). */
+ * plane's slope toward the horizon's side (see the header). atan_fast(s) is the odd minimax
+ * polynomial on [-1, 1] (error below 1e-5 rad) and atan(s) = +-pi/2 - atan(1/s) outside; one
+ * division gives both 1 / (1 + s^2) and that 1 / |s|. */
 ALWAYS_INLINE floatN slice_occlusion(floatN s, floatN g)
 {
-    floatN q = 1.0f / (1.0f + s * s);
-    return 0.5f * s * s * q + 0.25f * g * (PI_F - 2.0f * atan_fast(s) - 2.0f * s * q);
+    floatN s2 = s * s;
+    intN negative = s < (floatN)0.0f;
+    floatN as = negative ? -s : s;
+    intN big = as > (floatN)1.0f;
+    floatN d = big ? as : (floatN)1.0f;
+    floatN r = 1.0f / (d * (1.0f + s2));
+    floatN q = d * r;                 /* 1 / (1 + s^2) */
+    floatN t = big ? (1.0f + s2) * r : as; /* min(|s|, 1 / |s|) */
+    floatN t2 = t * t;
+    floatN p = (floatN)-0.01172120f;
+    p = p * t2 + 0.05265332f;
+    p = p * t2 - 0.11643287f;
+    p = p * t2 + 0.19354346f;
+    p = p * t2 - 0.33262347f;
+    p = p * t2 + 0.99997726f;
+    p = p * t;
+    p = big ? (floatN)1.57079633f - p : p;
+    floatN atan_s = negative ? -p : p;
+    return 0.5f * s2 * q + 0.25f * g * (PI_F - 2.0f * atan_s - 2.0f * s * q);
 }
 
-/* Adds occ * (1 - f) to the LANES pixels b0 .. of `row` and occ * f to the pixels after them
- * (the two pixels each line's sample lies between), skipping pixels outside [0, nb). */
-ALWAYS_INLINE void add_occlusion(__global float *row, int b0, float f, floatN occ, int nb)
+/* Adds occ[g] * (1 - f) to the LANES pixels b0 + LANES g .. of `row` and occ[g] * f to the
+ * pixels after them (the two pixels each line's sample lies between), skipping pixels outside
+ * [0, nb): one read-modify-write of each group's LANES pixels (the pixel a group's last line
+ * shares with the next group's first is added into the next group's vector) and one of the
+ * band's last pixel. */
+ALWAYS_INLINE void add_occlusion(__global float *row, int b0, float f, const floatN *occ, int nb)
 {
-    floatN low = occ * (1.0f - f), high = occ * f;
-    if (b0 >= 0 && b0 + LANES < nb) {
-        STOREN_GLOBAL(LOADN_GLOBAL(row + b0) + low + SHIFT_IN(high), row + b0);
-        row[b0 + LANES] += LAST(high);
+    if (b0 >= 0 && b0 + LANES * GROUPS < nb) {
+        float carry = 0.0f;
+#pragma unroll
+        for (int g = 0; g < GROUPS; g++) {
+            floatN high = occ[g] * f;
+            __global float *p = row + b0 + LANES * g;
+            STOREN_GLOBAL(LOADN_GLOBAL(p) + occ[g] * (1.0f - f) + SHIFT_IN(high, carry), p);
+            carry = LAST(high);
+        }
+        row[b0 + LANES * GROUPS] += carry;
     } else {
-        float tl[LANES], th[LANES];
-        STOREN(low, tl);
-        STOREN(high, th);
-        for (int i = 0; i < LANES; i++) {
+        float tl[LANES * GROUPS], th[LANES * GROUPS];
+#pragma unroll
+        for (int g = 0; g < GROUPS; g++) {
+            STOREN(occ[g] * (1.0f - f), tl + LANES * g);
+            STOREN(occ[g] * f, th + LANES * g);
+        }
+        for (int i = 0; i < LANES * GROUPS; i++) {
             int b = b0 + i;
             if (b >= 0 && b < nb)
                 row[b] += tl[i];
@@ -303,28 +314,26 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
                 if (behind_out) {
                     pos = minor_step * (float)k + phase;
                     fl = FLOOR_F(pos);
-                    __global float *out_row = acc + (a_first + a_sign * k) * nb;
+                    floatN occ[GROUPS];
 #pragma unroll
-                    for (int g = 0; g < GROUPS; g++) {
-                        floatN slope = (ring[g][previous] - z_next[g]) * half_inv_step;
-                        floatN s = behind[g];
-                        add_occlusion(out_row, line0 + LANES * g + (int)fl, pos - fl,
-                                      slice_occlusion(s, slope), nb);
-                    }
+                    for (int g = 0; g < GROUPS; g++)
+                        occ[g] = slice_occlusion(behind[g], (ring[g][previous] - z_next[g])
+                                                                * half_inv_step);
+                    add_occlusion(acc + (a_first + a_sign * k) * nb, line0 + (int)fl, pos - fl,
+                                  occ, nb);
                 }
 #if PAIRED
                 if (ahead_out) {
                     pos = minor_step * (float)(k - L) + phase;
                     fl = FLOOR_F(pos);
-                    __global float *out_row = acc + (a_first + a_sign * (k - L)) * nb;
+                    floatN occ[GROUPS];
 #pragma unroll
-                    for (int g = 0; g < GROUPS; g++) {
-                        floatN slope = (ring[g][first + 1] - ring[g][before_first])
-                                       * half_inv_step;
-                        floatN s = ahead[g];
-                        add_occlusion(out_row, line0 + LANES * g + (int)fl, pos - fl,
-                                      slice_occlusion(s, slope), nb);
-                    }
+                    for (int g = 0; g < GROUPS; g++)
+                        occ[g] = slice_occlusion(ahead[g], (ring[g][first + 1]
+                                                            - ring[g][before_first])
+                                                               * half_inv_step);
+                    add_occlusion(acc + (a_first + a_sign * (k - L)) * nb, line0 + (int)fl,
+                                  pos - fl, occ, nb);
                 }
 #endif
             }

@@ -31,7 +31,9 @@ import time
 import numpy as np
 
 import heightnorm as hn
-from heightnorm.maps.ao import sweep_directions
+from heightnorm.cl.cpu import cpu_info, device_isa
+from heightnorm.cl.runtime import get_runtime
+from heightnorm.maps.ao import sweep_count, sweep_directions
 from heightnorm.maps.ao_hull import ambient_occlusion_hull
 
 
@@ -102,8 +104,15 @@ def main() -> None:
     height = height_field(args.size)
     crop = np.ascontiguousarray(height[:args.crop, :args.crop])
     options = {"strength": args.strength, "radius": args.radius, "directions": args.directions}
-    print(f"CPU: {os.cpu_count()} logical cores; {args.size}^2, {args.directions} directions, "
-          f"radius {args.radius:g}, strength {args.strength:g}")
+    rt = get_runtime(args.device)
+    info = cpu_info()
+    kind = (f"{info.model}, ISA {device_isa(rt.device)}, code path {rt.cpu_path}" if rt.cpu
+            else "GPU")
+    print(f"device: {rt.device.name.strip()} ({kind}); {os.cpu_count()} logical cores, load "
+          f"average {os.getloadavg()[0]:.2f}")
+    print(f"{args.size}^2, {args.directions} directions, radius {args.radius:g}, strength "
+          f"{args.strength:g}; sweeps: {sweep_count(args.directions)} (opposite directions "
+          f"share one)")
     hn.ambient_occlusion(crop, device=args.device, **options)  # build the programs
     ambient_occlusion_hull(crop, device=args.device, **options)
     hn.curvature(crop, device=args.device)

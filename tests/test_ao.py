@@ -284,6 +284,7 @@ def test_transposed_image_gives_transposed_ao(edge):
 
 @pytest.mark.parametrize("edge, directions, radius", [
     ("wrap", 16, 30.0), ("clamp", 7, 30.0), ("mirror", 16, 12.5), ("wrap", 5, 300.0),
+    ("clamp", 8, 200.0), ("wrap", 12, 50.0),
 ])
 def test_equals_the_hull_kernel(edge, directions, radius):
     """The SIMD brute-force sweep (every sample of each window, 8 lines per vector) and the

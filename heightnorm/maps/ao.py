@@ -20,10 +20,12 @@ Algorithm: line sweeps (after Timonen 2013): for each direction the image is cov
 parallel lines one pixel apart; samples on a line are linear interpolations across it and give
 their occlusion to the two pixels they lie between. Each sample's horizon is the exact maximum
 slope over every sample within the radius behind it, taken by brute force but SIMD across
-lines: a work-item sweeps 4 x 8 adjacent lines in lockstep (8-float vectors, 16 on AVX-512),
+lines: a work-item sweeps 2 x 8 adjacent lines in lockstep (8-float vectors, 16 on AVX-512),
 whose samples at a step are contiguous in an image laid out with the lines' minor axis
-contiguous, keeping the window in a private ring. O(pixels x directions x radius), branch-free;
-about 6x faster than the previous O(log radius) hull sweep (:mod:`heightnorm.maps.ao_hull`,
+contiguous, keeping the window in a private ring. An even number of directions comes in
+opposite pairs, and one sweep gives both (the horizons behind each sample and ahead of it, on
+the same lines, from the same window loads). O(pixels x directions x radius), branch-free;
+about 9x faster than the previous O(log radius) hull sweep (:mod:`heightnorm.maps.ao_hull`,
 kept for the benchmark and the tests) at radius 64 on an AVX2 CPU, and equal to it within float
 rounding (the tests compare with it, with a brute-force float64 sweep of the same samples and
 with a float64 ray-marching reference).
@@ -52,7 +54,7 @@ DEFAULT_AO_DIRECTIONS = 16
 #: Default reach of :func:`cavity`, pixels: only crevices a few pixels wide darken.
 DEFAULT_CAVITY_RADIUS = 4.0
 #: Largest accepted radius (each sweep work-item keeps a private ring of 2 x RING_SIZE vectors
-#: per group of lines, RING_SIZE the power of two above the radius: 512 KB at 1024 with 8 lanes).
+#: per group of lines, RING_SIZE about the radius in steps: 128 KB at 1024 with 2 x 8 lanes).
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024
@@ -87,6 +89,12 @@ def _check_directions(directions) -> int:
         raise ValueError(f"directions must be an integer from 1 to {MAX_AO_DIRECTIONS}, "
                          f"not {directions!r}")
     return int(directions)
+
+
+def sweep_count(directions: int) -> int:
+    """How many line sweeps ``directions`` azimuths take: one per opposite pair when the number
+    is even (the first ``directions / 2`` of :func:`sweep_directions`), else one each."""
+    return directions // 2 if directions % 2 == 0 else directions
 
 
 def sweep_directions(directions: int) -> list[tuple[float, float]]:
@@ -152,7 +160,7 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     # An even number of directions comes in opposite pairs (k and k + directions / 2): one
     # sweep along the first of a pair gives the horizons of both (PAIRED in the kernel).
     paired = directions % 2 == 0
-    sweeps = plan[:directions // 2] if paired else plan
+    sweeps = plan[:sweep_count(directions)]
     longest = max(_radius_steps(radius, ux, uy) for ux, uy in sweeps)
     defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"GROUPS={SWEEP_GROUPS}",
                f"PAIRED={int(paired)}")

@@ -14,10 +14,12 @@
  * their pixels are consecutive pixels of the minor axis; the host passes an image whose minor
  * axis is the contiguous one (the transposed copy for directions closer to the rows), so a
  * step's samples are two contiguous vector loads per vector and its occlusion one contiguous
- * read-modify-write. The last
- * RING_SIZE > radius_steps samples are kept in a doubled ring (each written twice, RING_SIZE
- * apart), so the window of a step is one contiguous run of vectors: the horizon is a branch-free
- * loop of subtract, multiply, max over radius_steps vectors. O(pixels x directions x radius).
+ * read-modify-write. The last RING_SIZE >= radius_steps + 2 samples are kept in a doubled ring
+ * (each written twice, RING_SIZE apart), so the window of a step is one contiguous run of
+ * vectors: the horizon is a branch-free loop of subtract, multiply, max over radius_steps
+ * vectors. O(pixels x directions x radius). With PAIRED (an even number of directions: each
+ * has its opposite), one sweep gives the horizons of both directions of a pair from the same
+ * window loads (see ao_sweep).
  *
  * Per sample, with s = tan(horizon elevation) clamped below by the tangent plane's slope g
  * toward d (central difference along the line), the half-slice occlusion is
@@ -207,7 +209,8 @@ ALWAYS_INLINE void add_occlusion(__global float *row, int b0, float f, const flo
  * the lines are walked L steps further so that the last samples see theirs. */
 __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb, int edge,
                        float scale, int a_sign, float minor_step, float phase,
-                       float step_length, int radius_steps, int line_first, int band_count, int parity)
+                       float step_length, int radius_steps, int line_first, int band_count,
+                       int parity)
 {
     int band = parity + 2 * (int)get_global_id(0);
     if (band < band_count) {
@@ -296,19 +299,36 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
 #endif
                 }
                 /* One load of each window sample serves both horizons; the groups give the
-                 * independent max chains. */
-                for (int t = PAIRED; t < L; t++) {
-                    floatN to_behind = inv_behind[t];
+                 * independent max chains. Near the lines' ends only one horizon is output
+                 * (the first and last L steps): the loop then updates only that one. */
 #if PAIRED
-                    floatN to_ahead = inv_ahead[t];
-#endif
+                if (behind_out && ahead_out) {
+                    for (int t = 1; t < L; t++) {
+                        floatN to_behind = inv_behind[t], to_ahead = inv_ahead[t];
 #pragma unroll
-                    for (int g = 0; g < GROUPS; g++) {
-                        floatN r = ring[g][first + t];
-                        behind[g] = MAX_N(behind[g], (r - z_cur[g]) * to_behind);
-#if PAIRED
-                        ahead[g] = MAX_N(ahead[g], (r - z_back[g]) * to_ahead);
+                        for (int g = 0; g < GROUPS; g++) {
+                            floatN r = ring[g][first + t];
+                            behind[g] = MAX_N(behind[g], (r - z_cur[g]) * to_behind);
+                            ahead[g] = MAX_N(ahead[g], (r - z_back[g]) * to_ahead);
+                        }
+                    }
+                } else if (ahead_out) {
+                    for (int t = 1; t < L; t++) {
+                        floatN to_ahead = inv_ahead[t];
+#pragma unroll
+                        for (int g = 0; g < GROUPS; g++)
+                            ahead[g] = MAX_N(ahead[g],
+                                             (ring[g][first + t] - z_back[g]) * to_ahead);
+                    }
+                } else
 #endif
+                {
+                    for (int t = PAIRED; t < L; t++) {
+                        floatN to_behind = inv_behind[t];
+#pragma unroll
+                        for (int g = 0; g < GROUPS; g++)
+                            behind[g] = MAX_N(behind[g],
+                                              (ring[g][first + t] - z_cur[g]) * to_behind);
                     }
                 }
                 if (behind_out) {

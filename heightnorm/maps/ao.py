@@ -25,7 +25,7 @@ whose samples at a step are contiguous in an image laid out with the lines' mino
 contiguous, keeping the window in a private ring. An even number of directions comes in
 opposite pairs, and one sweep gives both (the horizons behind each sample and ahead of it, on
 the same lines, from the same window loads). O(pixels x directions x radius), branch-free;
-about 9x faster than the previous O(log radius) hull sweep (:mod:`heightnorm.maps.ao_hull`,
+about 12x faster than the previous O(log radius) hull sweep (:mod:`heightnorm.maps.ao_hull`,
 kept for the benchmark and the tests) at radius 64 on an AVX2 CPU, and equal to it within float
 rounding (the tests compare with it, with a brute-force float64 sweep of the same samples and
 with a float64 ray-marching reference).

@@ -168,8 +168,8 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     # Each sweep needs its lines' minor axis contiguous: directions closer to the rows (x-major)
     # run on the transposed image, whose rows are the image's columns, and add into a
     # transposed accumulator that the finish pass reads transposed.
-    rows_major = any(abs(ux) >= abs(uy) for ux, uy in plan)
-    columns_major = any(abs(ux) < abs(uy) for ux, uy in plan)
+    rows_major = any(abs(ux) >= abs(uy) for ux, uy in sweeps)
+    columns_major = any(abs(ux) < abs(uy) for ux, uy in sweeps)
     acc = rt.reusable_buffer("ao-acc", nbytes)
     acc_t = rt.reusable_buffer("ao-acc-t", nbytes) if rows_major else acc
     src_t = rt.reusable_buffer("ao-src-t", nbytes) if rows_major else src

@@ -20,15 +20,15 @@ Algorithm: line sweeps (after Timonen 2013): for each direction the image is cov
 parallel lines one pixel apart; samples on a line are linear interpolations across it and give
 their occlusion to the two pixels they lie between. Each sample's horizon is the exact maximum
 slope over every sample within the radius behind it, taken by brute force but SIMD across
-lines: a work-item sweeps 2 x 8 adjacent lines in lockstep (8-float vectors, 16 on AVX-512),
+lines: a work-item sweeps 3 x 8 adjacent lines in lockstep (8-float vectors; 2 x 16 on AVX-512),
 whose samples at a step are contiguous in an image laid out with the lines' minor axis
 contiguous, keeping the window in a private ring. An even number of directions comes in
 opposite pairs, and one sweep gives both (the horizons behind each sample and ahead of it, on
-the same lines, from the same window loads). O(pixels x directions x radius), branch-free;
-about 12x faster than the previous O(log radius) hull sweep (:mod:`heightnorm.maps.ao_hull`,
-kept for the benchmark and the tests) at radius 64 on an AVX2 CPU, and equal to it within float
-rounding (the tests compare with it, with a brute-force float64 sweep of the same samples and
-with a float64 ray-marching reference).
+the same lines: each segment's slope is computed once for both). O(pixels x directions x
+radius), branch-free; about 15x faster than the previous O(log radius) hull sweep
+(:mod:`heightnorm.maps.ao_hull`, kept for the benchmark and the tests) at radius 64 on an AVX2
+CPU, and equal to it within float rounding (the tests compare with it, with a brute-force
+float64 sweep of the same samples and with a float64 ray-marching reference).
 """
 
 from __future__ import annotations
@@ -53,8 +53,8 @@ DEFAULT_AO_RADIUS = 64.0
 DEFAULT_AO_DIRECTIONS = 16
 #: Default reach of :func:`cavity`, pixels: only crevices a few pixels wide darken.
 DEFAULT_CAVITY_RADIUS = 4.0
-#: Largest accepted radius (each sweep work-item keeps a private ring of 2 x RING_SIZE vectors
-#: per group of lines, RING_SIZE about the radius in steps: 128 KB at 1024 with 2 x 8 lanes).
+#: Largest accepted radius (each sweep work-item keeps two private rings of RING_SIZE vectors
+#: per group of lines, RING_SIZE about the radius in steps: 200 KB at 1024 with 3 x 8 lanes).
 MAX_AO_RADIUS = 1024.0
 #: Largest accepted number of directions.
 MAX_AO_DIRECTIONS = 1024
@@ -64,8 +64,11 @@ BLOCK = 16
 #: Work-items (each LANES lines) per work-group of the sweep kernel: small, so that a launch
 #: has many work-groups to balance over the cores (diagonal lines differ in length).
 SWEEP_GROUP = 4
-#: Vectors of LANES adjacent lines that one sweep work-item walks in lockstep (a band).
-SWEEP_GROUPS = 2
+#: Vectors of LANES adjacent lines that one sweep work-item walks in lockstep (a band), by
+#: LANES: three 8-float vectors (24 lines) on AVX2, where a band's private rings then take
+#: 15 KB at radius 64 and the window loop has 3 x 2 independent chains; two 16-float vectors
+#: on AVX-512 (the same rings' bytes with 32 lines).
+SWEEP_GROUPS = {4: 2, 8: 3, 16: 2}
 
 
 def check_real(name: str, value, *, low: float, high: float) -> float:
@@ -162,7 +165,8 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     paired = directions % 2 == 0
     sweeps = plan[:sweep_count(directions)]
     longest = max(_radius_steps(radius, ux, uy) for ux, uy in sweeps)
-    defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"GROUPS={SWEEP_GROUPS}",
+    groups = SWEEP_GROUPS[lanes]
+    defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"GROUPS={groups}",
                f"PAIRED={int(paired)}")
     sweep = rt.kernel("maps/ao", "ao_sweep", defines)
     # Each sweep needs its lines' minor axis contiguous: directions closer to the rows (x-major)
@@ -184,7 +188,7 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
         lines = sweep_lines(ux, uy, rows, cols)
         heights, sums = (src_t, acc_t) if lines.x_major else (src, acc)
         radius_steps = _radius_steps(radius, ux, uy)
-        bands = -(-lines.count // (lanes * SWEEP_GROUPS))
+        bands = -(-lines.count // (lanes * groups))
         for parity in (0, 1):
             items = (bands - parity + 1) // 2
             if items <= 0:

@@ -14,12 +14,13 @@
  * their pixels are consecutive pixels of the minor axis; the host passes an image whose minor
  * axis is the contiguous one (the transposed copy for directions closer to the rows), so a
  * step's samples are two contiguous vector loads per vector and its occlusion one contiguous
- * read-modify-write. The last RING_SIZE >= radius_steps + 2 samples are kept in a doubled ring
- * (each written twice, RING_SIZE apart), so the window of a step is one contiguous run of
- * vectors: the horizon is a branch-free loop of subtract, multiply, max over radius_steps
- * vectors. O(pixels x directions x radius). With PAIRED (an even number of directions: each
- * has its opposite), one sweep gives the horizons of both directions of a pair from the same
- * window loads (see ao_sweep).
+ * read-modify-write. The last RING_SIZE >= radius_steps + 2 samples are kept in a private ring,
+ * so the window of a step is at most two contiguous runs of vectors: the horizon is a
+ * branch-free loop of subtract, multiply, min over radius_steps vectors: the horizon behind a
+ * sample is minus the lowest slope of the segments from the window's samples up to it.
+ * O(pixels x directions x radius). With PAIRED (an even number of directions: each has its
+ * opposite), the same segments' slopes also raise the horizons ahead of the window's samples,
+ * kept in a second ring: one sweep gives both directions of a pair (see ao_sweep).
  *
  * Per sample, with s = tan(horizon elevation) clamped below by the tangent plane's slope g
  * toward d (central difference along the line), the half-slice occlusion is
@@ -193,20 +194,45 @@ ALWAYS_INLINE void add_occlusion(__global float *row, int b0, float f, const flo
 #ifndef PAIRED
 #error "PAIRED (1: each sweep also gives the opposite direction's horizons) must be defined"
 #endif
-#define MAX_N(a, b) ((a) > (b) ? (a) : (b))
+
+/* The window's samples in ring slots base + t0 .. base + t1 - 1 (contiguous), against sample
+ * k (z): sigma = (z - r) / distance is the slope of the segment from each window sample to
+ * sample k. The horizon behind k is the highest -sigma (kept as the lowest sigma, `low`); with
+ * PAIRED the same sigma raises the running horizon ahead of the window sample (`ahead`), so
+ * each segment's slope is computed once for both directions. inv_distance[t] is 1 / the
+ * distance of window slot t (sample k - L + t). */
+ALWAYS_INLINE void window_part(floatN (*ring)[RING_SIZE], floatN (*ahead)[RING_SIZE],
+                               floatN *low, const floatN *z, const floatN *inv_distance,
+                               int base, int t0, int t1)
+{
+    for (int t = t0; t < t1; t++) {
+        floatN to_sample = inv_distance[t];
+#pragma unroll
+        for (int g = 0; g < GROUPS; g++) {
+            floatN sigma = (z[g] - ring[g][base + t]) * to_sample;
+            low[g] = sigma < low[g] ? sigma : low[g];
+#if PAIRED
+            floatN up = ahead[g][base + t];
+            ahead[g][base + t] = sigma > up ? sigma : up;
+#endif
+        }
+    }
+}
 
 /* Work-item gid sweeps BAND = LANES x GROUPS adjacent lines, line0 .. line0 + BAND - 1 with
  * line0 = line_first + BAND * (parity + 2 gid), in GROUPS vectors of LANES lines: one step of
  * a band reads and writes BAND + 1 consecutive floats of one image row, so the row (a new page
  * and new cache lines at every step along the major axis) is paid for once per BAND lines. A
- * line passes minor position `line` at major index a_first (0 or na - 1) and moves `a_sign`
- * per step. Image element (major a, minor b) is h[a * nb + b]; acc likewise.
+ * line is at minor position line + phase + minor_step * k at step k, major index
+ * a_first + a_sign * k (a_first 0 or na - 1). Image element (major a, minor b) is
+ * h[a * nb + b]; acc likewise.
  *
- * Step k stores sample k in the ring and finds the horizon of sample k toward the samples
- * behind it (k - L .. k - 1: the sweep's own direction). With PAIRED, the same window also
- * gives the horizon of sample k - L toward the samples ahead of it (k - L + 1 .. k: the
- * opposite direction's), on the same lines: each window sample is loaded once for both, and
- * the lines are walked L steps further so that the last samples see theirs. */
+ * Step k stores sample k in the ring (RING_SIZE >= L + 2 slots, step i in slot
+ * (i - k_start) mod RING_SIZE) and finds the horizon of sample k toward the samples behind it
+ * (k - L .. k - 1: the sweep's own direction). With PAIRED, the same segments raise the
+ * horizons ahead of those samples (the opposite direction's, on the same lines), and the
+ * horizon ahead of sample k - L is complete: the lines are walked L steps further so that the
+ * last samples see theirs. */
 __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int nb, int edge,
                        float scale, int a_sign, float minor_step, float phase,
                        float step_length, int radius_steps, int line_first, int band_count,
@@ -216,15 +242,20 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
     if (band < band_count) {
         int L = radius_steps;
         int line0 = line_first + LANES * GROUPS * band;
-        floatN ring[GROUPS][2 * RING_SIZE];
+        floatN ring[GROUPS][RING_SIZE];
+#if PAIRED
+        floatN ahead[GROUPS][RING_SIZE];
+        for (int i = 0; i < RING_SIZE; i++)
+#pragma unroll
+            for (int g = 0; g < GROUPS; g++)
+                ahead[g][i] = (floatN)(0.0f);
+#else
+        floatN (*ahead)[RING_SIZE] = 0;
+#endif
         floatN z_cur[GROUPS];
-        /* [t]: 1 / ((L - t) step_length) and 1 / (t step_length) in every lane: the reciprocal
-         * distances of window slot t (sample k - L + t) from samples k and k - L. */
-        floatN inv_behind[RING_SIZE], inv_ahead[RING_SIZE];
+        floatN inv_distance[RING_SIZE];
         for (int t = 0; t < L; t++)
-            inv_behind[t] = (floatN)(1.0f / ((float)(L - t) * step_length));
-        for (int t = 1; t <= L; t++)
-            inv_ahead[t] = (floatN)(1.0f / ((float)t * step_length));
+            inv_distance[t] = (floatN)(1.0f / ((float)(L - t) * step_length));
         int a_first = a_sign > 0 ? 0 : na - 1;
         int k_lo = 0, k_hi = na - 1;
         if (minor_step != 0.0f) {
@@ -247,8 +278,7 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
         for (int g = 0; g < GROUPS; g++)
             z_cur[g] = lines_sample(row0, line0 + LANES * g + (int)fl, pos - fl, nb, edge, scale);
         float half_inv_step = 0.5f / step_length;
-        /* Ring slots of steps k, k - 1, k - L and k - L - 1 (step i in slot (i - k_start) mod
-         * RING_SIZE). */
+        /* Ring slots of steps k, k - 1, k - L and k - L - 1. */
         int slot = 0, previous = RING_SIZE - 1, first = RING_SIZE - L;
         int before_first = RING_SIZE - L - 1;
         for (int k = k_start; k <= k_end; k++) {
@@ -262,12 +292,12 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
                 if (a_ahead >= 0 && a_ahead < na) {
                     int b_ahead = line0
                                   + (int)FLOOR_F(minor_step * (float)(k + PREFETCH_STEPS) + phase);
-                    for (int o = 0; o <= LANES * GROUPS + 1; o += 16) {
+                    for (int o = 0; o <= LANES * GROUPS; o += 16) {
                         HN_PREFETCH(h + a_ahead * nb + b_ahead + o);
                         HN_PREFETCH_W(acc + (a_ahead - a_sign) * nb + b_ahead + o);
                     }
-                    HN_PREFETCH(h + a_ahead * nb + b_ahead + LANES * GROUPS + 1);
-                    HN_PREFETCH_W(acc + (a_ahead - a_sign) * nb + b_ahead + LANES * GROUPS + 1);
+                    HN_PREFETCH(h + a_ahead * nb + b_ahead + LANES * GROUPS);
+                    HN_PREFETCH_W(acc + (a_ahead - a_sign) * nb + b_ahead + LANES * GROUPS);
                 }
             }
             floatN z_next[GROUPS];
@@ -276,82 +306,49 @@ __kernel void ao_sweep(__global const float *h, __global float *acc, int na, int
                 z_next[g] = lines_sample(row_next, line0 + LANES * g + (int)fl_next, f_next, nb,
                                          edge, scale);
                 ring[g][slot] = z_cur[g];
-                ring[g][slot + RING_SIZE] = z_cur[g];
             }
             int behind_out = k >= k_lo && k <= k_hi;
-            int ahead_out = PAIRED && k - L >= k_lo && k - L <= k_hi;
-            if (behind_out || ahead_out) {
-                /* The running maxima start from the tangent planes' slopes (central
-                 * differences); slot 0 is behind k only, slot L ahead of k - L only. */
-                floatN behind[GROUPS];
-#if PAIRED
-                floatN ahead[GROUPS], z_back[GROUPS];
-#endif
+            /* Steps whose segments reach a sample that is output (behind or ahead). */
+            if (k >= k_lo && k <= k_end) {
+                /* Running minima of sigma, from minus the tangent plane's slope toward the
+                 * samples behind (a central difference); the horizon ahead of sample k starts
+                 * from that slope's negation, the tangent plane toward the samples ahead. */
+                floatN low[GROUPS];
 #pragma unroll
                 for (int g = 0; g < GROUPS; g++) {
-                    behind[g] = (ring[g][previous] - z_next[g]) * half_inv_step;
+                    low[g] = (z_next[g] - ring[g][previous]) * half_inv_step;
 #if PAIRED
-                    z_back[g] = ring[g][first];
-                    ahead[g] = (ring[g][first + 1] - ring[g][before_first]) * half_inv_step;
-                    floatN d = (z_back[g] - z_cur[g]) * inv_behind[0];
-                    behind[g] = MAX_N(behind[g], d);
-                    ahead[g] = MAX_N(ahead[g], -d);
+                    ahead[g][slot] = low[g];
 #endif
                 }
-                /* One load of each window sample serves both horizons; the groups give the
-                 * independent max chains. Near the lines' ends only one horizon is output
-                 * (the first and last L steps): the loop then updates only that one. */
-#if PAIRED
-                if (behind_out && ahead_out) {
-                    for (int t = 1; t < L; t++) {
-                        floatN to_behind = inv_behind[t], to_ahead = inv_ahead[t];
-#pragma unroll
-                        for (int g = 0; g < GROUPS; g++) {
-                            floatN r = ring[g][first + t];
-                            behind[g] = MAX_N(behind[g], (r - z_cur[g]) * to_behind);
-                            ahead[g] = MAX_N(ahead[g], (r - z_back[g]) * to_ahead);
-                        }
-                    }
-                } else if (ahead_out) {
-                    for (int t = 1; t < L; t++) {
-                        floatN to_ahead = inv_ahead[t];
-#pragma unroll
-                        for (int g = 0; g < GROUPS; g++)
-                            ahead[g] = MAX_N(ahead[g],
-                                             (ring[g][first + t] - z_back[g]) * to_ahead);
-                    }
-                } else
-#endif
-                {
-                    for (int t = PAIRED; t < L; t++) {
-                        floatN to_behind = inv_behind[t];
-#pragma unroll
-                        for (int g = 0; g < GROUPS; g++)
-                            behind[g] = MAX_N(behind[g],
-                                              (ring[g][first + t] - z_cur[g]) * to_behind);
-                    }
-                }
+                /* The window, slots first .. first + L - 1 modulo RING_SIZE: two runs. */
+                int run = RING_SIZE - first < L ? RING_SIZE - first : L;
+                window_part(ring, ahead, low, z_cur, inv_distance, first, 0, run);
+                window_part(ring, ahead, low, z_cur, inv_distance, first - RING_SIZE, run, L);
                 if (behind_out) {
                     pos = minor_step * (float)k + phase;
                     fl = FLOOR_F(pos);
                     floatN occ[GROUPS];
 #pragma unroll
-                    for (int g = 0; g < GROUPS; g++)
-                        occ[g] = slice_occlusion(behind[g], (ring[g][previous] - z_next[g])
-                                                                * half_inv_step);
+                    for (int g = 0; g < GROUPS; g++) {
+                        floatN slope = (ring[g][previous] - z_next[g]) * half_inv_step;
+                        occ[g] = slice_occlusion(-low[g], slope);
+                    }
                     add_occlusion(acc + (a_first + a_sign * k) * nb, line0 + (int)fl, pos - fl,
                                   occ, nb);
                 }
 #if PAIRED
-                if (ahead_out) {
+                if (k - L >= k_lo && k - L <= k_hi) { /* sample k - L's horizon ahead is done */
                     pos = minor_step * (float)(k - L) + phase;
                     fl = FLOOR_F(pos);
+                    int after_first = first + 1 == RING_SIZE ? 0 : first + 1;
                     floatN occ[GROUPS];
 #pragma unroll
-                    for (int g = 0; g < GROUPS; g++)
-                        occ[g] = slice_occlusion(ahead[g], (ring[g][first + 1]
-                                                            - ring[g][before_first])
-                                                               * half_inv_step);
+                    for (int g = 0; g < GROUPS; g++) {
+                        floatN slope = (ring[g][after_first] - ring[g][before_first])
+                                       * half_inv_step;
+                        occ[g] = slice_occlusion(ahead[g][first], slope);
+                    }
                     add_occlusion(acc + (a_first + a_sign * (k - L)) * nb, line0 + (int)fl,
                                   pos - fl, occ, nb);
                 }

@@ -33,7 +33,7 @@ import numpy as np
 import heightnorm as hn
 from heightnorm.cl.cpu import cpu_info, device_isa
 from heightnorm.cl.runtime import get_runtime
-from heightnorm.maps.ao import sweep_count, sweep_directions
+from heightnorm.maps.ao import pairs_opposite_directions, sweep_count, sweep_directions
 from heightnorm.maps.ao_hull import ambient_occlusion_hull
 
 
@@ -110,9 +110,11 @@ def main() -> None:
             else "GPU")
     print(f"device: {rt.device.name.strip()} ({kind}); {os.cpu_count()} logical cores, load "
           f"average {os.getloadavg()[0]:.2f}")
+    paired = pairs_opposite_directions(args.directions, args.radius, args.size, args.size)
+    sweeps = sweep_count(args.directions, paired)
     print(f"{args.size}^2, {args.directions} directions, radius {args.radius:g}, strength "
-          f"{args.strength:g}; sweeps: {sweep_count(args.directions)} (opposite directions "
-          f"share one)")
+          f"{args.strength:g}; sweeps: {sweeps} "
+          f"({'opposite directions share one' if paired else 'one per direction'})")
     hn.ambient_occlusion(crop, device=args.device, **options)  # build the programs
     ambient_occlusion_hull(crop, device=args.device, **options)
     hn.curvature(crop, device=args.device)

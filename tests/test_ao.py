@@ -264,16 +264,30 @@ def test_paired_sweep_equals_both_brute_force_sweeps(monkeypatch, edge, angle):
     c, s = math.cos(math.radians(angle)), math.sin(math.radians(angle))
     pair = [(c, s), (-c, -s)]
     monkeypatch.setattr(ao_module, "sweep_directions", lambda n: pair)
+    monkeypatch.setattr(ao_module, "pairs_opposite_directions", lambda n, *rest: n % 2 == 0)
     got = heightnorm.ambient_occlusion(z, strength=6.0, radius=6, directions=2, edge=edge)
     acc = sum(line_sweep_occlusion(z, 6.0, 6, d, edge) for d in pair)
     np.testing.assert_allclose(got, ao_from_occlusion(z, 6.0, acc, 1.0, edge), atol=2e-5)
     assert got.min() < 0.95
 
 
+def test_pairing_follows_the_radius():
+    """Opposite directions share a sweep for even counts and radii up to a quarter of the
+    shorter side; both ways sample the same lines, so the choice changes nothing but time."""
+    assert ao_module.pairs_opposite_directions(16, 64.0, 4096, 4096)
+    assert ao_module.pairs_opposite_directions(16, 64.0, 256, 300)
+    assert not ao_module.pairs_opposite_directions(16, 64.1, 256, 300)
+    assert not ao_module.pairs_opposite_directions(15, 1.0, 4096, 4096)
+    assert ao_module.sweep_count(16, True) == 8 and ao_module.sweep_count(16, False) == 16
+
+
+@pytest.mark.parametrize("pairing", [True, False])
 @pytest.mark.parametrize("edge", ["wrap", "clamp", "mirror"])
-def test_transposed_image_gives_transposed_ao(edge):
+def test_transposed_image_gives_transposed_ao(monkeypatch, edge, pairing):
     """Directions near the columns sweep a transposed copy; the direction set is symmetric
     under transposition (16 directions), so AO(h.T) = AO(h).T up to rounding."""
+    monkeypatch.setattr(ao_module, "pairs_opposite_directions",
+                        lambda n, *rest: pairing and n % 2 == 0)
     z = fourier_surface(48, amplitude=1.0, seed=7)[:40, :].astype(np.float32)  # not square
     a = heightnorm.ambient_occlusion(z, strength=6.0, radius=12, edge=edge)
     b = heightnorm.ambient_occlusion(np.ascontiguousarray(z.T), strength=6.0, radius=12,
@@ -286,12 +300,17 @@ def test_transposed_image_gives_transposed_ao(edge):
     ("wrap", 16, 30.0), ("clamp", 7, 30.0), ("mirror", 16, 12.5), ("wrap", 5, 300.0),
     ("clamp", 8, 200.0), ("wrap", 12, 50.0),
 ])
-def test_equals_the_hull_kernel(edge, directions, radius):
+@pytest.mark.parametrize("pairing", [True, False])
+def test_equals_the_hull_kernel(monkeypatch, pairing, edge, directions, radius):
     """The SIMD brute-force sweep (every sample of each window, 8 lines per vector) and the
     previous kernel (exact horizons from block/undo convex hulls, one line per work-item) are
     independent searches for the same maximum over the same samples."""
     from heightnorm.maps.ao_hull import ambient_occlusion_hull
 
+    # Paired sweeps (one per opposite pair) are used for radii up to a quarter of the shorter
+    # side; here both ways are forced at every radius.
+    monkeypatch.setattr(ao_module, "pairs_opposite_directions",
+                        lambda n, *rest: pairing and n % 2 == 0)
     rng = np.random.default_rng(11)
     z = (fourier_surface(96, amplitude=1.0, seed=2)[:72, :90]
          + 0.05 * rng.standard_normal((72, 90))).astype(np.float32)  # not square, rough
@@ -305,7 +324,9 @@ def test_equals_the_hull_kernel(edge, directions, radius):
 @pytest.mark.filterwarnings("ignore::pyopencl.CompilerWarning")  # float16 ABI note on AVX2
 @pytest.mark.parametrize("lanes", [4, 16])
 def test_other_vector_widths(monkeypatch, lanes):
-    """The 16-lane build (AVX-512 devices) and the 4-lane one give the 8-lane result."""
+    """The 16-lane build (AVX-512 devices) and the 4-lane one give the 8-lane result, paired
+    sweeps included."""
+    monkeypatch.setattr(ao_module, "pairs_opposite_directions", lambda n, *rest: n % 2 == 0)
     z = fourier_surface(64, amplitude=1.0, seed=4)[:50, :].astype(np.float32)
     options = {"strength": 10.0, "radius": 20.0, "directions": 12, "edge": "clamp"}
     want = heightnorm.ambient_occlusion(z, **options)

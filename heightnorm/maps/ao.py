@@ -94,10 +94,19 @@ def _check_directions(directions) -> int:
     return int(directions)
 
 
-def sweep_count(directions: int) -> int:
-    """How many line sweeps ``directions`` azimuths take: one per opposite pair when the number
-    is even (the first ``directions / 2`` of :func:`sweep_directions`), else one each."""
-    return directions // 2 if directions % 2 == 0 else directions
+def pairs_opposite_directions(directions: int, radius: float, rows: int, cols: int) -> bool:
+    """Whether one sweep serves each opposite pair of directions (k and k + directions / 2):
+    for an even number of directions and a radius of at most a quarter of the shorter side. A
+    paired sweep walks each line ``radius`` steps further and keeps a second ring, which costs
+    more than the shared work saves once the lines are not much longer than the radius (at
+    1024^2 and radius 1024 it was 0.85x of single sweeps on an AVX2 CPU)."""
+    return directions % 2 == 0 and 4 * radius <= min(rows, cols)
+
+
+def sweep_count(directions: int, paired: bool) -> int:
+    """How many line sweeps ``directions`` azimuths take: one per opposite pair when ``paired``
+    (the first ``directions / 2`` of :func:`sweep_directions`), else one each."""
+    return directions // 2 if paired else directions
 
 
 def sweep_directions(directions: int) -> list[tuple[float, float]]:
@@ -161,9 +170,9 @@ def ambient_occlusion(height, *, strength: float = DEFAULT_STRENGTH,
     lanes = sweep_lanes(rt.device)
     plan = sweep_directions(directions)
     # An even number of directions comes in opposite pairs (k and k + directions / 2): one
-    # sweep along the first of a pair gives the horizons of both (PAIRED in the kernel).
-    paired = directions % 2 == 0
-    sweeps = plan[:sweep_count(directions)]
+    # sweep along the first of a pair can give the horizons of both (PAIRED in the kernel).
+    paired = pairs_opposite_directions(directions, radius, rows, cols)
+    sweeps = plan[:sweep_count(directions, paired)]
     longest = max(_radius_steps(radius, ux, uy) for ux, uy in sweeps)
     groups = SWEEP_GROUPS[lanes]
     defines = (f"RING_SIZE={_ring_size(longest)}", f"LANES={lanes}", f"GROUPS={groups}",

@@ -16,19 +16,19 @@ pit of radius R and depth D reads ``R^2 / (R^2 + D^2)``. For a tilted normal eve
 adds the exact cosine-weighted integral between the zenith and its horizon (Jimenez et al.'s
 "ground-truth AO" slice integral, which is linear in the normal).
 
-Algorithm: line sweeps (after Timonen 2013): for each direction the image is covered by
-parallel lines one pixel apart; samples on a line are linear interpolations across it and give
-their occlusion to the two pixels they lie between. Each sample's horizon is the exact maximum
-slope over every sample within the radius behind it, taken by brute force but SIMD across
-lines: a work-item sweeps 3 x 8 adjacent lines in lockstep (8-float vectors; 2 x 16 on AVX-512),
-whose samples at a step are contiguous in an image laid out with the lines' minor axis
-contiguous, keeping the window in a private ring. An even number of directions comes in
-opposite pairs, and one sweep gives both (the horizons behind each sample and ahead of it, on
-the same lines: each segment's slope is computed once for both). O(pixels x directions x
-radius), branch-free; about 15x faster than the previous O(log radius) hull sweep
-(:mod:`heightnorm.maps.ao_hull`, kept for the benchmark and the tests) at radius 64 on an AVX2
-CPU, and equal to it within float rounding (the tests compare with it, with a brute-force
-float64 sweep of the same samples and with a float64 ray-marching reference).
+Algorithm: line sweeps (after Timonen 2013): for each direction the image is covered by parallel
+lines one pixel apart; samples on a line are linear interpolations across it and give their
+occlusion to the two pixels they lie between. Each sample's horizon is the exact maximum slope
+over every sample within the radius behind it, taken by brute force but SIMD across lines: a
+work-item sweeps 3 x 8 adjacent lines in lockstep (8-float vectors; 2 x 16 on AVX-512), whose
+samples at a step are contiguous in an image laid out with the lines' minor axis contiguous,
+keeping the window in a private ring. An even number of directions comes in opposite pairs, and
+(for radii up to a quarter of the shorter side) one sweep gives both (the horizons behind each
+sample and ahead of it, on the same lines: each segment's slope is computed once for both).
+O(pixels x directions x radius), branch-free; about 14x faster than the previous O(log radius)
+hull sweep (:mod:`heightnorm.maps.ao_hull`, kept for the benchmark and the tests) at radius 64
+on an AVX2 CPU, and equal to it within float rounding (the tests compare with it, with a
+brute-force float64 sweep of the same samples and with a float64 ray-marching reference).
 """
 
 from __future__ import annotations

@@ -34,6 +34,7 @@
  * with n_z from central differences, clamped to [0, 1].
  */
 #include "common.h"
+#include "horizon.h"
 
 #ifndef RING_SIZE
 #error "RING_SIZE (at least radius_steps + 2) must be defined by the host"
@@ -145,13 +146,7 @@ ALWAYS_INLINE floatN slice_occlusion(floatN s, floatN g)
     floatN q = d * r;                 /* 1 / (1 + s^2) */
     floatN t = big ? (1.0f + s2) * r : as; /* min(|s|, 1 / |s|) */
     floatN t2 = t * t;
-    floatN p = (floatN)-0.01172120f;
-    p = p * t2 + 0.05265332f;
-    p = p * t2 - 0.11643287f;
-    p = p * t2 + 0.19354346f;
-    p = p * t2 - 0.33262347f;
-    p = p * t2 + 0.99997726f;
-    p = p * t;
+    floatN p = HN_ATAN_POLY(t, t2);
     p = big ? (floatN)1.57079633f - p : p;
     floatN atan_s = negative ? -p : p;
     return 0.5f * s2 * q + 0.25f * g * (PI_F - 2.0f * atan_s - 2.0f * s * q);

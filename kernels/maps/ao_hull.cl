@@ -23,6 +23,7 @@
  * with n_z from central differences, clamped to [0, 1].
  */
 #include "common.h"
+#include "horizon.h"
 
 #ifndef HULL_SIZE
 #error "HULL_SIZE (a power of two > radius + 1) must be defined by the host"
@@ -44,13 +45,7 @@ inline float atan_fast(float x)
     int big = ax > 1.0f;
     float t = big ? 1.0f / ax : ax;
     float t2 = t * t;
-    float p = -0.01172120f;
-    p = p * t2 + 0.05265332f;
-    p = p * t2 - 0.11643287f;
-    p = p * t2 + 0.19354346f;
-    p = p * t2 - 0.33262347f;
-    p = p * t2 + 0.99997726f;
-    p = p * t;
+    float p = HN_ATAN_POLY(t, t2);
     p = big ? 1.57079633f - p : p;
     return x < 0.0f ? -p : p;
 }

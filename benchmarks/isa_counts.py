@@ -42,6 +42,7 @@ TARGETS = [
     ("Skylake-X, AVX2 path", "skylake-avx512", "avx2"),
     ("Zen 1 (AVX2)", "znver1", "avx2"),
     ("Zen 1, generic path", "znver1", "generic"),
+    ("Zen 2 (AVX2)", "znver2", "avx2"),
     ("Zen 3 (AVX2)", "znver3", "avx2"),
     ("Haswell (AVX2)", "haswell", "avx2"),
     ("x86-64 SSE2, generic path", "x86-64", "generic"),

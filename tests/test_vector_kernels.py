@@ -155,6 +155,30 @@ def test_overflowing_finite_heights_are_not_an_error(layout):
         np.testing.assert_array_equal(got, layout("pixel", fn, h))
 
 
+@pytest.mark.parametrize("filt", FILTERS)
+def test_fast_rows_fall_back_where_a_work_item_overflows(rng, layout, filt):
+    # On the AVX2 path a work-item wholly inside the image (16 x 8 pixels, most of these maps)
+    # stores its rows without testing l2, then redoes them the careful way where the sum of
+    # their l2 is not finite. One spike whose slopes overflow inside one work-item, and a ramp
+    # whose every l2 is finite (2.25e38) but whose sums overflow: the same bits as the
+    # per-pixel kernels everywhere, on every path.
+    spike = rng.random((40, 96)).astype(np.float32)
+    spike[13, 37] = 3e38
+    ramp = np.tile(np.arange(96, dtype=np.float32) * np.float32(1.5e19), (40, 1))
+    for h in (spike, ramp, ramp.T.copy()):
+        got = layout("vector", hn.height_to_normal, h, filter=filt)
+        np.testing.assert_array_equal(got, layout("pixel", hn.height_to_normal, h, filter=filt))
+        assert np.isfinite(got).all()
+        for bits in (8, 16, 32):
+            np.testing.assert_array_equal(
+                layout("vector", hn.normal_map, h, filter=filt, bits=bits),
+                layout("pixel", hn.normal_map, h, filter=filt, bits=bits))
+    nan = spike.copy()
+    nan[21, 50] = np.nan
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        layout("vector", hn.normal_map, nan, filter=filt)
+
+
 def test_tiny_strengths_fall_back_to_exact_kernels(rng, layout):
     # kx * 1/8 would underflow: the vector kernels, which fold the 1/8 into kx, are not used.
     h = (rng.random((8, 40)) * 1e30).astype(np.float32)

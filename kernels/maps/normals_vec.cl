@@ -95,15 +95,17 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #endif
 
 /* hn_inv_length (common.h) on 16 lanes: the same operations, lane by lane. */
+/* `finite`: a constant, non-zero where every lane's l2 is known to be finite (the fast rows
+ * below): the test for l2 = +inf is left out, which changes no value there. */
 #ifdef HN_NEWTON_RSQRT
-#define hn_inv_length16(l2, scale)                                                              \
+#define hn_inv_length16(l2, scale, finite)                                                      \
     ({                                                                                          \
         float16 l2v_ = (l2), rv_ = HN_RSQRT_EST16(l2v_);                                        \
         float16 sv_ = HN_NEWTON_SCALE(l2v_, rv_, (scale), HN_MUL_ADD16);                        \
-        l2v_ < INFINITY ? sv_ : (float16)0.0f;                                                  \
+        (finite) ? sv_ : l2v_ < INFINITY ? sv_ : (float16)0.0f;                                 \
     })
 #else
-#define hn_inv_length16(l2, scale) ((1.0f / HN_SQRT16((float16)(l2))) * (scale))
+#define hn_inv_length16(l2, scale, finite) ((1.0f / HN_SQRT16((float16)(l2))) * (scale))
 #endif
 
 /* ---- height sources -------------------------------------------------------------------- */
@@ -241,7 +243,13 @@ inline float hn_height1(float value, float scale, int invert)
     float16 W_m1 = hn_between(W_m2, W_p2, 2, -1), W_0 = hn_between(W_m2, W_p2, 2, 0);           \
     float16 W_p1 = hn_between(W_m2, W_p2, 2, 1);
 #define VSMODE_LD_EDGE EACH
+/* AVX2: a float16 is two ymm registers, and the lane shifts of hn_between cross them (5-7
+ * shuffles); loading the middle taps costs two loads and two subtractions. */
+#if defined(HN_AVX2)
+#define VSMODE_LD_DIRECT EACH
+#else
 #define VSMODE_LD_DIRECT SHARED
+#endif
 #define VSMODE_LD_TILE SHARED
 
 /* 5x5: smoothing (s0, s1, s2, s1, s0) across, derivative (-d2, -d1, 0, d1, d2) along. The
@@ -313,8 +321,8 @@ inline float hn_height1(float value, float scale, int invert)
 /* HWINDOW(p, dx): the 16 heights of row p at columns x + dx ... Float heights are loaded as
  * they are; image sources convert two vectors per row, at x - rad and x + rad, and take the
  * shifts in between from them: fewer conversions than one per shift. */
-#define HWINDOW_LOADS(p, dx) HLOAD16((p) + x + (dx))
-#define HWINDOW_SHARED(p, dx) hn_between(HLOAD16((p) + x - rad), HLOAD16((p) + x + rad), rad, dx)
+#define HWINDOW_LOADS(p, dx) HLOAD16((p) + xs + (dx))
+#define HWINDOW_SHARED(p, dx) hn_between(HLOAD16((p) + xs - rad), HLOAD16((p) + xs + rad), rad, dx)
 
 /* An empty asm statement that takes v in a vector register and gives it back: the compiler
  * must treat the result as an unknown value. Without it, LLVM 14's x86 back end pushes the
@@ -457,9 +465,53 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
             << (uint16)(24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 24u, 16u, 8u, 0u, 0u, 0u, 0u));
 }
 #endif
-#define STOREV_u8(q, nx, ny, nz, l2, skip)                                                          \
+/* AVX2: saturating packs (vpackssdw, vpackuswb) narrow the three components to bytes, in-lane
+ * byte shuffles interleave each 128-bit lane's 4 pixels into 12 bytes, and dword shuffles
+ * gather the four lanes' 12 bytes into 48 (LLVM made ~25 instructions of hn_interleave_bytes'
+ * 64-byte shuffle here; these are ~15). The same bytes: components are 0..255, and a NaN's
+ * 0x80000000 saturates to 0, as its low byte 0 packs there. */
+#if defined(HN_AVX2) && defined(__clang__)
+typedef int hn_v8si __attribute__((vector_size(32)));
+typedef short hn_v16hi __attribute__((vector_size(32)));
+typedef char hn_v32qi __attribute__((vector_size(32)));
+#define HN_PACKS32(a, b) __builtin_ia32_packssdw256((hn_v8si)(a), (hn_v8si)(b))
+#define HN_PACKU16(a, b) __builtin_ia32_packuswb256((hn_v16hi)(a), (hn_v16hi)(b))
+/* The lane at byte o: its bytes x0-3 (o + 0-3), y0-3 (o + 4-7) and z0-3 (o + z) as
+ * x0 y0 z0 x1 ..., then 4 unused. */
+#define HN_RGB12(o, z)                                                                          \
+    (o), (o) + 4, (o) + (z), (o) + 1, (o) + 5, (o) + (z) + 1, (o) + 2, (o) + 6, (o) + (z) + 2,  \
+        (o) + 3, (o) + 7, (o) + (z) + 3, (o), (o), (o), (o)
+#define STOREV_u8(q, nx, ny, nz, l2, skip, finite)                                              \
     {                                                                                           \
-        float16 s_ = hn_inv_length16(l2, 127.5f);                                               \
+        float16 s_ = hn_inv_length16(l2, 127.5f, finite);                                       \
+        int16 xi_ = (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f)));                       \
+        int16 yi_ = (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f)));                       \
+        int16 zi_ = (int16)(LANES(TO_INT, HN_MUL_ADD16(nz, s_, 128.0f)));                       \
+        /* lanes of xy0: x0-3 y0-3 | x4-7 y4-7 (words); z: z0-3 z8-11 | z4-7 z12-15 */          \
+        hn_v16hi xy0_ = HN_PACKS32(xi_.lo, yi_.lo), xy1_ = HN_PACKS32(xi_.hi, yi_.hi);          \
+        hn_v16hi z_ = HN_PACKS32(zi_.lo, zi_.hi);                                               \
+        /* bytes of b0: x0-3 y0-3 z0-3 z8-11 | x4-7 y4-7 z4-7 z12-15; b1 the same for 8-15 */   \
+        hn_v32qi b0_ = HN_PACKU16(xy0_, z_), b1_ = HN_PACKU16(xy1_, z_);                        \
+        hn_v32qi c0_ = __builtin_shufflevector(b0_, b0_, HN_RGB12(0, 8), HN_RGB12(16, 8));      \
+        hn_v8si d0_ = (hn_v8si)c0_, d1_ = (hn_v8si)__builtin_shufflevector(                     \
+                                            b1_, b1_, HN_RGB12(0, 12), HN_RGB12(16, 12));       \
+        uint8 lo_ = __builtin_astype(__builtin_shufflevector(d0_, d1_, 0, 1, 2, 4, 5, 6, 8, 9), \
+                                     uint8);                                                    \
+        uint4 hi_ = __builtin_astype(__builtin_shufflevector(d1_, d1_, 2, 4, 5, 6), uint4);     \
+        if (skip == 0) {                                                                        \
+            ST_PACKED(hn_uint8_p, q, lo_);                                                      \
+            ST_PACKED(hn_uint4_p, (q) + 32, hi_);                                               \
+        } else {                                                                                \
+            union { struct { uint8 lo; uint4 hi; } v; uchar b[48]; } tail;                      \
+            tail.v.lo = lo_;                                                                    \
+            tail.v.hi = hi_;                                                                    \
+            STORE_NEW(q, tail.b, skip)                                                          \
+        }                                                                                       \
+    }
+#else
+#define STOREV_u8(q, nx, ny, nz, l2, skip, finite)                                              \
+    {                                                                                           \
+        float16 s_ = hn_inv_length16(l2, 127.5f, finite);                                       \
         uint16 packed = hn_interleave_bytes(                                                    \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f))),                               \
             (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f))),                               \
@@ -473,6 +525,8 @@ inline uint16 hn_interleave_bytes(int16 x, int16 y, int16 z)
             STORE_NEW(q, tail.b, skip)                                                          \
         }                                                                                       \
     }
+
+#endif
 
 /* 16 bits and floats: three interleaved vectors of 16 values. */
 #define INTERLEAVE3(T, X, Y, Z)                                                                 \
@@ -558,23 +612,23 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
     }
 #define INTERLEAVE3F(X, Y, Z) INTERLEAVE3(float16, X, Y, Z)
 #endif
-#define STOREV_u16(q, nx, ny, nz, l2, skip)                                                         \
+#define STOREV_u16(q, nx, ny, nz, l2, skip, finite)                                             \
     {                                                                                           \
-        float16 s_ = hn_inv_length16(l2, 32767.5f);                                             \
+        float16 s_ = hn_inv_length16(l2, 32767.5f, finite);                                     \
         HN_STORE_U16(q, HN_MUL_ADD16(nx, s_, 32768.0f), HN_MUL_ADD16(ny, s_, 32768.0f),         \
                      HN_MUL_ADD16(nz, s_, 32768.0f), skip)                                      \
     }
-#define STOREV_f32(q, nx, ny, nz, l2, skip)                                                         \
+#define STOREV_f32(q, nx, ny, nz, l2, skip, finite)                                             \
     {                                                                                           \
-        float16 s_ = hn_inv_length16(l2, 0.5f);                                                 \
+        float16 s_ = hn_inv_length16(l2, 0.5f, finite);                                         \
         float16 X = HN_MUL_ADD16(nx, s_, 0.5f), Y = HN_MUL_ADD16(ny, s_, 0.5f);                 \
         float16 Z = HN_MUL_ADD16(nz, s_, 0.5f);                                                 \
         INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
     }
-#define STOREV_normals(q, nx, ny, nz, l2, skip)                                                     \
+#define STOREV_normals(q, nx, ny, nz, l2, skip, finite)                                         \
     {                                                                                           \
-        float16 inv_ = hn_inv_length16(l2, 1.0f);                                               \
+        float16 inv_ = hn_inv_length16(l2, 1.0f, finite);                                       \
         float16 X = (nx) * inv_, Y = (ny) * inv_, Z = (nz) * inv_;                              \
         INTERLEAVE3F(X, Y, Z)                                                                   \
         STORE3(hn_float16_p, float16, float, q, skip)                                           \
@@ -636,22 +690,122 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
             int inside = HN_MCA_INTERIOR || (y0 >= rad && y0 + ITEM_ROWS - 1 + rad < height);   \
             __global const SRC_T *row0 = src + (size_t)y0 * width;                              \
             TAPROWSV_##FILT                                                                     \
-            GRAD_DECLS                                                                          \
             PREFETCH_INPUT_##SRC                                                                \
-            if (HN_MCA_INTERIOR || (x >= rad && x + 16 + rad <= width)) {                       \
-                GRADROWS_##FILT(LD_DIRECT)                                                      \
-            } else {                                                                            \
-                int cl1 = hn_column(x - 1, width, edge), cr1 = hn_column(x + 16, width, edge);  \
-                int cl2 = rad > 1 ? hn_column(x - 2, width, edge) : cl1;                        \
-                int cr2 = rad > 1 ? hn_column(x + 17, width, edge) : cr1;                       \
-                GRADROWS_##FILT(LD_EDGE)                                                        \
+            int careful = 1;                                                                    \
+            if (HN_FAST_ROWS && (HN_MCA_INTERIOR || (x >= rad && x + 16 + rad <= width          \
+                                                     && y0 + ITEM_ROWS <= height && skip == 0))) { \
+                FAST_ROWS(FILT, OUT, T, SRC)                                                    \
             }                                                                                   \
-            CHECK16_INIT_##SRC                                                                  \
-            __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                             \
-            ROW_OUTS(FILT, OUT, T, SRC)                                                         \
-            CHECK16_DONE_##SRC                                                                  \
+            if (!(HN_FAST_ROWS && HN_MCA_INTERIOR) && careful) {                                \
+                int xs = x;                                                                     \
+                GRAD_DECLS                                                                      \
+                if (HN_MCA_INTERIOR || (x >= rad && x + 16 + rad <= width)) {                   \
+                    GRADROWS_##FILT(LD_DIRECT)                                                  \
+                } else {                                                                        \
+                    int cl1 = hn_column(x - 1, width, edge);                                    \
+                    int cr1 = hn_column(x + 16, width, edge);                                   \
+                    int cl2 = rad > 1 ? hn_column(x - 2, width, edge) : cl1;                    \
+                    int cr2 = rad > 1 ? hn_column(x + 17, width, edge) : cr1;                   \
+                    GRADROWS_##FILT(LD_EDGE)                                                    \
+                }                                                                               \
+                CHECK16_INIT_##SRC                                                              \
+                __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                         \
+                ROW_OUTS(FILT, OUT, T, SRC)                                                     \
+                CHECK16_DONE_##SRC                                                              \
+            }                                                                                   \
         }                                                                                       \
     }
+
+/* Fast rows (the AVX2 path, HN_FAST_ROWS): a work-item whose columns need no edge rule and
+ * whose 16 x ITEM_ROWS pixels are all in the image (nearly all) computes and stores its rows
+ * with no test of l2 (neither the rescue of overflowing slopes nor hn_inv_length16's l2 = +inf
+ * case) and sums their l2; only where that sum is not finite (a slope overflowed, a height is
+ * NaN or infinite, or the finite sum overflowed) does it compute them again the careful way,
+ * ROW_OUTS, which overwrites all its pixels (and sets `nonfinite`). Where every l2 is finite
+ * both give the same bits.
+ * Rows go in groups (two for the 3x3 filters, four for the 5x5 ones, which share more taps),
+ * each group loading its taps afresh at `xs`, the column index that an empty volatile asm
+ * statement (HN_FRESH) hides from the compiler before each group. Otherwise LLVM computes every
+ * row's taps and gradients first and keeps them live, which with a float16 in two ymm registers
+ * spilled ~25 values per 16 pixels and row to the stack; and two rows at a time give the
+ * out-of-order core a second chain of work while one row's (load to store, ~60 cycles) runs.
+ * On a Zen 2: 127 -> 100 instructions per 16 pixels and row, 1.1-1.3x faster for every filter,
+ * output and grey source (benchmarks/RESULTS.md, round 11). AVX-512 and generic CPUs keep the
+ * code they were measured with (there a float16 is one register or the lanes are scalar, and
+ * the AVX-512 float kernel reached the memory roofline); the fused colour kernels too (fast
+ * rows measured no faster there). */
+#if defined(HN_AVX2)
+#define HN_FAST_ROWS 1
+#else
+#define HN_FAST_ROWS 0
+#endif
+#define HN_FRESH(v) __asm__ __volatile__("" : "+r"(v))
+/* The running sum of l2 as it is after each group: else LLVM moves the additions to the end
+ * and keeps (spills) every row's l2 until then. AVX2 only (two ymm registers). */
+#if defined(HN_AVX2)
+#define HN_SUM_NOW(v)                                                                           \
+    {                                                                                           \
+        float8 lo_ = (v).lo, hi_ = (v).hi;                                                      \
+        __asm__ __volatile__("" : "+x"(lo_), "+x"(hi_));                                        \
+        (v) = (float16)(lo_, hi_);                                                              \
+    }
+#else
+#define HN_SUM_NOW(v) {}
+#endif
+#define FAST_ROWS(FILT, OUT, T, SRC)                                                            \
+    {                                                                                           \
+        size_t xs = x;                                                                          \
+        float16 sum_l2 = 0.0f;                                                                  \
+        __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                                 \
+        FAST_ROWS_##FILT(FILT, OUT, T, SRC)                                                     \
+        careful = HN_ANY16(!(sum_l2 < INFINITY));                                               \
+    }
+#define FAST_GRAD(FILT, OUT, j, ...)                                                            \
+    float16 gx##j, gy##j;                                                                       \
+    GRADV_##FILT(LD_DIRECT, __VA_ARGS__, gx##j, gy##j)                                          \
+    if (!FOLDED(FILT, OUT)) {                                                                   \
+        gx##j = gx##j * norm;                                                                   \
+        gy##j = gy##j * norm;                                                                   \
+    }                                                                                           \
+    float16 nx##j = kx * gx##j, ny##j = ky * gy##j;                                             \
+    float16 s##j = HN_LENGTH2(nx##j, ny##j, HN_MUL_ADD16);                                      \
+    sum_l2 += s##j;
+#define FAST_STORE(OUT, T, SRC, j)                                                              \
+    {                                                                                           \
+        __global T *q = qrow0 + (size_t)(j) * 3 * width;                                        \
+        PREFETCH_OUT(q, SRC)                                                                    \
+        STOREV_##OUT(q, nx##j, ny##j, 1.0f, s##j, 0, 1)                                         \
+    }
+#define FAST_ROW2_R1(FILT, OUT, T, SRC, j, k, A, B, C, D)                                       \
+    {                                                                                           \
+        HN_FRESH(xs);                                                                           \
+        FAST_GRAD(FILT, OUT, j, A, B, C)                                                        \
+        FAST_GRAD(FILT, OUT, k, B, C, D)                                                        \
+        HN_SUM_NOW(sum_l2)                                                                      \
+        FAST_STORE(OUT, T, SRC, j)                                                              \
+        FAST_STORE(OUT, T, SRC, k)                                                              \
+    }
+#define FAST_ROWS_R1(FILT, OUT, T, SRC)                                                         \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, 0, 1, 0, 1, 2, 3)                                           \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, 2, 3, 2, 3, 4, 5)                                           \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, 4, 5, 4, 5, 6, 7)                                           \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, 6, 7, 6, 7, 8, 9)
+#define FAST_ROW4_R2(FILT, OUT, T, SRC, j, k, l, m, A, B, C, D, E, F, G, H)                     \
+    {                                                                                           \
+        HN_FRESH(xs);                                                                           \
+        FAST_GRAD(FILT, OUT, j, A, B, C, D, E)                                                  \
+        FAST_GRAD(FILT, OUT, k, B, C, D, E, F)                                                  \
+        FAST_GRAD(FILT, OUT, l, C, D, E, F, G)                                                  \
+        FAST_GRAD(FILT, OUT, m, D, E, F, G, H)                                                  \
+        HN_SUM_NOW(sum_l2)                                                                      \
+        FAST_STORE(OUT, T, SRC, j)                                                              \
+        FAST_STORE(OUT, T, SRC, k)                                                              \
+        FAST_STORE(OUT, T, SRC, l)                                                              \
+        FAST_STORE(OUT, T, SRC, m)                                                              \
+    }
+#define FAST_ROWS_R2(FILT, OUT, T, SRC)                                                         \
+    FAST_ROW4_R2(FILT, OUT, T, SRC, 0, 1, 2, 3, 0, 1, 2, 3, 4, 5, 6, 7)                         \
+    FAST_ROW4_R2(FILT, OUT, T, SRC, 4, 5, 6, 7, 4, 5, 6, 7, 8, 9, 10, 11)
 
 /* Before each output row's store, a work-item prefetches for writing the lines of that row
  * which the work-item STORE_AHEAD chunks to its right will store (with the work-group sizes of
@@ -673,11 +827,13 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
  * the line that the work-item INPUT_AHEAD chunks to its right will load (sobel3 4-5% faster,
  * central 5-12%, 16-bit output 2-5%). The 5x5 filters, whose work is more arithmetic than
  * memory, measured the same or up to 5% slower with their twelve, and grey images (a quarter of
- * the bytes per chunk) slower, so they go without. */
+ * the bytes per chunk) slower, so they go without. The AVX2 fast rows (HN_FAST_ROWS) go without
+ * too: there the ten prefetches cost more than they saved (4-8% faster without on a Zen 2,
+ * benchmarks/RESULTS.md, round 11). */
 #define INPUT_AHEAD 8
 #define PREFETCH_TAP(k) HN_PREFETCH(p##k + x + 16 * INPUT_AHEAD);
 #define PREFETCH_INPUT_f32                                                                      \
-    if (rad == 1) {                                                                             \
+    if (rad == 1 && !HN_FAST_ROWS) {                                                            \
         PREFETCH_TAP(0) PREFETCH_TAP(1) PREFETCH_TAP(2) PREFETCH_TAP(3) PREFETCH_TAP(4)         \
         PREFETCH_TAP(5) PREFETCH_TAP(6) PREFETCH_TAP(7) PREFETCH_TAP(8) PREFETCH_TAP(9)         \
     }
@@ -704,9 +860,9 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
             ny = huge_ ? HN_FINITE(ny) * HN_HUGE_SCALE : ny;                                    \
             float16 nz = huge_ ? (float16)HN_HUGE_SCALE : (float16)1.0f;                        \
             s = huge_ ? HN_MUL_ADD16(nx, nx, HN_MUL_ADD16(ny, ny, nz * nz)) : s;                \
-            STOREV_##OUT(q, nx, ny, nz, s, (FULL ? 0 : skip))                                   \
+            STOREV_##OUT(q, nx, ny, nz, s, (FULL ? 0 : skip), 0)                                \
         } else {                                                                                \
-            STOREV_##OUT(q, nx, ny, 1.0f, s, (FULL ? 0 : skip))                                 \
+            STOREV_##OUT(q, nx, ny, 1.0f, s, (FULL ? 0 : skip), 0)                              \
         }                                                                                       \
     }
 /* Whether any lane of an int16 comparison is true (never, for benchmarks/isa_counts.py's
@@ -912,26 +1068,32 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
 #define TAPROWSV_central TAPROWSV_R1
 #define TILEROWS_central TILEROWS_R1
 #define GRADROWS_central(LD) GRADROWS_R1(central, LD)
+#define FAST_ROWS_central FAST_ROWS_R1
 #define TAPCOLS_sobel3 TAPCOLS_1
 #define TAPROWSV_sobel3 TAPROWSV_R1
 #define TILEROWS_sobel3 TILEROWS_R1
 #define GRADROWS_sobel3(LD) GRADROWS_R1(sobel3, LD)
+#define FAST_ROWS_sobel3 FAST_ROWS_R1
 #define TAPCOLS_scharr3 TAPCOLS_1
 #define TAPROWSV_scharr3 TAPROWSV_R1
 #define TILEROWS_scharr3 TILEROWS_R1
 #define GRADROWS_scharr3(LD) GRADROWS_R1(scharr3, LD)
+#define FAST_ROWS_scharr3 FAST_ROWS_R1
 #define TAPCOLS_prewitt3 TAPCOLS_1
 #define TAPROWSV_prewitt3 TAPROWSV_R1
 #define TILEROWS_prewitt3 TILEROWS_R1
 #define GRADROWS_prewitt3(LD) GRADROWS_R1(prewitt3, LD)
+#define FAST_ROWS_prewitt3 FAST_ROWS_R1
 #define TAPCOLS_sobel5 TAPCOLS_2
 #define TAPROWSV_sobel5 TAPROWSV_R2
 #define TILEROWS_sobel5 TILEROWS_R2
 #define GRADROWS_sobel5(LD) GRADROWS_R2(sobel5, LD)
+#define FAST_ROWS_sobel5 FAST_ROWS_R2
 #define TAPCOLS_prewitt5 TAPCOLS_2
 #define TAPROWSV_prewitt5 TAPROWSV_R2
 #define TILEROWS_prewitt5 TILEROWS_R2
 #define GRADROWS_prewitt5(LD) GRADROWS_R2(prewitt5, LD)
+#define FAST_ROWS_prewitt5 FAST_ROWS_R2
 
 #define KERNELS_FOR_OUTPUT(FILT, OUT, T)                                                        \
     X16_KERNEL(FILT, OUT, T, SOURCE)                                                            \

@@ -160,11 +160,13 @@ def test_fast_rows_fall_back_where_a_work_item_overflows(rng, layout, filt):
     # On the AVX2 path a work-item wholly inside the image (16 x 8 pixels, most of these maps)
     # stores its rows without testing l2, then redoes them the careful way where the sum of
     # their l2 is not finite. One spike whose slopes overflow inside one work-item, and a ramp
-    # whose every l2 is finite (2.25e38) but whose sums overflow: the same bits as the
-    # per-pixel kernels everywhere, on every path.
+    # whose every l2 is finite (slope 1.6e18 at the default strength 8: l2 = 1.6e38) but whose
+    # sums overflow: the same bits as the per-pixel kernels everywhere, on every path.
     spike = rng.random((40, 96)).astype(np.float32)
     spike[13, 37] = 3e38
-    ramp = np.tile(np.arange(96, dtype=np.float32) * np.float32(1.5e19), (40, 1))
+    ramp = np.tile(np.arange(96, dtype=np.float32) * np.float32(1.6e18), (40, 1))
+    nx = np.float64(hn.settings.DEFAULT_STRENGTH) * 1.6e18
+    assert nx * nx < np.finfo(np.float32).max < 8 * nx * nx  # each finite, their sum not
     for h in (spike, ramp, ramp.T.copy()):
         got = layout("vector", hn.height_to_normal, h, filter=filt)
         np.testing.assert_array_equal(got, layout("pixel", hn.height_to_normal, h, filter=filt))

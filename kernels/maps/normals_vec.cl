@@ -14,7 +14,9 @@
  *   edge_index() once per work-item; the first and last chunks of a row load the 16 columns
  *   they cover and shift in the columns beyond them, mapped once per work-item; all other
  *   chunks load every tap directly. The last chunk of a row is shifted left to end at the
- *   image's edge and stores only its new pixels. Needs width >= 16.
+ *   image's edge and stores only its new pixels. Needs width >= 16. On AVX2 CPUs most
+ *   work-items take the fast rows instead (rows in groups of two or four, one overflow test per
+ *   work-item; see HN_FAST_ROWS below), which give the same bits.
  * `*_edge` kernels: one pixel per work-item with every index mapped through edge_index(), for
  *   images narrower than 16 pixels.
  * Colour sources (u8c3 ...) have only `*_x16` kernels, which go through a local-memory tile

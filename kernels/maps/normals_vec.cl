@@ -731,7 +731,7 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
  * row's taps and gradients first and keeps them live, which with a float16 in two ymm registers
  * spilled ~25 values per 16 pixels and row to the stack; and two rows at a time give the
  * out-of-order core a second chain of work while one row's (load to store, ~60 cycles) runs.
- * On a Zen 2: 127 -> 100 instructions per 16 pixels and row, 1.1-1.3x faster for every filter,
+ * On a Zen 2: 127 -> 104 instructions per 16 pixels and row, 1.1-1.4x faster for every filter,
  * output and grey source (benchmarks/RESULTS.md, round 11). AVX-512 and generic CPUs keep the
  * code they were measured with (there a float16 is one register or the lanes are scalar, and
  * the AVX-512 float kernel reached the memory roofline); the fused colour kernels too (fast

@@ -252,7 +252,11 @@ inline float hn_height1(float value, float scale, int invert)
 #else
 #define VSMODE_LD_DIRECT SHARED
 #endif
+#if defined(HN_AVX2)
+#define VSMODE_LD_TILE EACH /* the same reason */
+#else
 #define VSMODE_LD_TILE SHARED
+#endif
 
 /* 5x5: smoothing (s0, s1, s2, s1, s0) across, derivative (-d2, -d1, 0, d1, d2) along. The
  * weights s0, s1, d1, d2 are 1, 2 or 4, so their products are exact and the multiply-adds
@@ -696,7 +700,7 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
             int careful = 1;                                                                    \
             if (HN_FAST_ROWS && (HN_MCA_INTERIOR || (x >= rad && x + 16 + rad <= width          \
                                                      && y0 + ITEM_ROWS <= height && skip == 0))) { \
-                FAST_ROWS(FILT, OUT, T, SRC)                                                    \
+                FAST_ROWS(FILT, OUT, T, SRC, LD_DIRECT, x)                                      \
             }                                                                                   \
             if (!(HN_FAST_ROWS && HN_MCA_INTERIOR) && careful) {                                \
                 int xs = x;                                                                     \
@@ -732,10 +736,11 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
  * spilled ~25 values per 16 pixels and row to the stack; and two rows at a time give the
  * out-of-order core a second chain of work while one row's (load to store, ~60 cycles) runs.
  * On a Zen 2: 127 -> 104 instructions per 16 pixels and row, 1.1-1.4x faster for every filter,
- * output and grey source (benchmarks/RESULTS.md, round 11). AVX-512 and generic CPUs keep the
- * code they were measured with (there a float16 is one register or the lanes are scalar, and
- * the AVX-512 float kernel reached the memory roofline); the fused colour kernels too (fast
- * rows measured no faster there). */
+ * output and grey source, and (with the middle taps loaded, VSMODE_LD_TILE) 1.05-1.06x for the
+ * fused colour kernels, whose taps come from the local tile (`xs` is 0 there)
+ * (benchmarks/RESULTS.md, round 11). AVX-512 and generic CPUs keep the code they were measured
+ * with (there a float16 is one register or the lanes are scalar, and the AVX-512 float kernel
+ * reached the memory roofline). */
 #if defined(HN_AVX2)
 #define HN_FAST_ROWS 1
 #else
@@ -754,17 +759,17 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #else
 #define HN_SUM_NOW(v) {}
 #endif
-#define FAST_ROWS(FILT, OUT, T, SRC)                                                            \
+#define FAST_ROWS(FILT, OUT, T, SRC, LD, XS)                                                    \
     {                                                                                           \
-        size_t xs = x;                                                                          \
+        long xs = (XS);                                                                         \
         float16 sum_l2 = 0.0f;                                                                  \
         __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                                 \
-        FAST_ROWS_##FILT(FILT, OUT, T, SRC)                                                     \
+        FAST_ROWS_##FILT(FILT, OUT, T, SRC, LD)                                                 \
         careful = HN_ANY16(!(sum_l2 < INFINITY));                                               \
     }
-#define FAST_GRAD(FILT, OUT, j, ...)                                                            \
+#define FAST_GRAD(FILT, OUT, LD, j, ...)                                                        \
     float16 gx##j, gy##j;                                                                       \
-    GRADV_##FILT(LD_DIRECT, __VA_ARGS__, gx##j, gy##j)                                          \
+    GRADV_##FILT(LD, __VA_ARGS__, gx##j, gy##j)                                                 \
     if (!FOLDED(FILT, OUT)) {                                                                   \
         gx##j = gx##j * norm;                                                                   \
         gy##j = gy##j * norm;                                                                   \
@@ -778,36 +783,36 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
         PREFETCH_OUT(q, SRC)                                                                    \
         STOREV_##OUT(q, nx##j, ny##j, 1.0f, s##j, 0, 1)                                         \
     }
-#define FAST_ROW2_R1(FILT, OUT, T, SRC, j, k, A, B, C, D)                                       \
+#define FAST_ROW2_R1(FILT, OUT, T, SRC, LD, j, k, A, B, C, D)                                   \
     {                                                                                           \
         HN_FRESH(xs);                                                                           \
-        FAST_GRAD(FILT, OUT, j, A, B, C)                                                        \
-        FAST_GRAD(FILT, OUT, k, B, C, D)                                                        \
+        FAST_GRAD(FILT, OUT, LD, j, A, B, C)                                                    \
+        FAST_GRAD(FILT, OUT, LD, k, B, C, D)                                                    \
         HN_SUM_NOW(sum_l2)                                                                      \
         FAST_STORE(OUT, T, SRC, j)                                                              \
         FAST_STORE(OUT, T, SRC, k)                                                              \
     }
-#define FAST_ROWS_R1(FILT, OUT, T, SRC)                                                         \
-    FAST_ROW2_R1(FILT, OUT, T, SRC, 0, 1, 0, 1, 2, 3)                                           \
-    FAST_ROW2_R1(FILT, OUT, T, SRC, 2, 3, 2, 3, 4, 5)                                           \
-    FAST_ROW2_R1(FILT, OUT, T, SRC, 4, 5, 4, 5, 6, 7)                                           \
-    FAST_ROW2_R1(FILT, OUT, T, SRC, 6, 7, 6, 7, 8, 9)
-#define FAST_ROW4_R2(FILT, OUT, T, SRC, j, k, l, m, A, B, C, D, E, F, G, H)                     \
+#define FAST_ROWS_R1(FILT, OUT, T, SRC, LD)                                                     \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, LD, 0, 1, 0, 1, 2, 3)                                       \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, LD, 2, 3, 2, 3, 4, 5)                                       \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, LD, 4, 5, 4, 5, 6, 7)                                       \
+    FAST_ROW2_R1(FILT, OUT, T, SRC, LD, 6, 7, 6, 7, 8, 9)
+#define FAST_ROW4_R2(FILT, OUT, T, SRC, LD, j, k, l, m, A, B, C, D, E, F, G, H)                 \
     {                                                                                           \
         HN_FRESH(xs);                                                                           \
-        FAST_GRAD(FILT, OUT, j, A, B, C, D, E)                                                  \
-        FAST_GRAD(FILT, OUT, k, B, C, D, E, F)                                                  \
-        FAST_GRAD(FILT, OUT, l, C, D, E, F, G)                                                  \
-        FAST_GRAD(FILT, OUT, m, D, E, F, G, H)                                                  \
+        FAST_GRAD(FILT, OUT, LD, j, A, B, C, D, E)                                              \
+        FAST_GRAD(FILT, OUT, LD, k, B, C, D, E, F)                                              \
+        FAST_GRAD(FILT, OUT, LD, l, C, D, E, F, G)                                              \
+        FAST_GRAD(FILT, OUT, LD, m, D, E, F, G, H)                                              \
         HN_SUM_NOW(sum_l2)                                                                      \
         FAST_STORE(OUT, T, SRC, j)                                                              \
         FAST_STORE(OUT, T, SRC, k)                                                              \
         FAST_STORE(OUT, T, SRC, l)                                                              \
         FAST_STORE(OUT, T, SRC, m)                                                              \
     }
-#define FAST_ROWS_R2(FILT, OUT, T, SRC)                                                         \
-    FAST_ROW4_R2(FILT, OUT, T, SRC, 0, 1, 2, 3, 0, 1, 2, 3, 4, 5, 6, 7)                         \
-    FAST_ROW4_R2(FILT, OUT, T, SRC, 4, 5, 6, 7, 4, 5, 6, 7, 8, 9, 10, 11)
+#define FAST_ROWS_R2(FILT, OUT, T, SRC, LD)                                                     \
+    FAST_ROW4_R2(FILT, OUT, T, SRC, LD, 0, 1, 2, 3, 0, 1, 2, 3, 4, 5, 6, 7)                     \
+    FAST_ROW4_R2(FILT, OUT, T, SRC, LD, 4, 5, 6, 7, 4, 5, 6, 7, 8, 9, 10, 11)
 
 /* Before each output row's store, a work-item prefetches for writing the lines of that row
  * which the work-item STORE_AHEAD chunks to its right will store (with the work-group sizes of
@@ -914,7 +919,7 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define TCOL(c) ((c) - xt - rad + 16)
 
 typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
-#define LD_TILE(r, dx) (((__local const hn_float16_lp *)(t##r + (dx)))->v)
+#define LD_TILE(r, dx) (((__local const hn_float16_lp *)(t##r + xs + (dx)))->v)
 
 #define TILE_KERNEL(FILT, OUT, T, SRC) TILE_KERNEL_(FILT, OUT, T, SRC)
 #define TILE_KERNEL_(FILT, OUT, T, SRC)                                                         \
@@ -985,10 +990,17 @@ typedef struct __attribute__((packed)) { float16 v; } hn_float16_lp;
             for (int r = 0; r < (ly == TILE_BLOCKS - 1 ? ITEM_ROWS + 2 * rad : ITEM_ROWS);      \
                  r++, pf += (size_t)width * TILE_NC)                                            \
                 PREFETCH_PIXELS(pf)                                                             \
-            GRAD_DECLS                                                                          \
-            GRADROWS_##FILT(LD_TILE)                                                            \
-            __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                             \
-            ROW_OUTS(FILT, OUT, T, SRC)                                                         \
+            int careful = 1;                                                                    \
+            if (HN_FAST_ROWS && (HN_MCA_INTERIOR || (y0 + ITEM_ROWS <= height && skip == 0))) { \
+                FAST_ROWS(FILT, OUT, T, SRC, LD_TILE, 0)                                        \
+            }                                                                                   \
+            if (!(HN_FAST_ROWS && HN_MCA_INTERIOR) && careful) {                                \
+                const int xs = 0;                                                               \
+                GRAD_DECLS                                                                      \
+                GRADROWS_##FILT(LD_TILE)                                                        \
+                __global T *qrow0 = out + 3 * ((size_t)y0 * width + x);                         \
+                ROW_OUTS(FILT, OUT, T, SRC)                                                     \
+            }                                                                                   \
         }                                                                                       \
     }
 /* The tap rows of this work-item's ITEM_ROWS output rows in the tile. */

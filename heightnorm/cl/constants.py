@@ -10,7 +10,9 @@ cannot be built with them.
 
 from __future__ import annotations
 
-__all__ = ["COLOUR_GROUP", "EDGES", "FILTERS", "FILTER_LANES", "FOLDED_NORMS", "ITEM_ROWS",
+__all__ = ["BVH_BIN_CLASSES", "BVH_LEAF_ALWAYS", "BVH_MAX_LEAF", "BVH_SAH_BINS",
+           "BVH_TRAVERSAL_COST", "COLOUR_GROUP", "EDGES", "FILTERS", "FILTER_LANES",
+           "FOLDED_NORMS", "ITEM_ROWS",
            "PREVIEW_LANES", "PROGRAM_CONSTANTS", "SCENE_LAYOUT", "VECTOR_GROUP",
            "program_constants", "program_defines", "scene_offsets"]
 
@@ -37,6 +39,19 @@ FOLDED_NORMS = {"central": 0.5, "sobel3": 1 / 8, "scharr3": 1 / 32, "sobel5": 1 
 
 #: Pixels per work-item of the ``*_interior`` blur and dequantize kernels (one float8).
 FILTER_LANES = 8
+
+# -- kernels/mesh/bvh_build.cl -------------------------------------------------------------------
+
+#: Centroid bins per node in the hierarchy's SAH build (along the longest centroid axis).
+BVH_SAH_BINS = 16
+#: Smaller nodes get fewer bins: (at most this many triangles, bins).
+BVH_BIN_CLASSES = ((32, 4), (256, 8))
+#: Nodes of at most this many triangles become leaves when the SAH says so; at most
+#: ``BVH_LEAF_ALWAYS`` triangles always do.
+BVH_MAX_LEAF = 8
+BVH_LEAF_ALWAYS = 4
+#: Cost of visiting a node relative to one triangle test, in the SAH.
+BVH_TRAVERSAL_COST = 1
 
 # -- kernels/preview/preview.cl ------------------------------------------------------------------
 
@@ -89,6 +104,12 @@ PROGRAM_CONSTANTS: dict[str, dict[str, int]] = {
     "maps/filters": {"LANES": FILTER_LANES},
     "preview/preview": {"PV_LANES": PREVIEW_LANES, **scene_offsets()},
     "preview/mesh": scene_offsets(),
+    "mesh/bvh_build": {
+        "BVH_BINS": BVH_SAH_BINS, "BVH_SMALL": BVH_BIN_CLASSES[0][0],
+        "BVH_SMALL_BINS": BVH_BIN_CLASSES[0][1], "BVH_MEDIUM": BVH_BIN_CLASSES[1][0],
+        "BVH_MEDIUM_BINS": BVH_BIN_CLASSES[1][1], "BVH_MAX_LEAF": BVH_MAX_LEAF,
+        "BVH_LEAF_ALWAYS": BVH_LEAF_ALWAYS, "BVH_TRAVERSAL_COST": BVH_TRAVERSAL_COST,
+    },
 }
 
 

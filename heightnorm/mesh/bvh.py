@@ -1,12 +1,14 @@
-"""A bounding volume hierarchy over a triangle mesh: built on the host, traversed in OpenCL.
+"""A bounding volume hierarchy over a triangle mesh: built and traversed in OpenCL.
 
-The builder is binned SAH (surface area heuristic) in numpy, one tree level at a time for all
-the nodes of that level together: each node's triangles are binned by centroid along the
-node's longest centroid axis into :data:`SAH_BINS` bins, and the split between bins with the
-lowest ``area(L) * n(L) + area(R) * n(R)`` is taken, unless a leaf is cheaper (at most
-:data:`MAX_LEAF` triangles). The kernels (``kernels/bvh.h``) walk it with a stack, nearest
-child first, and test triangles with Moller-Trumbore on both faces; a query returns the hit
-nearest to the ray's origin on either side of it within ``[tmin, tmax]``.
+The builder is binned SAH (surface area heuristic), one tree level per kernel launch, one work
+item per node (``kernels/mesh/bvh_build.cl``; the host allocates the nodes of the next level):
+each node's triangles are binned by centroid along the node's longest centroid axis into
+:data:`SAH_BINS` bins (fewer for small nodes), the split between bins with the lowest
+``area(L) * n(L) + area(R) * n(R)`` is taken, unless a leaf is cheaper (at most
+:data:`MAX_LEAF` triangles), and the node's range of triangles is partitioned in place. The
+traversal kernels (``kernels/bvh.h``) walk it with a stack, nearest child first, and test
+triangles with Moller-Trumbore on both faces; a query returns the hit nearest to the ray's
+origin on either side of it within ``[tmin, tmax]``.
 """
 
 from __future__ import annotations
@@ -17,18 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 import pyopencl as cl
 
+from ..cl.constants import BVH_LEAF_ALWAYS as LEAF_ALWAYS
+from ..cl.constants import BVH_MAX_LEAF as MAX_LEAF
+from ..cl.constants import BVH_SAH_BINS as SAH_BINS
 from ..cl.runtime import get_runtime
 
-__all__ = ["BVH", "MAX_LEAF", "SAH_BINS", "build_bvh", "trace_rays"]
-
-#: Centroid bins per node and axis in the SAH build.
-SAH_BINS = 16
-#: Nodes of at most this many triangles become leaves when the SAH says so; at most
-#: ``LEAF_ALWAYS`` triangles always do.
-MAX_LEAF = 8
-LEAF_ALWAYS = 4
-#: Cost of visiting a node relative to one triangle test, in the SAH.
-TRAVERSAL_COST = 1.0
+__all__ = ["BVH", "LEAF_ALWAYS", "MAX_LEAF", "SAH_BINS", "build_bvh", "trace_rays"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,17 +46,6 @@ class BVH:
         """The ``BVH_STACK`` define the kernels need for this tree (rounded up to 16s so that
         most trees share one program build)."""
         return f"BVH_STACK={max(16, -(-(self.depth + 1) // 16) * 16)}"
-
-
-def _area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    d = np.maximum(hi - lo, 0.0)
-    return 2.0 * (d[..., 0] * d[..., 1] + d[..., 1] * d[..., 2] + d[..., 2] * d[..., 0])
-
-
-
-#: (exclusive lower, inclusive upper) triangle counts and the SAH bins nodes of that size get:
-#: fewer bins for small nodes keep the per-level arrays small without hurting the tree much.
-_BIN_CLASSES = ((0, 32, 4), (32, 256, 8), (256, 1 << 62, SAH_BINS))
 
 
 class _Tree:
@@ -86,59 +71,29 @@ class _Tree:
         return first
 
 
-def _split_level(tree, order, data, ids, starts, counts, n_bins):
-    """Box, then leaf or binned-SAH split, for the nodes ``ids`` of one level (all at once).
+#: Levels with at most this many nodes run one node per work-group (their nodes are large and
+#: unequal: PoCL gives each work-group to one thread); larger levels run _WIDE_GROUP per group.
+_ONE_PER_GROUP = 256
+_WIDE_GROUP = 32
 
-    ``data`` holds per triangle ``[lo, -hi, centre, -centre]`` (12 float32), so that one
-    minimum reduction gives a box and the centroids' bounds together. Rewrites the nodes'
-    ranges of ``order`` (binned order) and returns the children's (ids, starts, counts)."""
+
+def _split_level(rt, kernel, rec_buf, tree: _Tree, ids, starts, counts):
+    """Boxes, then leaves or binned-SAH splits (kernels/mesh/bvh_build.cl), for the nodes
+    ``ids`` of one level; returns the children's (ids, starts, counts)."""
     k = len(ids)
-    offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    seg = np.repeat(np.arange(k), counts)
-    pos_in_order = np.repeat(starts - offsets, counts) + np.arange(seg.size)
-    t = order[pos_in_order]
-    d = data[t]
-    bounds = np.minimum.reduceat(d, offsets, axis=0)  # (k, 12)
-    b_lo, b_hi = bounds[:, 0:3], -bounds[:, 3:6]
-    c_lo, c_hi = bounds[:, 6:9], -bounds[:, 9:12]
-    tree.lo[ids] = b_lo
-    tree.hi[ids] = b_hi
-    extent = c_hi - c_lo
-    axis = np.argmax(extent, axis=1)
-    rows = np.arange(k)
-    ext = extent[rows, axis]
-    axis_t = axis[seg]
-    c_axis = np.take_along_axis(d, (6 + axis_t)[:, None], axis=1)[:, 0]
-    origin = c_lo[rows, axis][seg]
-    scale = np.where(ext > 0, n_bins / np.where(ext > 0, ext, 1), 0.0).astype(np.float32)
-    bins = np.minimum(((c_axis - origin) * scale[seg]).astype(np.int64), n_bins - 1)
-    np.maximum(bins, 0, out=bins)
-    key = seg * n_bins + bins
-    perm = np.argsort(key, kind="stable")
-    t, key = t[perm], key[perm]
-    boxes = d[perm, :6]
-    bin_count = np.bincount(key, minlength=k * n_bins).reshape(k, n_bins)
-    flat_count = bin_count.reshape(-1)
-    filled = np.nonzero(flat_count)[0]
-    bin_starts = np.concatenate([[0], np.cumsum(flat_count)[:-1]])[filled]
-    bin_box = np.full((k * n_bins, 6), np.inf, np.float32)
-    bin_box[filled] = np.minimum.reduceat(boxes, bin_starts, axis=0)
-    bin_box = bin_box.reshape(k, n_bins, 6)
-    left = np.minimum.accumulate(bin_box, axis=1)[:, :-1]
-    right = np.minimum.accumulate(bin_box[:, ::-1], axis=1)[:, ::-1][:, 1:]
-    n_left = np.cumsum(bin_count, axis=1)[:, :-1]
-    n_right = counts[:, None] - n_left
-    cost = (_area(left[..., :3], -left[..., 3:]) * n_left
-            + _area(right[..., :3], -right[..., 3:]) * n_right)
-    cost = np.where((n_left > 0) & (n_right > 0), cost, np.inf)
-    split = np.argmin(cost, axis=1)
-    node_area = np.maximum(_area(b_lo, b_hi), 1e-30)
-    split_cost = TRAVERSAL_COST + cost[rows, split] / node_area
-    n_split_left = n_left[rows, split]
-    no_split = ~np.isfinite(split_cost)  # all centroids in one bin: halve by count
-    n_split_left = np.where(no_split, counts // 2, n_split_left)
-    leaf = (counts <= LEAF_ALWAYS) | ((counts <= MAX_LEAF) & (split_cost >= counts))
-    order[pos_in_order] = t
+    box = np.empty((k, 2, 4), np.float32)
+    left = np.empty(k, np.int32)
+    box_buf, left_buf = rt.output_buffer(box), rt.output_buffer(left)
+    start_buf = rt.input_buffer(starts.astype(np.int32))
+    count_buf = rt.input_buffer(counts.astype(np.int32))
+    kernel.set_args(rec_buf, start_buf, count_buf, box_buf, left_buf, np.int32(k))
+    group = 1 if k <= _ONE_PER_GROUP else _WIDE_GROUP
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-k // group) * group,), (group,))
+    rt.read_into(box, box_buf, wait_for=[event])
+    rt.read_into(left, left_buf)
+    tree.lo[ids] = box[:, 0, :3]
+    tree.hi[ids] = box[:, 1, :3]
+    leaf = left < 0
     tree.a[ids[leaf]] = starts[leaf]
     tree.n[ids[leaf]] = counts[leaf]
     inner = ~leaf
@@ -146,13 +101,13 @@ def _split_level(tree, order, data, ids, starts, counts, n_bins):
     first_child = tree.allocate(2 * m) + 2 * np.arange(m)
     tree.a[ids[inner]] = first_child
     tree.n[ids[inner]] = 0
-    s, c, nl = starts[inner], counts[inner], n_split_left[inner]
+    s, c, nl = starts[inner], counts[inner], left[inner].astype(np.int64)
     return (np.stack([first_child, first_child + 1], axis=1).reshape(-1),
             np.stack([s, s + nl], axis=1).reshape(-1),
             np.stack([nl, c - nl], axis=1).reshape(-1))
 
 
-def build_bvh(positions, triangles) -> BVH:
+def build_bvh(positions, triangles, *, device=None) -> BVH:
     """Build a binned-SAH hierarchy over ``positions[triangles]``.
 
     Parameters
@@ -161,6 +116,9 @@ def build_bvh(positions, triangles) -> BVH:
         (N, 3) vertex positions.
     triangles : array_like
         (M, 3) integer vertex indices, M >= 1.
+    device : optional
+        The OpenCL device that builds it (see :func:`heightnorm.list_devices`); the hierarchy
+        is plain arrays, usable on any device.
 
     Returns
     -------
@@ -184,25 +142,24 @@ def build_bvh(positions, triangles) -> BVH:
     if not np.isfinite(p).all():
         raise ValueError("positions contains NaN or infinite values")
     v = p[tri]  # (M, 3, 3)
-    tri_lo = v.min(axis=1)
-    tri_hi = v.max(axis=1)
-    centre = (tri_lo + tri_hi) * np.float32(0.5)
     n_tri = len(tri)
-    order = np.arange(n_tri, dtype=np.int64)
-    data = np.concatenate([tri_lo, -tri_hi, centre, -centre], axis=1)
+    rec = np.zeros((n_tri, 2, 4), np.float32)
+    np.minimum(np.minimum(v[:, 0], v[:, 1]), v[:, 2], out=rec[:, 0, :3])
+    np.maximum(np.maximum(v[:, 0], v[:, 1]), v[:, 2], out=rec[:, 1, :3])
+    rec[:, 0, 3] = np.arange(n_tri, dtype=np.int32).view(np.float32)
+    rt = get_runtime(device)
+    kernel = rt.kernel("mesh/bvh_build", "bvh_split")
+    rec_buf = rt.output_buffer(rec, device_reads=True)
+    if not rt.zero_copy:
+        cl.enqueue_copy(rt.queue, rec_buf, rec)
     tree = _Tree()
     level = (np.array([0]), np.array([0]), np.array([n_tri]))  # node ids, starts, counts
     depth = 0
     while len(level[0]):
         depth += 1
-        ids, starts, counts = level
-        children = []
-        for low, high, n_bins in _BIN_CLASSES:
-            pick = (counts > low) & (counts <= high)
-            if pick.any():
-                children.append(_split_level(tree, order, data, ids[pick], starts[pick],
-                                             counts[pick], n_bins))
-        level = tuple(np.concatenate(parts) for parts in zip(*children, strict=True))
+        level = _split_level(rt, kernel, rec_buf, tree, *level)
+    rt.read_into(rec, rec_buf)
+    order = rec[:, 0, 3].copy().view(np.int32)
     n_nodes = tree.size
     all_lo, all_hi, all_a, all_n = tree.lo, tree.hi, tree.a, tree.n
     nodes = np.empty((n_nodes, 2, 4), np.float32)
@@ -215,7 +172,7 @@ def build_bvh(positions, triangles) -> BVH:
     tris[:, 0, :3] = vo[:, 0]
     tris[:, 1, :3] = vo[:, 1] - vo[:, 0]
     tris[:, 2, :3] = vo[:, 2] - vo[:, 0]
-    return BVH(nodes.reshape(-1, 4), tris.reshape(-1, 4), order.astype(np.int32), depth,
+    return BVH(nodes.reshape(-1, 4), tris.reshape(-1, 4), order, depth,
                time.perf_counter() - start_time)
 
 

@@ -161,3 +161,55 @@ def test_obj_fast_and_line_by_line_paths_agree(tmp_path):
     double = tmp_path / "d.obj"
     double.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n")
     assert heightnorm.load_mesh(double).normals.tolist() == [[0, 0, 1]] * 3
+
+
+OBJ_VARIANTS = {
+    "plain": "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n",
+    "crlf, no final newline": "v 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nf 1 2 3",
+    "tabs and blank lines": "v\t0 0 0\n\nv 1\t0 0\nv 1 1 0\n\n\nf\t1 2\t3\n",
+    "comments and groups": "# made by hand\nmtllib a.mtl\no thing\nv 0 0 0\nv 1 0 0\n"
+                           "v 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\ng top\n"
+                           "usemtl m\ns 1\nf 1/1 2/2 3/3\n# between\nf 1/1 3/3 4/4\n",
+    "vertex colours, w, 3-number vt": "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 1 1 0 0 0 1\n"
+                                      "vt 0 0 0\nvt 1 0 0\nvt 1 1 0\nf 1/1 2/2 3/3\n",
+    "mixed triangles and quads": "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+                                 "vn 0 0 1\nf 1//1 2//1 3//1 4//1\nf 2//1 5//1 3//1\n",
+    "negative indices": "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvn 0 0 1\n"
+                        "f -3/-3/-1 -2/-2/-1 -1/-1/-1\n",
+    "interleaved keywords": "v 0 0 0\nvt 0 0\nv 1 0 0\nvt 1 0\nv 1 1 0\nvt 1 1\n"
+                            "f 1/1 2/2 3/3\nv 0 1 0\nvt 0 1\nf 1/1 3/3 4/4\n",
+    "comment after numbers": "v 0 0 0 # origin\nv 1 0 0\nv 1 1 0\nf 1 2 3 # one\n",
+    "indented": "  v 0 0 0\n  v 1 0 0\n  v 1 1 0\n  f 1 2 3\n",
+    "mixed corner forms": "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2 3\n",
+    "scientific notation": "v 1e-3 -2.5E+2 .5\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(OBJ_VARIANTS))
+def test_obj_whole_buffer_reader_matches_the_line_reader(tmp_path, name):
+    """The numpy whole-buffer OBJ reader either declines (None) or gives exactly what the
+    line-by-line reader gives, on the forms OBJ files in the wild take."""
+    from heightnorm.mesh import loading
+    raw = OBJ_VARIANTS[name].encode()
+    path = tmp_path / "m.obj"
+    path.write_bytes(raw)
+    careful = loading._obj_arrays_by_line(path, raw)
+    fast = loading._obj_arrays_fast(raw)
+    if fast is not None:
+        for got, want in zip(fast[:3], careful[:3], strict=True):
+            np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(fast[3][0], careful[3][0])
+        np.testing.assert_array_equal(fast[3][1], careful[3][1])
+    mesh = heightnorm.load_mesh(path)
+    assert mesh.triangle_count >= 1
+    assert np.isfinite(mesh.positions).all()
+
+
+def test_obj_whole_buffer_reader_takes_the_common_forms():
+    """The regular files (what exporters write) take the fast reader."""
+    from heightnorm.mesh import loading
+    for name in ("plain", "crlf, no final newline", "tabs and blank lines",
+                 "comments and groups", "vertex colours, w, 3-number vt",
+                 "mixed triangles and quads", "negative indices", "interleaved keywords",
+                 "scientific notation"):
+        assert loading._obj_arrays_fast(OBJ_VARIANTS[name].encode()) is not None, name

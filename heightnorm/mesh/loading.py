@@ -10,9 +10,11 @@ Conventions are those of :mod:`heightnorm.mesh.primitives`: UV ``v`` runs *up* t
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import struct
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -264,24 +266,146 @@ def _faces_by_line(faces: list[str], path):
     return np.array(corner_rows, dtype=np.int64).reshape(-1, 3), np.array(sizes)
 
 
-def _read_obj(path: Path) -> TriangleMesh:
-    text = path.read_text(encoding="utf-8", errors="replace")
+#: More runs of lines of one kind than this (interleaved v / f lines): the line-by-line reader.
+_MAX_RUNS = 4096
+#: OBJ keyword -> columns kept.
+_OBJ_COLUMNS = {"v": 3, "vt": 2, "vn": 3}
+
+
+def _table(text: bytes, cols: int) -> np.ndarray | None:
+    """Rows of numbers (the same count on every row, '#' comments allowed) as float64
+    (rows, cols), padded with zeros or cut; None if unreadable."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "empty input file"
+            table = np.loadtxt(io.BytesIO(text), dtype=np.float64, ndmin=2)
+    except ValueError:
+        return None
+    if table.shape[1] < min(cols, 2):
+        return None
+    if table.shape[1] < cols:
+        table = np.pad(table, ((0, 0), (0, cols - table.shape[1])))
+    return table[:, :cols]
+
+
+def _integers(text: bytes) -> np.ndarray | None:
+    """Every whitespace-separated integer of ``text``; None if any is not one."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            return np.fromstring(text, dtype=np.int64, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+
+
+def _obj_arrays_fast(raw: bytes):
+    """The v, vt, vn arrays and the face corners ((corners, 3), sizes) of an OBJ file, parsed
+    by numpy over whole runs of lines (a 1M-triangle file in about a second). None where the
+    file is not the regular kind this handles, which the line-by-line reader then reads:
+    lines start with their keyword, each keyword's lines come in few runs, v / vt / vn lines
+    have the same count of numbers each, every face corner has the same form (v, v/vt, v//vn
+    or v/vt/vn) and face lines carry no comments."""
+    data = np.frombuffer(raw, np.uint8)
+    if data.size < 2:
+        return None
+    newline = np.flatnonzero(data == 10)
+    starts = np.concatenate([[0], newline + 1])
+    ends = np.concatenate([newline, [data.size]])
+    keep = starts < ends
+    starts, ends = starts[keep], ends[keep]
+    padded = np.concatenate([data, np.zeros(3, np.uint8)])
+    c0, c1 = padded[starts], padded[starts + 1]
+    blank1, blank2 = padded[starts + 1] <= 32, padded[starts + 2] <= 32
+    if np.any((c0 == 32) | (c0 == 9)):
+        return None  # indented lines
+    kinds = {  # keyword -> (its lines, keyword bytes)
+        "v": ((c0 == ord("v")) & blank1, 1),
+        "vt": ((c0 == ord("v")) & (c1 == ord("t")) & blank2, 2),
+        "vn": ((c0 == ord("v")) & (c1 == ord("n")) & blank2, 2),
+        "f": ((c0 == ord("f")) & blank1, 1),
+    }
+    line_kind = np.zeros(starts.size, np.int8)
+    for code, (lines, _) in enumerate(kinds.values(), start=1):
+        line_kind[lines] = code
+    run_first = np.concatenate([[0], np.flatnonzero(np.diff(line_kind)) + 1])
+    if run_first.size > _MAX_RUNS:
+        return None
+    run_last = np.concatenate([run_first[1:], [starts.size]]) - 1
+    text = data.copy()
+    for lines, width in kinds.values():
+        for k in range(width):
+            text[starts[lines] + k] = 32
+    chunks = {}
+    for code, name in enumerate(kinds, start=1):
+        runs = np.flatnonzero(line_kind[run_first] == code)
+        chunks[name] = b"\n".join(text[starts[run_first[r]]:ends[run_last[r]]].tobytes()
+                                   for r in runs)
+    arrays = {}
+    for name, cols in _OBJ_COLUMNS.items():
+        n_lines = int(kinds[name][0].sum())
+        table = _table(chunks[name], cols) if n_lines else np.zeros((0, cols))
+        if table is None or len(table) != n_lines:
+            return None
+        arrays[name] = table
+    v, vt, vn = arrays["v"], arrays["vt"], arrays["vn"]
+    faces = np.frombuffer(chunks["f"], np.uint8)
+    n_faces = int(kinds["f"][0].sum())
+    if n_faces == 0:
+        return v, vt, vn, None
+    if np.any(faces == ord("#")):
+        return None
+    # corners per face line: starts of tokens (the lines' starts, one newline apart)
+    face_lengths = (ends - starts)[kinds["f"][0]]
+    line_at = np.concatenate([[0], np.cumsum(face_lengths + 1)[:-1]])
+    blank = faces <= 32
+    token = np.empty(faces.size, bool)
+    token[0] = not blank[0]
+    np.greater(blank[:-1], blank[1:], out=token[1:])
+    bounds = np.concatenate([line_at, [faces.size]])
+    sizes = np.diff(np.searchsorted(np.flatnonzero(token), bounds))
+    first = int(np.argmax(token))
+    rest = blank[first:]
+    corner = chunks["f"][first:first + (int(np.argmax(rest)) if rest.any() else rest.size)]
+    slashes = corner.count(b"/")
+    double = b"//" in corner
+    if slashes > 2 or (double and slashes != 2):
+        return None
+    slash_counts = np.diff(np.searchsorted(np.flatnonzero(faces == ord("/")), bounds))
+    if np.any(slash_counts != slashes * sizes):
+        return None
+    face_text = chunks["f"]
+    if double:
+        if face_text.count(b"//") != int(sizes.sum()):
+            return None
+        face_text = face_text.replace(b"//", b" 0 ")
+    values = _integers(face_text.replace(b"/", b" "))
+    fields = slashes + 1
+    if values is None or values.size != int(sizes.sum()) * fields:
+        return None
+    corners = np.zeros((values.size // fields, 3), np.int64)
+    corners[:, :fields] = values.reshape(-1, fields)
+    return v, vt, vn, (corners, sizes)
+
+
+def _obj_arrays_by_line(path: Path, raw: bytes):
+    text = raw.decode("utf-8", errors="replace")
     v_lines, vt_lines, vn_lines, faces = [], [], [], []
     for line in text.splitlines():
+        line = line.lstrip()
         head = line[:3]
-        if head == "v  " or head[:2] == "v ":
+        if head == "v  " or head[:2] in ("v ", "v\t"):
             v_lines.append(line[2:])
-        elif head == "vt ":
+        elif head in ("vt ", "vt\t"):
             vt_lines.append(line[3:])
-        elif head == "vn ":
+        elif head in ("vn ", "vn\t"):
             vn_lines.append(line[3:])
-        elif head[:2] == "f ":
+        elif head[:2] in ("f ", "f\t"):
             faces.append(line[2:].split("#", 1)[0])
 
     def floats(lines, cols, what):
         if not lines:
             return np.zeros((0, cols), np.float64)
-        rows = [row.split()[:cols] for row in lines]
+        rows = [row.split("#", 1)[0].split()[:cols] for row in lines]
         try:
             arr = np.array(rows, dtype=np.float64)
         except ValueError:
@@ -296,13 +420,21 @@ def _read_obj(path: Path) -> TriangleMesh:
     vt = floats(vt_lines, 2, "vt")
     vn = floats(vn_lines, 3, "vn")
     if not faces:
-        raise ValueError(f"{path}: no faces")
+        return v, vt, vn, None
     # corners as (v, vt, vn) triples, 0 where absent
     fast = _uniform_faces(faces)
-    if fast is not None:
-        raw, sizes = fast
-    else:
-        raw, sizes = _faces_by_line(faces, path)
+    return v, vt, vn, fast if fast is not None else _faces_by_line(faces, path)
+
+
+def _read_obj(path: Path) -> TriangleMesh:
+    raw = path.read_bytes()
+    parsed = _obj_arrays_fast(raw)
+    if parsed is None:
+        parsed = _obj_arrays_by_line(path, raw)
+    v, vt, vn, corners = parsed
+    if corners is None:
+        raise ValueError(f"{path}: no faces")
+    raw, sizes = corners
     if np.any(sizes < 3):
         raise ValueError(f"{path}: a face has fewer than 3 corners")
     iv = _obj_index(raw[:, 0], len(v), "vertex", path)

@@ -1,11 +1,17 @@
 /* Bounding volume hierarchy traversal shared by kernels/mesh/bvh.cl and kernels/bake/bake.cl.
  *
  * Layout (built by heightnorm/mesh/bvh.py):
- *   nodes: two float4 per node. nodes[2i].xyz = box minimum, nodes[2i+1].xyz = box maximum;
- *          as_int(nodes[2i].w) = first child (internal; the second child follows it) or first
- *          triangle (leaf); as_int(nodes[2i+1].w) = triangle count, 0 for an internal node.
+ *   nodes: 4-wide nodes of BVH_NODE_ROWS (8) float4 each, one child per lane: rows 0-2 the
+ *          children's box minima x, y, z, rows 3-5 their maxima; as_int4(row 6) = child,
+ *          as_int4(row 7) = count: count > 0 a leaf of `count` triangles from `child`,
+ *          count == 0 the 4-wide node `child`, count < 0 no child (its box is empty).
+ *          The root is node 0.
  *   tris:  three float4 per triangle in hierarchy order: v0, e1 = v1 - v0, e2 = v2 - v0.
- * Needs BVH_STACK (the deepest path the builder made, plus one) defined by the host.
+ * Needs BVH_STACK (three times the deepest level, plus one) defined by the host.
+ *
+ * The four children's boxes are tested at once (float4 lanes); leaves are tested when met,
+ * inner children are visited nearest first, the others wait on the stack with their distance
+ * and are skipped when a nearer hit has been found by then.
  */
 
 /* Barycentric slack of the triangle test: a ray through a shared edge or vertex hits at least
@@ -27,35 +33,42 @@
 #error "BVH_STACK must be defined by the host"
 #endif
 
-/* Entry and exit distances of the ray o + t d through a box, as [t0, t1]. */
-inline float2 bvh_slab(float3 o, float3 inv_d, float4 lo, float4 hi)
+#define BVH_NODE_ROWS 8
+
+/* Moller-Trumbore, both faces, of triangles first .. first + count - 1 against o + t d: the
+ * hit of smallest |t| within [tmin, tmax] that is nearer than *best replaces it. */
+inline void bvh_leaf(global const float4 *tris, int first, int count, float3 o, float3 d,
+                     float tmin, float tmax, float *best, float *best_t, float *best_u,
+                     float *best_v, int *best_tri)
 {
-    /* o holds origin * inv_d here: one multiply-add per plane */
-    float3 a = lo.xyz * inv_d - o;
-    float3 b = hi.xyz * inv_d - o;
-    float3 near = a < b ? a : b;
-    float3 far = a < b ? b : a;
-    float t0 = BVH_MAX(BVH_MAX(near.x, near.y), near.z);
-    float t1 = BVH_MIN(BVH_MIN(far.x, far.y), far.z);
-    /* widen by a few ulps so that rounding never loses a hit on a flat or grazed box */
-    t0 -= BVH_ABS(t0) * 4.8e-7f + 1e-30f;
-    t1 += BVH_ABS(t1) * 4.8e-7f + 1e-30f;
-    return (float2)(t0, t1);
+    for (int k = first; k < first + count; ++k) {
+        float3 v0 = tris[3 * k].xyz;
+        float3 e1 = tris[3 * k + 1].xyz;
+        float3 e2 = tris[3 * k + 2].xyz;
+        float3 p = BVH_CROSS(d, e2);
+        float det = BVH_DOT(e1, p);
+        if (det == 0.0f) continue;
+        float inv = 1.0f / det;
+        float3 s = o - v0;
+        float u = BVH_DOT(s, p) * inv;
+        if (u < -BVH_EDGE_SLACK || u > 1.0f + BVH_EDGE_SLACK) continue;
+        float3 q = BVH_CROSS(s, e1);
+        float v = BVH_DOT(d, q) * inv;
+        float t = BVH_DOT(e2, q) * inv;
+        if (v >= -BVH_EDGE_SLACK && u + v <= 1.0f + BVH_EDGE_SLACK && t >= tmin && t <= tmax &&
+            BVH_ABS(t) < *best) {
+            *best = BVH_ABS(t); *best_t = t; *best_u = u; *best_v = v; *best_tri = k;
+        }
+    }
 }
 
-/* The smallest |t| of [t0, t1] clipped to [tmin, tmax], or INFINITY when they do not meet. */
-inline float bvh_box_distance(float2 span, float tmin, float tmax)
-{
-    float t0 = BVH_MAX(span.x, tmin);
-    float t1 = BVH_MIN(span.y, tmax);
-    if (t0 > t1) return INFINITY;
-    if (t0 <= 0.0f && t1 >= 0.0f) return 0.0f;
-    return BVH_MIN(BVH_ABS(t0), BVH_ABS(t1));
-}
+#define BVH_MIN4(a, b) ((a) < (b) ? (a) : (b))
+#define BVH_MAX4(a, b) ((a) > (b) ? (a) : (b))
+#define BVH_ABS4(a) ((a) < 0.0f ? -(a) : (a))
 
 /* Nearest hit to the origin, on either side of it, with tmin <= t <= tmax: the ray hits
  * triangle *tri (hierarchy order; -1 for none) at t = *t_out with barycentrics (1-u-v, u, v).
- * Moller-Trumbore, both faces. Returns 1 on a hit. */
+ * Returns 1 on a hit. */
 inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
                        float3 o, float3 d, float tmin, float tmax,
                        float *t_out, float *u_out, float *v_out, int *tri_out)
@@ -72,53 +85,59 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
     float stack_distance[BVH_STACK];
     int top = 0;
     int node = 0;
-    if (bvh_box_distance(bvh_slab(oid, inv_d, nodes[0], nodes[1]), tmin, tmax) == INFINITY)
-        node = -1;
     while (node >= 0) {
-        float4 lo = nodes[2 * node];
-        float4 hi = nodes[2 * node + 1];
-        int count = as_int(hi.w);
-        int first = as_int(lo.w);
-        if (count > 0) {
-            for (int k = first; k < first + count; ++k) {
-                float3 v0 = tris[3 * k].xyz;
-                float3 e1 = tris[3 * k + 1].xyz;
-                float3 e2 = tris[3 * k + 2].xyz;
-                float3 p = BVH_CROSS(d, e2);
-                float det = BVH_DOT(e1, p);
-                if (det == 0.0f) continue;
-                float inv = 1.0f / det;
-                float3 s = o - v0;
-                float u = BVH_DOT(s, p) * inv;
-                if (u < -BVH_EDGE_SLACK || u > 1.0f + BVH_EDGE_SLACK) continue;
-                float3 q = BVH_CROSS(s, e1);
-                float v = BVH_DOT(d, q) * inv;
-                float t = BVH_DOT(e2, q) * inv;
-                if (v >= -BVH_EDGE_SLACK && u + v <= 1.0f + BVH_EDGE_SLACK &&
-                    t >= tmin && t <= tmax &&
-                    BVH_ABS(t) < best) {
-                    best = BVH_ABS(t); best_t = t; best_u = u; best_v = v; best_tri = k;
-                }
+        global const float4 *q = nodes + BVH_NODE_ROWS * node;
+        /* the four slabs at once: o holds origin * inv_d, one multiply-add per plane */
+        float4 ax = q[0] * inv_d.x - oid.x, bx = q[3] * inv_d.x - oid.x;
+        float4 ay = q[1] * inv_d.y - oid.y, by = q[4] * inv_d.y - oid.y;
+        float4 az = q[2] * inv_d.z - oid.z, bz = q[5] * inv_d.z - oid.z;
+        int4 child = as_int4(q[6]), count = as_int4(q[7]);
+        float4 t0 = BVH_MAX4(BVH_MAX4(BVH_MIN4(ax, bx), BVH_MIN4(ay, by)), BVH_MIN4(az, bz));
+        float4 t1 = BVH_MIN4(BVH_MIN4(BVH_MAX4(ax, bx), BVH_MAX4(ay, by)), BVH_MAX4(az, bz));
+        /* widen by a few ulps so that rounding never loses a hit on a flat or grazed box */
+        t0 -= BVH_ABS4(t0) * 4.8e-7f + 1e-30f;
+        t1 += BVH_ABS4(t1) * 4.8e-7f + 1e-30f;
+        t0 = BVH_MAX4(t0, (float4)(tmin));
+        t1 = BVH_MIN4(t1, (float4)(tmax));
+        /* the smallest |t| of the clipped span: 0 when it holds the origin */
+        float4 dist = BVH_MIN4(BVH_ABS4(t0), BVH_ABS4(t1));
+        dist = (t0 <= 0.0f && t1 >= 0.0f) ? (float4)(0.0f) : dist;
+        dist = (t0 <= t1 && count >= 0) ? dist : (float4)(INFINITY);
+        /* leaves first (they may bring best nearer), then the inner children by distance */
+        if (count.s0 > 0 && dist.s0 < best)
+            bvh_leaf(tris, child.s0, count.s0, o, d, tmin, tmax, &best, &best_t, &best_u,
+                     &best_v, &best_tri);
+        if (count.s1 > 0 && dist.s1 < best)
+            bvh_leaf(tris, child.s1, count.s1, o, d, tmin, tmax, &best, &best_t, &best_u,
+                     &best_v, &best_tri);
+        if (count.s2 > 0 && dist.s2 < best)
+            bvh_leaf(tris, child.s2, count.s2, o, d, tmin, tmax, &best, &best_t, &best_u,
+                     &best_v, &best_tri);
+        if (count.s3 > 0 && dist.s3 < best)
+            bvh_leaf(tris, child.s3, count.s3, o, d, tmin, tmax, &best, &best_t, &best_u,
+                     &best_v, &best_tri);
+        /* inner children nearer than the best hit, sorted by distance (insertion, <= 4) */
+        float nd[4];
+        int nc[4];
+        int m = 0;
+#define BVH_TAKE(L)                                                                       \
+        if (count.L == 0 && dist.L < best) {                                              \
+            int j = m++;                                                                  \
+            while (j > 0 && nd[j - 1] < dist.L) {                                         \
+                nd[j] = nd[j - 1]; nc[j] = nc[j - 1]; --j;                                \
+            }                                                                             \
+            nd[j] = dist.L; nc[j] = child.L;                                              \
+        }
+        BVH_TAKE(s0) BVH_TAKE(s1) BVH_TAKE(s2) BVH_TAKE(s3)
+#undef BVH_TAKE
+        /* nd is farthest first: all but the last wait, the last (nearest) is next */
+        node = -1;
+        if (m > 0) {
+            for (int j = 0; j < m - 1; ++j) {
+                stack[top] = nc[j];
+                stack_distance[top++] = nd[j];
             }
-            node = -1;
-        } else {
-            float da = bvh_box_distance(
-                bvh_slab(oid, inv_d, nodes[2 * first], nodes[2 * first + 1]), tmin, tmax);
-            float db = bvh_box_distance(
-                bvh_slab(oid, inv_d, nodes[2 * first + 2], nodes[2 * first + 3]), tmin, tmax);
-            int near_child = first, far_child = first + 1;
-            if (db < da) {
-                float tmp = da; da = db; db = tmp;
-                near_child = first + 1; far_child = first;
-            }
-            node = -1;
-            if (da < best) {
-                if (db < best) {
-                    stack[top] = far_child;
-                    stack_distance[top++] = db;
-                }
-                node = near_child;
-            }
+            node = nc[m - 1];
         }
         /* next: a stacked node that is still nearer than the best hit so far */
         while (node < 0 && top > 0) {

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from heightnorm.mesh.bvh import MAX_LEAF, build_bvh, trace_rays
+from heightnorm.mesh.bvh import MAX_LEAF, NODE_ROWS, build_bvh, trace_rays
 
 
 def brute_force(positions, triangles, origins, directions, tmin, tmax):
@@ -82,16 +82,32 @@ def test_structure_covers_every_triangle_once():
     positions, triangles = random_soup(rng, 1000)
     bvh = build_bvh(positions, triangles)
     assert sorted(bvh.tri_index.tolist()) == list(range(1000))
-    nodes = bvh.nodes.reshape(-1, 2, 4)
-    counts = nodes[:, 1, 3].view(np.int32)
-    assert counts.sum() == 1000 and counts.max() <= MAX_LEAF
-    # every triangle lies inside its leaf's box
-    firsts = nodes[:, 0, 3].view(np.int32)
+    nodes = bvh.nodes.reshape(-1, NODE_ROWS, 4)
+    child = nodes[:, 6].view(np.int32)  # (n_nodes, 4 lanes)
+    count = nodes[:, 7].view(np.int32)
+    leaf = count > 0
+    assert count[leaf].sum() == 1000 and count.max() <= MAX_LEAF
+    # every inner lane names a node, each node but the root exactly once
+    inner = child[count == 0]
+    assert sorted(inner.tolist()) == list(range(1, len(nodes)))
+    # every triangle lies inside its leaf's box; the leaves cover the triangles once
     tris = bvh.tris.reshape(-1, 3, 4)[:, :, :3]
     corners = np.stack([tris[:, 0], tris[:, 0] + tris[:, 1], tris[:, 0] + tris[:, 2]], 1)
-    for node in np.nonzero(counts)[0][:200]:
-        c = corners[firsts[node]:firsts[node] + counts[node]].reshape(-1, 3)
-        assert np.all(c >= nodes[node, 0, :3] - 1e-6) and np.all(c <= nodes[node, 1, :3] + 1e-6)
+    covered = np.zeros(1000, int)
+    for node, lane in zip(*np.nonzero(leaf), strict=True):
+        first, n = child[node, lane], count[node, lane]
+        covered[first:first + n] += 1
+        c = corners[first:first + n].reshape(-1, 3)
+        assert np.all(c >= nodes[node, 0:3, lane] - 1e-6)
+        assert np.all(c <= nodes[node, 3:6, lane] + 1e-6)
+    assert np.all(covered == 1)
+    # each inner lane's box holds its node's four boxes
+    for node, lane in zip(*np.nonzero(count == 0), strict=True):
+        sub = nodes[child[node, lane]]
+        valid = sub[7].view(np.int32) >= 0
+        assert np.all(sub[0:3, valid] >= nodes[node, 0:3, lane, None] - 1e-6)
+        assert np.all(sub[3:6, valid] <= nodes[node, 3:6, lane, None] + 1e-6)
+    assert bvh.wide_depth <= (bvh.depth + 2) // 2 + 1
 
 
 def test_coincident_centroids_and_grid_mesh():

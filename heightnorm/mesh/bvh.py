@@ -24,28 +24,36 @@ from ..cl.constants import BVH_MAX_LEAF as MAX_LEAF
 from ..cl.constants import BVH_SAH_BINS as SAH_BINS
 from ..cl.runtime import get_runtime
 
-__all__ = ["BVH", "LEAF_ALWAYS", "MAX_LEAF", "SAH_BINS", "build_bvh", "trace_rays"]
+__all__ = ["BVH", "LEAF_ALWAYS", "MAX_LEAF", "NODE_ROWS", "SAH_BINS", "build_bvh", "trace_rays"]
+
+
+#: float4 rows of a 4-wide node: minimum x, y, z and maximum x, y, z of the four children's
+#: boxes (one child per lane), then the children (int bits) and their triangle counts.
+NODE_ROWS = 8
 
 
 @dataclass(frozen=True, eq=False)
 class BVH:
     """A built hierarchy: the arrays the kernels read (see ``kernels/bvh.h``)."""
 
-    nodes: np.ndarray  #: float32 (n_nodes * 2, 4); int bits in w
+    nodes: np.ndarray  #: float32 (n_nodes * NODE_ROWS, 4): 4-wide nodes, int bits in rows 6, 7
     tris: np.ndarray  #: float32 (n_tri * 3, 4): v0, e1, e2 in hierarchy order
     tri_index: np.ndarray  #: int32 (n_tri,): original triangle of each hierarchy slot
-    depth: int  #: the deepest level (root = 1)
+    depth: int  #: the deepest level of the binary tree it was collapsed from (root = 1)
+    wide_depth: int  #: the deepest level of 4-wide nodes (root = 1)
     build_seconds: float
 
     @property
     def node_count(self) -> int:
-        return self.nodes.shape[0] // 2
+        """4-wide nodes."""
+        return self.nodes.shape[0] // NODE_ROWS
 
     @property
     def stack_define(self) -> str:
-        """The ``BVH_STACK`` define the kernels need for this tree (rounded up to 16s so that
-        most trees share one program build)."""
-        return f"BVH_STACK={max(16, -(-(self.depth + 1) // 16) * 16)}"
+        """The ``BVH_STACK`` define the kernels need for this tree (at most three children
+        wait per level; rounded up to 16s so that most trees share one program build)."""
+        need = 3 * self.wide_depth + 1
+        return f"BVH_STACK={max(16, -(-need // 16) * 16)}"
 
 
 class _Tree:
@@ -107,6 +115,47 @@ def _split_level(rt, kernel, rec_buf, tree: _Tree, ids, starts, counts):
             np.stack([nl, c - nl], axis=1).reshape(-1))
 
 
+def _collapse(tree: _Tree) -> tuple[np.ndarray, int]:
+    """The 4-wide nodes of a binary tree: each takes its binary node's grandchildren (a child
+    that is a leaf stays a child). Returns (nodes (n, NODE_ROWS, 4) float32, levels).
+
+    Per lane: count > 0: a leaf of ``count`` triangles from ``child``; count == 0: the 4-wide
+    node ``child``; count < 0: no child (an empty box, minimum +inf, maximum -inf)."""
+    a, n = tree.a[:tree.size], tree.n[:tree.size]
+    if n[0] > 0:  # the root is a leaf: one node, one lane
+        slots = np.array([[0, -1, -1, -1]])
+    else:
+        child = a[[0]][:, None] + np.arange(2)
+        slots = None
+    blocks, levels, next_id = [], 0, 1
+    while True:
+        if slots is None:  # the grandchildren of the binary nodes `frontier`
+            leaf = n[child] > 0
+            grand = a[child][:, :, None] + np.arange(2)  # (k, 2, 2)
+            alone = np.stack([child, np.full_like(child, -1)], -1)
+            slots = np.where(leaf[:, :, None], alone, grand).reshape(-1, 4)
+        levels += 1
+        valid = slots >= 0
+        ids = np.where(valid, slots, 0)
+        inner = valid & (n[ids] == 0)
+        wide_id = np.full(slots.shape, -1, np.int64)
+        wide_id[inner] = next_id + np.arange(int(inner.sum()))  # row-major: the next block
+        next_id += int(inner.sum())
+        block = np.zeros((len(slots), NODE_ROWS, 4), np.float32)
+        block[:, 0:3] = np.where(valid[:, None, :], tree.lo[ids].transpose(0, 2, 1), np.inf)
+        block[:, 3:6] = np.where(valid[:, None, :], tree.hi[ids].transpose(0, 2, 1), -np.inf)
+        block[:, 6] = np.where(inner, wide_id, np.where(valid, a[ids], -1)).astype(
+            np.int32).view(np.float32)
+        block[:, 7] = np.where(inner, 0, np.where(valid, n[ids], -1)).astype(
+            np.int32).view(np.float32)
+        blocks.append(block)
+        if not inner.any():
+            break
+        child = a[slots[inner]][:, None] + np.arange(2)
+        slots = None
+    return np.concatenate(blocks), levels
+
+
 def build_bvh(positions, triangles, *, device=None) -> BVH:
     """Build a binned-SAH hierarchy over ``positions[triangles]``.
 
@@ -160,19 +209,13 @@ def build_bvh(positions, triangles, *, device=None) -> BVH:
         level = _split_level(rt, kernel, rec_buf, tree, *level)
     rt.read_into(rec, rec_buf)
     order = rec[:, 0, 3].copy().view(np.int32)
-    n_nodes = tree.size
-    all_lo, all_hi, all_a, all_n = tree.lo, tree.hi, tree.a, tree.n
-    nodes = np.empty((n_nodes, 2, 4), np.float32)
-    nodes[:, 0, :3] = all_lo[:n_nodes]
-    nodes[:, 1, :3] = all_hi[:n_nodes]
-    nodes[:, 0, 3] = all_a[:n_nodes].astype(np.int32).view(np.float32)
-    nodes[:, 1, 3] = all_n[:n_nodes].astype(np.int32).view(np.float32)
+    nodes, wide_depth = _collapse(tree)
     vo = v[order]
     tris = np.zeros((n_tri, 3, 4), np.float32)
     tris[:, 0, :3] = vo[:, 0]
     tris[:, 1, :3] = vo[:, 1] - vo[:, 0]
     tris[:, 2, :3] = vo[:, 2] - vo[:, 0]
-    return BVH(nodes.reshape(-1, 4), tris.reshape(-1, 4), order, depth,
+    return BVH(nodes.reshape(-1, 4), tris.reshape(-1, 4), order, depth, wide_depth,
                time.perf_counter() - start_time)
 
 

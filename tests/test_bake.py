@@ -353,3 +353,41 @@ def test_cli_bake_errors(tmp_path, capsys):
     assert "nouv.obj" in err and "UVs" in err
     assert main(["bake", str(lp), str(lp), "-o", str(lp)]) != 0
     assert not out.exists()
+
+
+def raster_reference(uv, width, height):
+    """float64 brute force of every (triangle, texel) pair: the lowest triangle whose UV
+    image holds the texel centre (edges included), else the lowest whose edges, grown by half
+    a texel square along their normals, hold it."""
+    px = uv[..., 0] * width - 0.5
+    py = (1.0 - uv[..., 1]) * height - 0.5
+    area = ((px[:, 1] - px[:, 0]) * (py[:, 2] - py[:, 0])
+            - (py[:, 1] - py[:, 0]) * (px[:, 2] - px[:, 0]))
+    orient = np.where(area > 0, 1.0, -1.0)[:, None, None]
+    ys, xs = np.mgrid[0:height, 0:width]
+    x, y = xs.ravel()[None, None].astype(float), ys.ravel()[None, None].astype(float)
+    ex = (px[:, [1, 2, 0]] - px)[..., None]
+    ey = (py[:, [1, 2, 0]] - py)[..., None]
+    e = (-ey * x + ex * y + ey * px[..., None] - ex * py[..., None]) * orient
+    grow = 0.5 * (np.abs(ex) + np.abs(ey))
+    usable = (np.abs(area) > 1e-12)[:, None]
+    inside = (e >= 0).all(1) & usable
+    touch = (e + grow >= 0).all(1) & usable
+    n = len(uv)
+    first = lambda m: np.where(m.any(0), m.argmax(0), n)  # noqa: E731
+    centre, touched = first(inside), first(touch)
+    tri = np.where(centre < n, centre, np.where(touched < n, touched, -1))
+    return tri.reshape(height, width), (centre < n).reshape(height, width)
+
+
+def test_uv_raster_matches_brute_force_float64():
+    """The kernel's float32 edge tests give the float64 brute force's texels, overlaps and
+    charts running off the layout included."""
+    rng = np.random.default_rng(5)
+    for width, height in ((64, 48), (37, 91)):
+        uv = rng.uniform(-0.1, 1.1, (150, 3, 2))
+        uv[::7] = uv[::7].round(1)  # corners on texel edges and centres
+        tri, centre = rasterize_uvs(uv, width, height)
+        ref_tri, ref_centre = raster_reference(uv, width, height)
+        np.testing.assert_array_equal(centre, ref_centre)
+        np.testing.assert_array_equal(tri, ref_tri)

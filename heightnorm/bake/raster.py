@@ -12,14 +12,15 @@ the sample, so thin triangles and chart borders leave no gaps.
 from __future__ import annotations
 
 import numpy as np
+import pyopencl as cl
+
+from ..cl.runtime import get_runtime
 
 __all__ = ["rasterize_uvs"]
 
-#: Candidate (triangle, texel) pairs examined at once (bounds the memory of a big bake).
-_CHUNK = 1 << 22
 
-
-def rasterize_uvs(corner_uvs, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+def rasterize_uvs(corner_uvs, width: int, height: int, *,
+                  device=None) -> tuple[np.ndarray, np.ndarray]:
     """Texel -> triangle for a UV layout.
 
     Parameters
@@ -28,6 +29,8 @@ def rasterize_uvs(corner_uvs, width: int, height: int) -> tuple[np.ndarray, np.n
         (M, 3, 2) UVs of each triangle's corners (v up the image).
     width, height : int
         The bake's size in texels.
+    device : optional
+        The OpenCL device that rasterises (``kernels/bake/raster.cl``).
 
     Returns
     -------
@@ -60,59 +63,44 @@ def rasterize_uvs(corner_uvs, width: int, height: int) -> tuple[np.ndarray, np.n
     py = (1.0 - uv[..., 1]) * height - 0.5
     area = ((px[:, 1] - px[:, 0]) * (py[:, 2] - py[:, 0])
             - (py[:, 1] - py[:, 0]) * (px[:, 2] - px[:, 0]))
-    ok = np.isfinite(area) & (np.abs(area) > 1e-12)
-    x0 = np.clip(np.floor(px.min(1)) - 1, 0, width - 1).astype(np.int64)
-    x1 = np.clip(np.ceil(px.max(1)) + 1, 0, width - 1).astype(np.int64)
-    y0 = np.clip(np.floor(py.min(1)) - 1, 0, height - 1).astype(np.int64)
-    y1 = np.clip(np.ceil(py.max(1)) + 1, 0, height - 1).astype(np.int64)
-    inside_box = ok & (px.max(1) >= -1) & (px.min(1) <= width) & (py.max(1) >= -1) & \
-        (py.min(1) <= height)
-    bw = np.where(inside_box, x1 - x0 + 1, 0)
-    bh = np.where(inside_box, y1 - y0 + 1, 0)
-    counts = bw * bh
-    n_texels = width * height
-    none = np.int64(n_tri)
-    best_centre = np.full(n_texels, none, np.int64)
-    best_touch = np.full(n_texels, none, np.int64)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(area) & (np.abs(area) > 1e-12)
+        ok &= (px.max(1) >= -1) & (px.min(1) <= width) & (py.max(1) >= -1) & \
+            (py.min(1) <= height)
+    px, py = np.where(ok[:, None], px, 0.0), np.where(ok[:, None], py, 0.0)
+    box = np.empty((n_tri, 4), np.int32)
+    box[:, 0] = np.clip(np.floor(px.min(1)) - 1, 0, width - 1)
+    box[:, 1] = np.clip(np.floor(py.min(1)) - 1, 0, height - 1)
+    box[:, 2] = np.where(ok, np.clip(np.ceil(px.max(1)) + 1, 0, width - 1), -1)
+    box[:, 3] = np.clip(np.ceil(py.max(1)) + 1, 0, height - 1)
     orient = np.where(area > 0, 1.0, -1.0)
-    # edge k (corner k -> k + 1) as e(x, y) = a x + b y + c, >= 0 inside; and half a texel
-    # square along its normal, for the conservative test
+    # edge k (corner k -> k + 1) as e(x, y) = a x + b y + c, >= 0 inside, taken relative to
+    # the box's corner (small numbers for the kernel's float32); grow: half a texel square
+    # along the edge's normal, for the conservative test
     ex = px[:, [1, 2, 0]] - px
     ey = py[:, [1, 2, 0]] - py
     coef_a = -ey * orient[:, None]
     coef_b = ex * orient[:, None]
     coef_c = (ey * px - ex * py) * orient[:, None]
-    grow = 0.5 * (np.abs(ex) + np.abs(ey))
-    coef = [(coef_a[:, k], coef_b[:, k], coef_c[:, k], grow[:, k]) for k in range(3)]
-    cum = np.cumsum(counts)
-    start = 0
-    while start < n_tri:
-        base = cum[start - 1] if start else 0
-        stop = int(np.searchsorted(cum, base + _CHUNK, side="right"))
-        stop = max(stop, start + 1)
-        sel = np.arange(start, stop)
-        c = counts[sel]
-        total = int(c.sum())
-        if total:
-            t = np.repeat(sel, c)
-            local = np.arange(total) - np.repeat(np.cumsum(c) - c, c)
-            width_t = np.repeat(bw[sel], c)
-            row = local // width_t
-            x = (np.repeat(x0[sel], c) + (local - row * width_t)).astype(np.float64)
-            y = (np.repeat(y0[sel], c) + row).astype(np.float64)
-            inside = np.ones(total, bool)
-            touch = np.ones(total, bool)
-            for a, b, cc, g in coef:
-                e = np.repeat(a[sel], c) * x
-                e += np.repeat(b[sel], c) * y
-                e += np.repeat(cc[sel], c)
-                inside &= e >= 0
-                e += np.repeat(g[sel], c)
-                touch &= e >= 0
-            texel = (y * width + x).astype(np.int64)
-            np.minimum.at(best_centre, texel[inside], t[inside])
-            np.minimum.at(best_touch, texel[touch], t[touch])
-        start = stop
+    coef_c += coef_a * box[:, 0, None] + coef_b * box[:, 1, None]
+    edge = np.stack([coef_a, coef_b, coef_c, 0.5 * (np.abs(ex) + np.abs(ey))], -1)
+    edge = np.ascontiguousarray(edge, np.float32)  # (n_tri, 3 edges, 4)
+    none = np.int32(n_tri)
+    best_centre = np.full(width * height, none, np.int32)
+    best_touch = np.full(width * height, none, np.int32)
+    if n_tri:
+        rt = get_runtime(device)
+        kernel = rt.kernel("bake/raster", "raster_uvs")
+        bufs = [rt.input_buffer(box), rt.input_buffer(edge)]
+        outs = [rt.output_buffer(a, device_reads=True) for a in (best_centre, best_touch)]
+        if not rt.zero_copy:
+            for a, buf in zip((best_centre, best_touch), outs, strict=True):
+                cl.enqueue_copy(rt.queue, buf, a)
+        kernel.set_args(*bufs, np.int32(n_tri), np.int32(width), *outs)
+        group = 1  # triangles differ in size: one per work-group balances the threads
+        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (n_tri,), (group,))
+        for a, buf in zip((best_centre, best_touch), outs, strict=True):
+            rt.read_into(a, buf, wait_for=[event])
     centre = best_centre < none
     tri = np.where(centre, best_centre, best_touch)
     tri = np.where(tri < none, tri, -1).astype(np.int32)

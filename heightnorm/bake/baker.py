@@ -256,13 +256,13 @@ def bake(high, low, *, size=1024, extrusion=None, max_distance=None, cage=None,
     inputs = [rt.input_buffer(a) for a in host_arrays]
     uv_buffer = rt.input_buffer(low_uv)
     n = len(texels)
-    sums = np.zeros((n, 4), np.float32)
+    mean_hits = np.zeros((n, 4), np.float32)  # renormalised mean normal, hits
     height_sum = np.zeros(n, np.float32)
     ao_sum = np.zeros(n, np.float32)
     start = time.perf_counter()
     for first in range(0, n, _BATCH):
         last = min(n, first + _BATCH)
-        out = [sums[first:last], height_sum[first:last], ao_sum[first:last]]
+        out = [mean_hits[first:last], height_sum[first:last], ao_sum[first:last]]
         out_bufs = [rt.output_buffer(a) for a in out]
         batch_in = [rt.input_buffer(texels[first:last]), rt.input_buffer(texel_tri[first:last])]
         kernel.set_args(
@@ -277,7 +277,7 @@ def bake(high, low, *, size=1024, extrusion=None, max_distance=None, cage=None,
             progress(last, n)
     bake_seconds = time.perf_counter() - start
 
-    hits = sums[:, 3]
+    hits = mean_hits[:, 3]
     hit = hits > 0
     miss_mask = np.zeros(width * height, bool)
     miss_mask[texels[~hit]] = True
@@ -289,9 +289,7 @@ def bake(high, low, *, size=1024, extrusion=None, max_distance=None, cage=None,
 
     normal = np.zeros((height * width, 3), np.float32)
     normal[:, 2] = 1.0
-    mean = sums[hit, :3] / hits[hit, None]
-    length = np.linalg.norm(mean, axis=1, keepdims=True)
-    normal[texels[hit]] = np.where(length > 0, mean / np.where(length > 0, length, 1), [0, 0, 1])
+    normal[texels[hit]] = mean_hits[hit, :3]  # the kernel's renormalised means
     normal = normal.reshape(height, width, 3)
     filled = fill_fronts(normal, known, target) & ~known
     means = normal[filled]  # means of unit vectors: renormalise

@@ -8,6 +8,7 @@ Known texels are never changed.
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d
 
 __all__ = ["dilate_mask", "fill_fronts"]
 
@@ -15,19 +16,38 @@ _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1,
 
 
 def dilate_mask(mask: np.ndarray, steps: int) -> np.ndarray:
-    """``mask`` grown by ``steps`` texels (8-connected)."""
-    out = mask.copy()
-    for _ in range(int(steps)):
-        grown = out.copy()
-        grown[1:] |= out[:-1]
-        grown[:-1] |= out[1:]
-        row = grown.copy()
-        row[:, 1:] |= grown[:, :-1]
-        row[:, :-1] |= grown[:, 1:]
-        if np.array_equal(row, out):
-            break
-        out = row
-    return out
+    """``mask`` grown by ``steps`` texels (8-connected): every texel within ``steps`` texels
+    of it along both axes (a square, as ``steps`` 3x3 dilations give).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from heightnorm.bake.fill import dilate_mask
+    >>> dilate_mask(np.eye(1, 5, 2, dtype=bool), 1).astype(int).tolist()
+    [[0, 1, 1, 1, 0]]
+    """
+    steps = int(steps)
+    if steps <= 0 or not mask.any():
+        return mask.copy()
+    size = 2 * steps + 1
+    out = maximum_filter1d(mask.view(np.uint8), size, axis=0, mode="constant", cval=0)
+    out = maximum_filter1d(out, size, axis=1, mode="constant", cval=0)
+    return out.view(bool)
+
+
+def _front_means(values, known, ys, xs):
+    """The mean of each texel's known 8-neighbours (float64 sums, as in values' dtype)."""
+    h, w = known.shape
+    total = np.zeros((len(ys), values.shape[2]), np.float64)
+    count = np.zeros(len(ys), np.float64)
+    for dy, dx in _NEIGHBOURS:
+        ny, nx = ys + dy, xs + dx
+        inside = (ny >= 0) & (ny < h) & (nx >= 0) & (nx < w)
+        ny, nx = np.clip(ny, 0, h - 1), np.clip(nx, 0, w - 1)
+        use = inside & known[ny, nx]
+        total += np.where(use[:, None], values[ny, nx], 0.0)
+        count += use
+    return (total / count[:, None]).astype(values.dtype)
 
 
 def fill_fronts(values: np.ndarray, known: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -59,21 +79,17 @@ def fill_fronts(values: np.ndarray, known: np.ndarray, target: np.ndarray) -> np
     h, w = known.shape
     known = known.copy()
     todo = target & ~known
-    while todo.any():
-        near = dilate_mask(known, 1) & todo
-        ys, xs = np.nonzero(near)
-        if not len(ys):
-            break
-        total = np.zeros((len(ys), values.shape[2]), np.float64)
-        count = np.zeros(len(ys), np.float64)
-        for dy, dx in _NEIGHBOURS:
-            ny, nx = ys + dy, xs + dx
-            inside = (ny >= 0) & (ny < h) & (nx >= 0) & (nx < w)
-            ny, nx = np.clip(ny, 0, h - 1), np.clip(nx, 0, w - 1)
-            use = inside & known[ny, nx]
-            total += np.where(use[:, None], values[ny, nx], 0.0)
-            count += use
-        values[ys, xs] = (total / count[:, None]).astype(values.dtype)
+    # the first front from the whole known mask; later ones only border the last front (a
+    # known texel's other empty neighbours were filled by earlier fronts)
+    ys, xs = np.nonzero(dilate_mask(known, 1) & todo)
+    while len(ys):
+        values[ys, xs] = _front_means(values, known, ys, xs)
         known[ys, xs] = True
         todo[ys, xs] = False
+        ny = (ys[:, None] + np.array([dy for dy, _ in _NEIGHBOURS])).ravel()
+        nx = (xs[:, None] + np.array([dx for _, dx in _NEIGHBOURS])).ravel()
+        inside = (ny >= 0) & (ny < h) & (nx >= 0) & (nx < w)
+        flat = np.unique(ny[inside] * w + nx[inside])
+        flat = flat[todo.reshape(-1)[flat]]
+        ys, xs = flat // w, flat % w
     return known

@@ -57,7 +57,8 @@ inline float unit_random(uint *state)
  * (position, normal, MikkTSpace tangent with the sign in w); cage_p: cage corner positions.
  * high_n: the high poly's corner normals in hierarchy order (3 per slot).
  * offsets: SAMPLES (x, y) offsets within the texel, in [0, 1).
- * out_normal: xyz = sum of unit tangent-space normals, w = hits; out_height, out_ao: sums. */
+ * out_normal: xyz = the renormalised mean of the samples' unit tangent-space normals, w = hits;
+ * out_height, out_ao: sums over the hits. */
 kernel void bake_texels(global const int *texel, global const int *tri, int width, int height,
                         global const float2 *low_uv, global const float4 *low_p,
                         global const float4 *low_n, global const float4 *low_t,
@@ -145,7 +146,10 @@ kernel void bake_texels(global const int *texel, global const int *tri, int widt
         }
 #endif
     }
-    out_normal[i] = (float4)(sum_n, hits);
+    /* the mean of the unit normals, renormalised ((0, 0, 1) if they cancel) */
+    float sum_len = length(sum_n);
+    float3 mean_n = sum_len > 0.0f ? sum_n / sum_len : (float3)(0.0f, 0.0f, 1.0f);
+    out_normal[i] = (float4)(mean_n, hits);
     out_height[i] = sum_h;
     out_ao[i] = sum_ao;
 }

@@ -79,10 +79,9 @@ class _Tree:
         return first
 
 
-#: Levels with at most this many nodes run one node per work-group (their nodes are large and
-#: unequal: PoCL gives each work-group to one thread); larger levels run _WIDE_GROUP per group.
-_ONE_PER_GROUP = 256
-_WIDE_GROUP = 32
+#: One node per work-group: nodes differ in size (PoCL gives each work-group to one thread, so
+#: the top levels' few large nodes run in parallel); larger groups were no faster lower down.
+_GROUP = 1
 
 
 def _split_level(rt, kernel, rec_buf, tree: _Tree, ids, starts, counts):
@@ -95,8 +94,7 @@ def _split_level(rt, kernel, rec_buf, tree: _Tree, ids, starts, counts):
     start_buf = rt.input_buffer(starts.astype(np.int32))
     count_buf = rt.input_buffer(counts.astype(np.int32))
     kernel.set_args(rec_buf, start_buf, count_buf, box_buf, left_buf, np.int32(k))
-    group = 1 if k <= _ONE_PER_GROUP else _WIDE_GROUP
-    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-k // group) * group,), (group,))
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (k,), (_GROUP,))
     rt.read_into(box, box_buf, wait_for=[event])
     rt.read_into(left, left_buf)
     tree.lo[ids] = box[:, 0, :3]

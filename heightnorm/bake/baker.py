@@ -233,12 +233,12 @@ def bake(high, low, *, size=1024, extrusion=None, max_distance=None, cage=None,
         hlo, hhi = high_mesh.bounds
         ao_distance = DEFAULT_AO_FRACTION * (float(np.linalg.norm(hhi - hlo)) or 1.0)
 
-    tri_of, _ = rasterize_uvs(low_mesh.uvs[low_tri], width, height)
+    tri_of, _ = rasterize_uvs(low_mesh.uvs[low_tri], width, height, device=device)
     coverage = tri_of >= 0
     texels = np.flatnonzero(coverage).astype(np.int32)
     texel_tri = tri_of.reshape(-1)[texels].astype(np.int32)
 
-    bvh = build_bvh(high_mesh.positions, high_mesh.triangles)
+    bvh = build_bvh(high_mesh.positions, high_mesh.triangles, device=device)
     high_n = high_mesh.normals[high_mesh.triangles.astype(np.int64)[bvh.tri_index]]
 
     rt = get_runtime(device)

@@ -23,7 +23,7 @@ from . import render
 
 __all__ = ["render_mesh_preview"]
 
-def _preview_mesh(mesh: TriangleMesh) -> tuple[Mesh, object]:
+def _preview_mesh(mesh: TriangleMesh, device=None) -> tuple[Mesh, object]:
     """Per-corner arrays centred on the bounding sphere and scaled to radius 1 (which the
     preview's camera frames), as a preview Mesh, and their hierarchy."""
     if mesh.uvs is None:
@@ -40,7 +40,7 @@ def _preview_mesh(mesh: TriangleMesh) -> tuple[Mesh, object]:
                    triangles=corners,
                    tangents=np.ascontiguousarray(mesh.corner_tangents().reshape(-1, 4)),
                    frame_radius=1.0)
-    return preview, build_bvh(positions, corners)
+    return preview, build_bvh(positions, corners, device=device)
 
 
 class _MeshScene(render._Scene):
@@ -100,7 +100,7 @@ def render_mesh_preview(normal_map, *, mesh, albedo=None, albedo_srgb=True,
     options = dict(options, shape="quad")  # validated as usual; the shape is the mesh
     settings, normal, tex, _ = render._prepare(normal_map, albedo, albedo_srgb, float_encoding,
                                                options)
-    preview, bvh = _preview_mesh(user)
+    preview, bvh = _preview_mesh(user, device)
     scene = _MeshScene(get_runtime(device), settings, normal, tex, albedo_srgb, preview, bvh)
     if frames is None:
         return scene.render([settings.light], compare=bool(compare))[0]

@@ -1,5 +1,10 @@
 """heightnorm.bake against analytic surfaces, computed independently in float64 numpy."""
 
+import json
+import os
+import subprocess
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -391,3 +396,41 @@ def test_uv_raster_matches_brute_force_float64():
         ref_tri, ref_centre = raster_reference(uv, width, height)
         np.testing.assert_array_equal(centre, ref_centre)
         np.testing.assert_array_equal(tri, ref_tri)
+
+
+def _bpy_python():
+    candidate = os.environ.get("HEIGHTNORM_BPY_PYTHON", "/work/bpyvenv/bin/python")
+    return candidate if os.path.isfile(candidate) else None
+
+
+@pytest.mark.skipif(_bpy_python() is None, reason="no Python with the bpy wheel "
+                                                  "(set HEIGHTNORM_BPY_PYTHON)")
+def test_bake_matches_blender_cycles_on_its_own_obj_files(tmp_path):
+    """Blender 5's Cycles bake of a displaced, subdivided Suzanne into the quad Suzanne: the
+    same map from the same OBJ files, texel for texel (quads split 0-2 as Blender bakes them,
+    tangents MikkTSpace's of the quads); with MikkTSpace's split the quads it splits 1-3
+    differ."""
+    size, extrusion, distance = 256, 0.05, 0.1
+    script = Path(__file__).parent / "blender" / "blender_bake.py"
+    done = subprocess.run([_bpy_python(), str(script), str(tmp_path), str(size), str(extrusion),
+                           str(distance)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    info = json.loads(done.stdout.strip().splitlines()[-1])
+    assert info["low_quads"] > 400
+    theirs = np.load(tmp_path / "blender_normal.npy")[..., :3] * 2 - 1
+    theirs /= np.linalg.norm(theirs, axis=-1, keepdims=True)
+    high = heightnorm.load_mesh(tmp_path / "high.obj")
+    angles = {}
+    for quads in ("fixed", "mikktspace"):
+        low = heightnorm.load_mesh(tmp_path / "low.obj", quads=quads)
+        result = heightnorm.bake(high, low, size=size, extrusion=extrusion,
+                                 max_distance=distance, forward_only=True, margin=0)
+        _, centre = rasterize_uvs(low.uvs[low.triangles], size, size)
+        use = centre & ~result.miss_mask
+        cos = (result.normal[use] * theirs[use]).sum(-1)
+        angles[quads] = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    fixed = angles["fixed"]
+    assert np.median(fixed) < 0.01 and np.percentile(fixed, 99) < 0.5, \
+        (np.median(fixed), np.percentile(fixed, 99))
+    assert (fixed > 5).mean() < 0.01  # chart borders and grazing rays
+    assert np.percentile(angles["mikktspace"], 95) > 3  # the split matters

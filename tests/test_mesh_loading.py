@@ -27,7 +27,7 @@ f -4/-3/-1 -1/-4/-1 -3/-2/-1
 def test_obj_quads_split_like_mikktspace(tmp_path):
     path = tmp_path / "quad.obj"
     path.write_text(QUAD_OBJ)
-    mesh = heightnorm.load_mesh(path)
+    mesh = heightnorm.load_mesh(path, quads="mikktspace")
     assert mesh.triangle_count == 3
     p = mesh.positions[mesh.triangles]
     # quad 1 2 3 4 splits along 2-4 (positions (1,0,0)-(0,1,0)) because that UV diagonal is shorter
@@ -37,6 +37,36 @@ def test_obj_quads_split_like_mikktspace(tmp_path):
     np.testing.assert_array_equal(mesh.normals, np.tile([0, 0, 1], (len(mesh.normals), 1)))
     assert mesh.uvs is not None and mesh.tangents is None
     assert mesh.corner_tangents().shape == (3, 3, 4)
+
+
+def test_obj_quads_split_fixed_with_the_quads_mikktspace_tangents(tmp_path):
+    """By default quads split along 0-2 (as Blender renders and bakes them), and each corner
+    keeps the tangent MikkTSpace gives that corner of the quad (its split along 2-4 here)."""
+    path = tmp_path / "quad.obj"
+    path.write_text(QUAD_OBJ)
+    mesh = heightnorm.load_mesh(path)
+    p = mesh.positions[mesh.triangles]
+    assert p[0].tolist() == [[0, 0, 0], [1, 0, 0], [1, 1, 0]]
+    assert p[1].tolist() == [[0, 0, 0], [1, 1, 0], [0, 1, 0]]
+    assert p[2].tolist() == [[1, 0, 0], [2, 0, 0], [1, 1, 0]]
+    mikk = heightnorm.load_mesh(path, quads="mikktspace")
+    assert mesh.tangent_triangles is not None and mikk.tangent_triangles is None
+    face_of_row = [0, 0, 1]  # the quad's two triangles, then the triangle
+    by_corner = {}
+    for face, tri, tangents in zip(face_of_row, mikk.triangles, mikk.corner_tangents(),
+                                   strict=True):
+        for v, t in zip(tri, tangents, strict=True):
+            by_corner.setdefault((face, int(v)), t.tolist())
+    for face, tri, tangents in zip(face_of_row, mesh.triangles, mesh.corner_tangents(),
+                                   strict=True):
+        for v, t in zip(tri, tangents, strict=True):
+            assert t.tolist() == by_corner[face, int(v)]
+    # a quad MikkTSpace splits along 0-2 too needs no tangent triangles
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                    "f 1/1 2/2 3/3 4/4\n")
+    assert heightnorm.load_mesh(path).tangent_triangles is None
+    with pytest.raises(ValueError, match="quads"):
+        heightnorm.load_mesh(path, quads="beauty")
 
 
 def test_obj_without_normals_gets_smooth_ones(tmp_path):

@@ -10,6 +10,7 @@ Conventions are those of :mod:`heightnorm.mesh.primitives`: UV ``v`` runs *up* t
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import os
@@ -21,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HeightnormError
+from ..validate import check_choice
 
 __all__ = ["MESH_FORMATS", "MissingDependencyError", "TriangleMesh", "load_mesh", "split_quads",
            "vertex_normals"]
@@ -50,6 +52,10 @@ class TriangleMesh:
     triangles: np.ndarray  #: int32 (M, 3)
     tangents: np.ndarray | None = None  #: float32 (N, 4) from the file (glTF TANGENT), or None
     name: str = ""
+    #: For quads split along 0-2 that MikkTSpace splits along 1-3: (the triangles MikkTSpace
+    #: sees (M, 3), and per corner of ``triangles`` the corner of those whose tangent it takes
+    #: (M, 3), flat indices), so that the tangents are those of MikkTSpace on the quads.
+    tangent_triangles: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
@@ -127,8 +133,13 @@ class TriangleMesh:
                 if self.uvs is None:
                     raise ValueError(f"{self.name or 'mesh'}: has no UVs, so no tangents")
                 from .mikktspace import mikktspace_tangents
-                cached = mikktspace_tangents(self.positions, self.normals, self.uvs,
-                                             self.triangles)
+                if self.tangent_triangles is None:
+                    cached = mikktspace_tangents(self.positions, self.normals, self.uvs,
+                                                 self.triangles)
+                else:
+                    quad_split, corner = self.tangent_triangles
+                    cached = mikktspace_tangents(self.positions, self.normals, self.uvs,
+                                                 quad_split).reshape(-1, 4)[corner]
             cached.flags.writeable = False
             self._cache["tangents"] = cached
         return cached
@@ -426,7 +437,18 @@ def _obj_arrays_by_line(path: Path, raw: bytes):
     return v, vt, vn, fast if fast is not None else _faces_by_line(faces, path)
 
 
-def _read_obj(path: Path) -> TriangleMesh:
+#: A quad's triangles along its 0-2 diagonal (columns of the quad's corners).
+_FIXED_QUAD = np.array([[0, 1, 2], [0, 2, 3]])
+#: The corners (0-5: the two triangles' corners, row by row) of a quad's MikkTSpace triangles
+#: that the corners of _FIXED_QUAD's triangles take their tangents from, when MikkTSpace splits
+#: along 0-2 too, and when it splits along 1-3 (triangles 0 1 3 and 1 2 3).
+_QUAD_02_CORNERS = np.array([[0, 1, 2], [3, 4, 5]])
+_QUAD_13_CORNERS = np.array([[0, 1, 4], [0, 4, 2]])
+#: How :func:`load_mesh` triangulates OBJ quads.
+QUAD_SPLITS = ("fixed", "mikktspace")
+
+
+def _read_obj(path: Path, quads: str = "fixed") -> TriangleMesh:
     raw = path.read_bytes()
     parsed = _obj_arrays_fast(raw)
     if parsed is None:
@@ -455,22 +477,37 @@ def _read_obj(path: Path) -> TriangleMesh:
     corner_vertex = corner_vertex.reshape(-1)
     positions = v[unique[:, 0]]
     uvs = vt[unique[:, 1]] if has_uv else None
-    # faces -> triangles: quads by the MikkTSpace rule, larger polygons as fans
+    # faces -> triangles: quads along 0-2 (as Blender and most engines render and bake them;
+    # quads="mikktspace": along MikkTSpace's diagonal), larger polygons as fans
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    tris = []
+    tris, tangent_tris, corner_map = [], [], []
     tri_sizes = sizes == 3
     if tri_sizes.any():
         s = starts[tri_sizes]
         tris.append(corner_vertex[s[:, None] + np.arange(3)])
+        tangent_tris.append(tris[-1])
+        corner_map.append(np.tile(np.arange(3), (len(s), 1)))
     quad = sizes == 4
     if quad.any():
         s = starts[quad]
-        tris.append(split_quads(corner_vertex[s[:, None] + np.arange(4)], uvs, positions))
+        q = corner_vertex[s[:, None] + np.arange(4)]
+        mikk = split_quads(q, uvs, positions)
+        tangent_tris.append(mikk)
+        if quads == "mikktspace":
+            tris.append(mikk)
+            corner_map.append(np.tile(np.arange(3), (len(mikk), 1)))
+        else:
+            tris.append(q[:, _FIXED_QUAD].reshape(-1, 3))
+            along13 = ~np.all(mikk[0::2] == q[:, [0, 1, 2]], axis=1)
+            corner_map.append(np.where(along13[:, None, None], _QUAD_13_CORNERS,
+                                       _QUAD_02_CORNERS).reshape(-1, 3))
     big = np.nonzero(sizes > 4)[0]
     if len(big):
         fan = [(corner_vertex[starts[f]], corner_vertex[starts[f] + k],
                 corner_vertex[starts[f] + k + 1]) for f in big for k in range(1, sizes[f] - 1)]
         tris.append(np.array(fan, dtype=np.int64))
+        tangent_tris.append(tris[-1])
+        corner_map.append(np.tile(np.arange(3), (len(fan), 1)))
     # keep the file's face order: stable sort by the face each triangle came from
     face_of = []
     if tri_sizes.any():
@@ -479,16 +516,33 @@ def _read_obj(path: Path) -> TriangleMesh:
         face_of.append(np.repeat(np.nonzero(quad)[0], 2))
     if len(big):
         face_of.append(np.repeat(big, sizes[big] - 2))
-    triangles = np.concatenate(tris)
-    triangles = triangles[np.argsort(np.concatenate(face_of), kind="stable")]
+    order = np.argsort(np.concatenate(face_of), kind="stable")
+    triangles = np.concatenate(tris)[order]
+    tangent_triangles = None
+    if quad.any() and quads != "mikktspace":
+        # per triangle corner (before the sort): the corner of the tangent triangles whose
+        # tangent it takes, as a flat index; quads' corner_map counts from their first row
+        base = np.arange(len(triangles))
+        first_quad_row = int(tri_sizes.sum())
+        rows = np.arange(first_quad_row, first_quad_row + 2 * int(quad.sum()))
+        base[rows] -= (rows - first_quad_row) % 2
+        flat = 3 * base[:, None] + np.concatenate(corner_map)
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        flat = (3 * rank[flat // 3] + flat % 3)[order]  # into the sorted tangent triangles
+        if not np.array_equal(flat, np.arange(flat.size).reshape(-1, 3)):
+            tangent_triangles = (np.concatenate(tangent_tris)[order].astype(np.int32), flat)
     if has_n:
         normals = vn[unique[:, 2]]
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         normals = np.where(length > 0, normals / np.where(length > 0, length, 1), [0, 0, 1.0])
     else:
         normals = None
-    return TriangleMesh.from_arrays(positions, triangles, normals=normals, uvs=uvs,
+    mesh = TriangleMesh.from_arrays(positions, triangles, normals=normals, uvs=uvs,
                                     name=str(path))
+    if tangent_triangles is not None:
+        mesh = dataclasses.replace(mesh, tangent_triangles=tangent_triangles)
+    return mesh
 
 
 # -- glTF tangents (trimesh reads the rest) -----------------------------------------------
@@ -590,16 +644,21 @@ def _read_trimesh(path: Path) -> TriangleMesh:
                                     tangents=tangents, name=str(path))
 
 
-def load_mesh(path) -> TriangleMesh:
+def load_mesh(path, *, quads: str = "fixed") -> TriangleMesh:
     """Read a triangle mesh from an OBJ, PLY, glTF/GLB or STL file.
 
     Parameters
     ----------
     path : str or os.PathLike
-        The file. OBJ is parsed here (faces of any size; quads split along the shorter UV
-        diagonal as MikkTSpace does, n-gons as fans); the others need trimesh
-        (``pip install "heightnorm[mesh]"``). A glTF scene's meshes are merged with their node
-        transforms.
+        The file. OBJ is parsed here (faces of any size, n-gons as fans); the others need
+        trimesh (``pip install "heightnorm[mesh]"``). A glTF scene's meshes are merged with
+        their node transforms.
+    quads : {"fixed", "mikktspace"}
+        How OBJ quads become triangles. "fixed" (default): along the 0-2 diagonal, as Blender
+        renders and bakes them (and its glTF export writes them), with the tangents MikkTSpace
+        gives the quads (it splits them along the shorter UV diagonal for that), as Blender's;
+        a map baked here then matches Blender's bake of the same OBJ. "mikktspace": the
+        triangles MikkTSpace's split makes, for renderers that triangulate that way.
 
     Returns
     -------
@@ -633,6 +692,7 @@ def load_mesh(path) -> TriangleMesh:
                          f"{', '.join(MESH_FORMATS)}")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
+    check_choice("quads", quads, QUAD_SPLITS)
     if suffix == ".obj":
-        return _read_obj(path)
+        return _read_obj(path, quads)
     return _read_trimesh(path)

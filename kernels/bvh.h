@@ -32,8 +32,9 @@
 #ifndef BVH_STACK
 #error "BVH_STACK must be defined by the host"
 #endif
-
-#define BVH_NODE_ROWS 8
+#if !defined(BVH_NODE_ROWS)
+#error "BVH_NODE_ROWS: defined by the host (heightnorm/cl/constants.py)"
+#endif
 
 /* Moller-Trumbore, both faces, of triangles first .. first + count - 1 against o + t d: the
  * hit of smallest |t| within [tmin, tmax] that is nearer than *best replaces it. */

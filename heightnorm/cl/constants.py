@@ -10,7 +10,8 @@ cannot be built with them.
 
 from __future__ import annotations
 
-__all__ = ["BVH_BIN_CLASSES", "BVH_LEAF_ALWAYS", "BVH_MAX_LEAF", "BVH_SAH_BINS",
+__all__ = ["BVH_BIN_CLASSES", "BVH_LEAF_ALWAYS", "BVH_MAX_LEAF", "BVH_NODE_ROWS",
+           "BVH_SAH_BINS",
            "BVH_TRAVERSAL_COST", "COLOUR_GROUP", "EDGES", "FILTERS", "FILTER_LANES",
            "FOLDED_NORMS", "ITEM_ROWS",
            "PREVIEW_LANES", "PROGRAM_CONSTANTS", "SCENE_LAYOUT", "VECTOR_GROUP",
@@ -52,6 +53,12 @@ BVH_MAX_LEAF = 8
 BVH_LEAF_ALWAYS = 4
 #: Cost of visiting a node relative to one triangle test, in the SAH.
 BVH_TRAVERSAL_COST = 1
+
+# -- kernels/bvh.h (the traversal; mesh/bvh, bake/bake and preview/mesh include it) ---------------
+
+#: float4 rows of a 4-wide node: minima x, y, z and maxima x, y, z of the four children's
+#: boxes (one child per lane), then the children and their triangle counts (int bits).
+BVH_NODE_ROWS = 8
 
 # -- kernels/preview/preview.cl ------------------------------------------------------------------
 
@@ -103,7 +110,9 @@ PROGRAM_CONSTANTS: dict[str, dict[str, int]] = {
     },
     "maps/filters": {"LANES": FILTER_LANES},
     "preview/preview": {"PV_LANES": PREVIEW_LANES, **scene_offsets()},
-    "preview/mesh": scene_offsets(),
+    "preview/mesh": {**scene_offsets(), "BVH_NODE_ROWS": BVH_NODE_ROWS},
+    "mesh/bvh": {"BVH_NODE_ROWS": BVH_NODE_ROWS},
+    "bake/bake": {"BVH_NODE_ROWS": BVH_NODE_ROWS},
     "mesh/bvh_build": {
         "BVH_BINS": BVH_SAH_BINS, "BVH_SMALL": BVH_BIN_CLASSES[0][0],
         "BVH_SMALL_BINS": BVH_BIN_CLASSES[0][1], "BVH_MEDIUM": BVH_BIN_CLASSES[1][0],

@@ -21,15 +21,13 @@ import pyopencl as cl
 
 from ..cl.constants import BVH_LEAF_ALWAYS as LEAF_ALWAYS
 from ..cl.constants import BVH_MAX_LEAF as MAX_LEAF
+from ..cl.constants import BVH_NODE_ROWS as NODE_ROWS
 from ..cl.constants import BVH_SAH_BINS as SAH_BINS
 from ..cl.runtime import get_runtime
 
 __all__ = ["BVH", "LEAF_ALWAYS", "MAX_LEAF", "NODE_ROWS", "SAH_BINS", "build_bvh", "trace_rays"]
 
 
-#: float4 rows of a 4-wide node: minimum x, y, z and maximum x, y, z of the four children's
-#: boxes (one child per lane), then the children (int bits) and their triangle counts.
-NODE_ROWS = 8
 
 
 @dataclass(frozen=True, eq=False)

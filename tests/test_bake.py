@@ -310,6 +310,21 @@ def test_low_without_uvs_and_bad_cage():
         heightnorm.bake(mesh, mesh, cage=grid(2))
 
 
+def sheared_quad_obj(path, n=6):
+    """An n x n quad grid, bumpy, with sheared UVs: MikkTSpace splits every quad 1-3."""
+    y, x = np.mgrid[0:n + 1, 0:n + 1] / n
+    z = 0.15 * np.sin(7 * x + 1) * np.cos(5 * y)
+    x, y, z = x.ravel(), y.ravel(), z.ravel()
+    lines = [f"v {a:.6f} {b:.6f} {c:.6f}" for a, b, c in zip(x, y, z, strict=True)]
+    lines += [f"vt {(a + 0.3 * b) / 1.3:.6f} {b:.6f}" for a, b in zip(x, y, strict=True)]
+    for j in range(n):
+        for i in range(n):
+            a = j * (n + 1) + i + 1
+            lines.append("f " + " ".join(f"{k}/{k}" for k in (a, a + 1, a + n + 2, a + n + 1)))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def write_obj(path, mesh):
     lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.positions]
     if mesh.uvs is not None:
@@ -434,3 +449,23 @@ def test_bake_matches_blender_cycles_on_its_own_obj_files(tmp_path):
         (np.median(fixed), np.percentile(fixed, 99))
     assert (fixed > 5).mean() < 0.01  # chart borders and grazing rays
     assert np.percentile(angles["mikktspace"], 95) > 3  # the split matters
+
+
+def test_cli_bake_quads_picks_the_low_polys_triangulation(tmp_path):
+    """heightnorm bake --quads: the library's bake of the low poly loaded with that split; on
+    quads MikkTSpace splits 1-3 the two maps differ."""
+    from heightnorm.cli import main
+    low_path = sheared_quad_obj(tmp_path / "low.obj")
+    high = grid(48, height=lambda x, y: 0.15 * np.sin(7 * x + 1) * np.cos(5 * y)
+                + 0.02 * np.sin(23 * x) * np.cos(19 * y))
+    high_path = write_obj(tmp_path / "high.obj", high)
+    maps = {}
+    for quads in ("fixed", "mikktspace"):
+        out = tmp_path / f"{quads}.png"
+        assert main(["bake", str(high_path), str(low_path), "-o", str(out), "--size", "32",
+                     "--bits", "16", "--quads", quads, "-q"]) == 0
+        maps[quads] = heightnorm.read_image(out)
+        result = heightnorm.bake(heightnorm.load_mesh(high_path),
+                                 heightnorm.load_mesh(low_path, quads=quads), size=32)
+        np.testing.assert_array_equal(maps[quads], result.packed_normal(bits=16))
+    assert not np.array_equal(maps["fixed"], maps["mikktspace"])

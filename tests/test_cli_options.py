@@ -565,6 +565,7 @@ COVERAGE = {
         "--device": "test_preview_overwrite_quiet_and_device",
         "--ao": "test_maps_cli::test_preview_command_takes_the_ao",
         "--mesh": "test_preview_mesh::test_cli_preview_mesh",
+        "--quads": "test_preview_mesh::test_cli_quads_picks_the_triangulation",
     },
 }
 

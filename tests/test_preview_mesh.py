@@ -9,7 +9,7 @@ from heightnorm.mesh.loading import TriangleMesh
 
 trimesh = pytest.importorskip("trimesh")
 
-from test_bake import uv_sphere, write_obj  # noqa: E402
+from test_bake import sheared_quad_obj, uv_sphere, write_obj  # noqa: E402
 
 
 def faceted_icosphere_with_uvs(subdivisions):
@@ -85,3 +85,23 @@ def test_frames_on_a_mesh():
     assert len(frames) == 3 and frames[0].shape == (32, 32, 3)
     assert np.array_equal(frames[0], heightnorm.render_preview(flat, mesh=low, size=(32, 32)))
     assert not np.array_equal(frames[0], frames[1])  # the light moved
+
+
+def test_cli_quads_picks_the_triangulation(tmp_path):
+    """--quads fixed (default) and mikktspace render the library's images for each split, and
+    the two differ on a bumpy grid whose quads MikkTSpace splits the other way."""
+    from heightnorm.cli import main
+    path = sheared_quad_obj(tmp_path / "grid.obj")
+    normal = np.full((16, 16, 3), [150, 110, 230], np.uint8)
+    heightnorm.write_image(tmp_path / "n.png", normal)
+    images = {}
+    for quads in ("fixed", "mikktspace"):
+        out = tmp_path / f"{quads}.png"
+        extra = [] if quads == "fixed" else ["--quads", quads]
+        assert main(["preview", str(tmp_path / "n.png"), "--mesh", str(path), "-o", str(out),
+                     "--size", "48x40", "-q", *extra]) == 0
+        images[quads] = heightnorm.read_image(out)
+        mesh = heightnorm.load_mesh(path, quads=quads)
+        np.testing.assert_array_equal(
+            images[quads], heightnorm.render_preview(normal, mesh=mesh, size=(48, 40)))
+    assert not np.array_equal(images["fixed"], images["mikktspace"])

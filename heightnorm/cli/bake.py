@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..mesh.loading import QUAD_SPLITS
 from .common import device_parent, overwrite_parent, quiet_parent
 
 DEFAULT_SIZE = 2048
@@ -94,6 +95,11 @@ def add_parser(subparsers) -> None:
                    help="maps to make: normal,height,ao (default: normal)")
     p.add_argument("--ao-rays", type=_int_range(1, 1024), default=16, metavar="N",
                    help="ambient-occlusion rays per sample (default: %(default)s)")
+    p.add_argument("--quads", choices=QUAD_SPLITS, default="fixed",
+                   help="how OBJ quads of the low poly (and cage) become triangles: 'fixed' "
+                        "along their 0-2 diagonal, as Blender bakes and renders them "
+                        "(default), or 'mikktspace' along MikkTSpace's shorter UV diagonal, for "
+                        "renderers that split them so; the tangents are MikkTSpace's either way")
     p.add_argument("--miss-mask", metavar="FILE",
                    help="also write a mask of the texels whose rays all missed (white)")
 
@@ -139,11 +145,11 @@ def run(args) -> int:
     for target in targets.values():
         for path in inputs:
             check_output_path(path, target, overwrite=args.overwrite)
-    low = load_mesh(args.low)
+    low = load_mesh(args.low, quads=args.quads)
     if low.uvs is None:
         raise ValueError(f"{args.low}: has no UVs to bake into")
     high = load_mesh(args.high)
-    cage = load_mesh(args.cage) if args.cage else None
+    cage = load_mesh(args.cage, quads=args.quads) if args.cage else None
     bar, update = _progress_bar(args.quiet)
     try:
         result = bake(high, low, size=args.size, extrusion=args.extrusion,

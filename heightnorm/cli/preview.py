@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..formats.images import check_fps
+from ..mesh.loading import QUAD_SPLITS, load_mesh
 from ..preview import settings as preview
 from ..validate import check_finite
 from .common import (
@@ -44,6 +45,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--mesh", metavar="MODEL",
                    help="render on this mesh (OBJ, PLY, glTF/GLB with UVs) instead of --shape, "
                         "framed to its bounding sphere, with MikkTSpace tangents")
+    p.add_argument("--quads", choices=QUAD_SPLITS, default="fixed",
+                   help="with --mesh: how OBJ quads become triangles, 'fixed' along their 0-2 "
+                        "diagonal as Blender renders them (default) or 'mikktspace' along the "
+                        "shorter UV diagonal (as 'heightnorm bake --quads')")
     light = ",".join(f"{c:g}" for c in preview.DEFAULT_LIGHT)
     p.add_argument("--light", type=light_direction, default=preview.DEFAULT_LIGHT, metavar="X,Y,Z",
                    help="direction toward the light in camera space: +x right, +y up, +z toward "
@@ -142,7 +147,8 @@ def run(args) -> int:
     images = render_preview_frames(
         normal_map, frames=args.frames or 1, compare=args.compare, albedo=albedo,
         albedo_srgb=albedo is None or albedo.dtype.kind == "u", float_encoding="packed",
-        occlusion=occlusion, device=args.device, mesh=args.mesh, **options)
+        occlusion=occlusion, device=args.device,
+        mesh=load_mesh(args.mesh, quads=args.quads) if args.mesh else None, **options)
     if animated_gif:
         write_animation(output, images, fps=args.fps, overwrite=args.overwrite)
     else:

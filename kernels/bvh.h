@@ -105,18 +105,12 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
         dist = (t0 <= 0.0f && t1 >= 0.0f) ? (float4)(0.0f) : dist;
         dist = (t0 <= t1 && count >= 0) ? dist : (float4)(INFINITY);
         /* leaves first (they may bring best nearer), then the inner children by distance */
-        if (count.s0 > 0 && dist.s0 < best)
-            bvh_leaf(tris, child.s0, count.s0, o, d, tmin, tmax, &best, &best_t, &best_u,
+#define BVH_LEAF_LANE(L)                                                                  \
+        if (count.L > 0 && dist.L < best)                                                 \
+            bvh_leaf(tris, child.L, count.L, o, d, tmin, tmax, &best, &best_t, &best_u,   \
                      &best_v, &best_tri);
-        if (count.s1 > 0 && dist.s1 < best)
-            bvh_leaf(tris, child.s1, count.s1, o, d, tmin, tmax, &best, &best_t, &best_u,
-                     &best_v, &best_tri);
-        if (count.s2 > 0 && dist.s2 < best)
-            bvh_leaf(tris, child.s2, count.s2, o, d, tmin, tmax, &best, &best_t, &best_u,
-                     &best_v, &best_tri);
-        if (count.s3 > 0 && dist.s3 < best)
-            bvh_leaf(tris, child.s3, count.s3, o, d, tmin, tmax, &best, &best_t, &best_u,
-                     &best_v, &best_tri);
+        BVH_LEAF_LANE(s0) BVH_LEAF_LANE(s1) BVH_LEAF_LANE(s2) BVH_LEAF_LANE(s3)
+#undef BVH_LEAF_LANE
         /* inner children nearer than the best hit, sorted by distance (insertion, <= 4) */
         float nd[4];
         int nc[4];

@@ -14,6 +14,18 @@ os.environ.setdefault("HEIGHTNORM_DEVICE", "pocl")
 os.environ.setdefault("HEIGHTNORM_CACHE_DIR", "off")
 
 
+def bpy_python():
+    """A Python with the bpy wheel (Blender as a module, a test extra, never a dependency):
+    $HEIGHTNORM_BPY_PYTHON or /work/bpyvenv/bin/python; None where neither exists."""
+    candidate = os.environ.get("HEIGHTNORM_BPY_PYTHON", "/work/bpyvenv/bin/python")
+    return candidate if os.path.isfile(candidate) else None
+
+
+#: Skips tests that run Blender's own code through the bpy wheel where it is not installed.
+needs_bpy = pytest.mark.skipif(bpy_python() is None, reason="no Python with the bpy wheel "
+                                                            "(set HEIGHTNORM_BPY_PYTHON)")
+
+
 # Hypothesis: random examples on a developer's machine (new cases each run), the same examples
 # on every CI run (a red build is reproducible and not an accident of the draw). CI services set
 # CI (a non-empty value other than 0/false/no); .ci/run sets it too. HYPOTHESIS_PROFILE chooses

@@ -1,12 +1,12 @@
 """heightnorm.bake against analytic surfaces, computed independently in float64 numpy."""
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import bpy_python, needs_bpy
 
 import heightnorm
 from heightnorm.bake.raster import rasterize_uvs
@@ -413,13 +413,7 @@ def test_uv_raster_matches_brute_force_float64():
         np.testing.assert_array_equal(tri, ref_tri)
 
 
-def _bpy_python():
-    candidate = os.environ.get("HEIGHTNORM_BPY_PYTHON", "/work/bpyvenv/bin/python")
-    return candidate if os.path.isfile(candidate) else None
-
-
-@pytest.mark.skipif(_bpy_python() is None, reason="no Python with the bpy wheel "
-                                                  "(set HEIGHTNORM_BPY_PYTHON)")
+@needs_bpy
 def test_bake_matches_blender_cycles_on_its_own_obj_files(tmp_path):
     """Blender 5's Cycles bake of a displaced, subdivided Suzanne into the quad Suzanne: the
     same map from the same OBJ files, texel for texel (quads split 0-2 as Blender bakes them,
@@ -427,7 +421,7 @@ def test_bake_matches_blender_cycles_on_its_own_obj_files(tmp_path):
     differ."""
     size, extrusion, distance = 256, 0.05, 0.1
     script = Path(__file__).parent / "blender" / "blender_bake.py"
-    done = subprocess.run([_bpy_python(), str(script), str(tmp_path), str(size), str(extrusion),
+    done = subprocess.run([bpy_python(), str(script), str(tmp_path), str(size), str(extrusion),
                            str(distance)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     info = json.loads(done.stdout.strip().splitlines()[-1])

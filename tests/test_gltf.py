@@ -2,7 +2,6 @@
 in Blender's glTF importer when Blender is installed."""
 
 import json
-import os
 import shutil
 import struct
 import subprocess
@@ -10,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import bpy_python, needs_bpy
 
 import heightnorm as hn
 
@@ -145,13 +145,7 @@ def test_blender_importer_puts_the_normal_map_on_a_normal_map_node(material, tmp
                                   str(INSPECT), "--"], tmp_path))
 
 
-def _bpy_python():
-    candidate = os.environ.get("HEIGHTNORM_BPY_PYTHON", "/work/bpyvenv/bin/python")
-    return candidate if os.path.isfile(candidate) else None
-
-
-@pytest.mark.skipif(_bpy_python() is None, reason="no Python with the bpy wheel "
-                                                  "(set HEIGHTNORM_BPY_PYTHON)")
+@needs_bpy
 def test_blender_render_shows_the_relief(tmp_path):
     """Cycles (the bpy wheel) renders the brick set's quad under a grazing light: with the
     normal map linked it differs clearly from the same quad without it."""
@@ -160,6 +154,6 @@ def test_blender_render_shows_the_relief(tmp_path):
     hn.write_gltf(tmp_path / "m.glb", albedo=image[:128, :128],
                   normal=hn.pack_normals(hn.height_to_normal(height)),
                   occlusion=hn.ambient_occlusion(height))
-    report = _blender_report([_bpy_python(), str(INSPECT)], tmp_path, str(tmp_path))
+    report = _blender_report([bpy_python(), str(INSPECT)], tmp_path, str(tmp_path))
     _check_nodes(report)
     assert report["render_difference_rms"] > 0.02, report

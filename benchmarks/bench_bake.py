@@ -138,6 +138,24 @@ EMBREE_SCRIPT = textwrap.dedent("""
 """)
 
 
+def agreement(ours_path: Path, blender_path: Path, coverage: np.ndarray) -> str:
+    """How far apart the two maps (8-bit ours, 16-bit Blender's PNG) are, as angles, on the
+    texels heightnorm covered."""
+    def unit(path):
+        image = hn.read_image(path)[..., :3]
+        return image.astype(np.float64) / np.iinfo(image.dtype).max * 2 - 1
+    ours, theirs = unit(ours_path), unit(blender_path)
+    if theirs.shape != ours.shape:
+        return f"maps: Blender's is {theirs.shape}, heightnorm's {ours.shape}"
+    a, b = ours[coverage], theirs[coverage]
+    cos = (a * b).sum(-1) / np.linalg.norm(a, axis=-1) / np.linalg.norm(b, axis=-1)
+    angle = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    return (f"maps, heightnorm (nearest hit either side) against Blender (first hit from the "
+            f"cage), {coverage.sum()} covered texels: angle median {np.median(angle):.2f}, "
+            f"95th percentile {np.percentile(angle, 95):.2f}, 99th {np.percentile(angle, 99):.2f}"
+            f" degrees (heightnorm's 8-bit rounding alone: up to ~0.4)")
+
+
 def run_json(cmd: list[str]) -> tuple[dict, float]:
     start = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
@@ -210,6 +228,7 @@ def main() -> None:
                   f"{results['bl_call'] / results['hn_call']:.2f}x, process "
                   f"{results['bl_process'] / results['hn_process']:.2f}x (>1: heightnorm "
                   f"faster)")
+            print(agreement(work / "hn.png", work / "bl.png", res.coverage))
         except (RuntimeError, OSError) as exc:
             print(f"Blender: skipped ({exc})")
     else:

@@ -171,3 +171,37 @@ def test_device_unpacking_equals_numpy(dtype, channels, rng):
     on_device = unit_normals_on_device(packed)
     np.testing.assert_allclose(on_device, as_unit_normals(packed), atol=3e-7)
     assert on_device.dtype == np.float32 and on_device.shape == (17, 9, 3)
+
+
+@pytest.mark.parametrize("dtype,channels,shape", [(np.uint8, 3, (32, 32)), (np.uint8, 4, (16, 64)),
+                                                  (np.uint16, 3, (8, 2)), (np.uint8, 3, (6, 10))])
+def test_levels_below_a_packed_map_equal_unpacking_first(dtype, channels, shape, rng):
+    """mip_box_packed (the first level straight from the packed texels) gives the levels that
+    unpacking to unit normals and then averaging give, to float rounding."""
+    from heightnorm.texture.mips import mips_below_packed, mips_of_unit, unit_normals_on_device
+    top = np.iinfo(dtype).max
+    packed = rng.integers(0, top + 1, size=shape + (channels,)).astype(dtype)
+    packed[0, 0, :3] = top // 2 + 1  # a near-zero vector
+    packed[1, :2, :2] = top // 2 + 1  # flat pairs
+    want = mips_of_unit(unit_normals_on_device(packed), device=None)[1:]
+    got = mips_below_packed(packed)
+    assert len(got) == len(want) == len(heightnorm.normal_mips(packed)) - 1
+    for a, b in zip(got, want, strict=True):
+        assert a.shape == b.shape and a.dtype == np.float32
+        np.testing.assert_allclose(a, b, atol=3e-7)
+
+
+def test_texture_levels_compress_a_packed_map_as_it_is():
+    """The base level of a packed map's BC5 chain is encode_bc5 of its bytes (no unpacking and
+    re-rounding first); the levels below match the unit-normal chain's."""
+    from heightnorm.texture.bc import decode_bc5
+    from heightnorm.texture.write import texture_levels
+    packed = heightnorm.pack_normals(fbm_normals(64, seed=4))
+    levels = texture_levels(packed)
+    assert levels[0] == heightnorm.encode_bc5(packed)
+    unit = heightnorm.normal_mips(packed)
+    for data, level in zip(levels[1:], unit[1:], strict=True):
+        h, w = level.shape[:2]
+        decoded = decode_bc5(data, w, h).astype(np.float64) / 127.5 - 1
+        assert np.abs(decoded - level[..., :2]).max() < 0.05
+    assert len(texture_levels(packed, mipmaps=False)) == 1

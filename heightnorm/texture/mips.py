@@ -18,7 +18,7 @@ from ..maps.pack import unpack_normals
 from ..validate import check_choice
 
 __all__ = ["MIP_EDGES", "MIP_FILTERS", "as_unit_normals", "downsample", "mip_sizes",
-           "mips_of_unit", "normal_mips", "unit_normals_on_device"]
+           "mips_below_packed", "mips_of_unit", "normal_mips", "unit_normals_on_device"]
 
 #: Mip filters: "box" averages each texel's footprint (2x2 for even sizes, area-weighted taps for
 #: odd ones); "kaiser" is a Kaiser-windowed sinc three output texels wide (alpha 4, as NVIDIA
@@ -211,10 +211,7 @@ def mips_of_unit(unit: np.ndarray, *, edge: str = "wrap", filter: str = "box",
     exactly at every level (powers of two), computed by kernels/texture/mips.cl.
     """
     sizes = mip_sizes(*unit.shape[:2])
-    steps = zip(sizes[:-1], sizes[1:], strict=True)
-    halving = all(n == 2 * m or n == m == 1 for (h, w), (mh, mw) in steps
-                  for n, m in ((h, mh), (w, mw)))
-    if filter == "box" and not return_lengths and device is not False and halving:
+    if filter == "box" and not return_lengths and device is not False and _halving(sizes):
         return _device_box_chain(unit, sizes, device)
     levels = [unit]
     lengths = [np.ones(unit.shape[:2], np.float32)]
@@ -226,6 +223,51 @@ def mips_of_unit(unit: np.ndarray, *, edge: str = "wrap", filter: str = "box",
             mean = downsample(mean, size, filter=filter, edge=edge)
             lengths.append(np.clip(_length(mean), 0.0, 1.0).astype(np.float32))
     return (levels, lengths) if return_lengths else levels
+
+
+def _halving(sizes) -> bool:
+    steps = zip(sizes[:-1], sizes[1:], strict=True)
+    return all(n == 2 * m or n == m == 1 for (h, w), (mh, mw) in steps
+               for n, m in ((h, mh), (w, mw)))
+
+
+def _is_packed(normals) -> bool:
+    return (isinstance(normals, np.ndarray) and normals.ndim == 3 and 0 not in normals.shape
+            and normals.dtype in (np.uint8, np.uint16) and normals.shape[2] in (3, 4))
+
+
+def mips_below_packed(packed: np.ndarray, *, edge: str = "wrap", filter: str = "box",
+                      device=None) -> list[np.ndarray]:
+    """Levels 1, 2, ... of :func:`normal_mips` of a packed uint8 / uint16 (H, W, 3-4) map:
+    for the box chain of sizes that halve exactly, the first level straight from the packed
+    texels (``mip_box_packed`` in kernels/texture/mips.cl: the same values as unpacking first,
+    without the full-size float level), the rest on the device too."""
+    if not _is_packed(packed):
+        raise ValueError("mips_below_packed takes a packed uint8 / uint16 (H, W, 3-4) map")
+    sizes = mip_sizes(*packed.shape[:2])
+    if len(sizes) == 1:
+        return []
+    if filter != "box" or not _halving(sizes) or device is False:
+        unit = unit_normals_on_device(packed, None if device is False else device)
+        return mips_of_unit(unit, edge=edge, filter=filter, device=device)[1:]
+    import pyopencl as cl
+
+    from ..cl.runtime import get_runtime
+    rt = get_runtime(device)
+    src_type = "uchar" if packed.dtype == np.uint8 else "ushort"
+    kernel = rt.kernel("texture/mips", "mip_box_packed", (f"SRC_T={src_type}",))
+    src_array = np.ascontiguousarray(packed)
+    (h, w), (mh, mw) = sizes[0], sizes[1]
+    first = np.empty((mh, mw, 3), np.float32)
+    src, dst = rt.input_buffer(src_array), rt.output_buffer(first)
+    scale = np.float32(2.0 / np.iinfo(packed.dtype).max)
+    kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(packed.shape[2]), scale,
+                    np.int32(mw), np.int32(mh))
+    group = 8
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-mw // group) * group, mh),
+                                       (group, 1))
+    rt.read_into(first, dst, wait_for=[event])
+    return _device_box_chain(first, sizes[1:], device)
 
 
 def _device_box_chain(unit: np.ndarray, sizes, device) -> list[np.ndarray]:
@@ -253,8 +295,7 @@ def unit_normals_on_device(normals: np.ndarray, device=None) -> np.ndarray:
     """:func:`as_unit_normals` of a packed uint8 / uint16 map with 3 or 4 channels, computed by
     kernels/texture/mips.cl (the same values within float rounding); other inputs go to
     :func:`as_unit_normals`."""
-    if not (isinstance(normals, np.ndarray) and normals.ndim == 3 and 0 not in normals.shape
-            and normals.dtype in (np.uint8, np.uint16) and normals.shape[2] in (3, 4)):
+    if not _is_packed(normals):
         return as_unit_normals(normals)
     import pyopencl as cl
 

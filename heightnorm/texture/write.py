@@ -14,7 +14,15 @@ from ..formats.texformats import TEXTURE_FORMATS
 from ..maps.pack import pack_normals
 from ..validate import check_choice
 from .bc import DEFAULT_BC_QUALITY, _encode, _source
-from .mips import MIP_EDGES, MIP_FILTERS, as_unit_normals, mips_of_unit, unit_normals_on_device
+from .mips import (
+    MIP_EDGES,
+    MIP_FILTERS,
+    _is_packed,
+    as_unit_normals,
+    mips_below_packed,
+    mips_of_unit,
+    unit_normals_on_device,
+)
 from .roughness import ROUGHNESS_METHODS, roughness_mips
 
 __all__ = ["NORMAL_TEXTURES", "ROUGHNESS_TEXTURES", "TEXTURE_EXTENSIONS", "texture_levels",
@@ -57,6 +65,15 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
         raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
     check_choice("mip_filter", mip_filter, MIP_FILTERS)
     check_choice("edge", edge, MIP_EDGES)
+    if texture in ("bc5", "bc5s") and _is_packed(normals):
+        # a packed map is compressed as it is (its x, y bytes, as every BC5 encoder takes
+        # them); the levels below come from its unit normals, the first straight from it
+        fmt = TEXTURE_FORMATS[texture]
+        array, scale, offset = _source(normals, 2, "normals", fmt.signed, "unit")
+        base = _encode(array, 2, fmt.signed, scale, offset, device, quality=quality)[0]
+        below = mips_below_packed(normals, edge=edge, filter=mip_filter, device=device) \
+            if mipmaps else []
+        return [base] + [_encode_level(level, texture, quality, device) for level in below]
     unit = unit_normals_on_device(normals, device)
     levels = mips_of_unit(unit, edge=edge, filter=mip_filter, device=device) if mipmaps \
         else [unit]

@@ -41,6 +41,60 @@ __kernel void mip_box(__global const float *src, __global float *dst, int width,
     }
 }
 
+#ifdef SRC_T
+/* normalize(p * scale - 1) of the packed texel at src[s], as unpack_normals below computes it */
+inline float3 unpacked(__global const SRC_T *src, size_t s, float scale)
+{
+    float nx = (float)src[s] * scale - 1.0f;
+    float ny = (float)src[s + 1] * scale - 1.0f;
+    float nz = (float)src[s + 2] * scale - 1.0f;
+    float l2 = nx * nx + ny * ny + nz * nz;
+    float len = HN_SQRT1(l2);
+    int zero = !(len > 0.0f);
+    float inv = zero ? 0.0f : 1.0f / len;
+    return (float3)(nx * inv, ny * inv, zero ? 1.0f : nz * inv);
+}
+
+/* mip_box of the unit normals of a packed map (unpack_normals, then mip_box, in one pass: the
+ * same values, without writing and reading back the full-size float level). */
+__kernel void mip_box_packed(__global const SRC_T *src, __global float *dst, int width,
+                             int height, int channels, float scale, int out_width,
+                             int out_height)
+{
+    int x = get_global_id(0);
+    int y = get_global_id(1);
+    int inside = x < out_width && y < out_height;
+    int xs = inside ? x : 0;
+    int ys = inside ? y : 0;
+    int sx = width == out_width ? 0 : 1;
+    int sy = height == out_height ? 0 : 1;
+    size_t r0 = (size_t)(ys << sy) * width;
+    size_t r1 = (size_t)((ys << sy) + sy) * width;
+    size_t c0 = (size_t)(xs << sx);
+    size_t c1 = c0 + sx;
+    float3 a = unpacked(src, (r0 + c0) * channels, scale);
+    float3 b = unpacked(src, (r0 + c1) * channels, scale);
+    float3 c = unpacked(src, (r1 + c0) * channels, scale);
+    float3 d = unpacked(src, (r1 + c1) * channels, scale);
+    float nx = (a.x + b.x) + (c.x + d.x);
+    float ny = (a.y + b.y) + (c.y + d.y);
+    float nz = (a.z + b.z) + (c.z + d.z);
+    float l2 = nx * nx + ny * ny + nz * nz;
+    float len = HN_SQRT1(l2);
+    int flat = nx == 0.0f && ny == 0.0f;
+    float inv = len > 0.0f ? 1.0f / len : 0.0f;
+    float ox = flat ? 0.0f : nx * inv;
+    float oy = flat ? 0.0f : ny * inv;
+    float oz = flat ? (nz < 0.0f ? -1.0f : 1.0f) : nz * inv;
+    if (inside) {
+        size_t o = ((size_t)y * out_width + x) * 3;
+        dst[o] = ox;
+        dst[o + 1] = oy;
+        dst[o + 2] = oz;
+    }
+}
+#endif
+
 /* Unit normals from a packed integer map (uchar or ushort, CHANNELS >= 3 per texel):
  * normalize(p * scale - 1) with scale = 2 / max, as heightnorm.unpack_normals; a zero vector
  * gives (0, 0, 1). SRC_T is a build-time define (the program without it has mip_box only). */

@@ -5,9 +5,12 @@ Renders examples/gravel.png's normal map (albedo: the image itself) at SIZE x SI
 profiling events (median of RUNS after a warm-up), plus the one-off texture preparation and a
 whole render_preview() call. The baseline is tests/preview_reference.quad_shading, a vectorised
 numpy shading of the camera-facing quad (no mesh), timed in the same run; the ratio is
-numpy time / kernel time for the quad.
+numpy time / kernel time for the quad. With --mesh-subdiv N, also the preview on a user's mesh
+(``render_preview(mesh=...)``): a displaced icosphere of 20 * 4^N triangles (8: 1.31M) with
+spherical UVs, its preparation (MikkTSpace tangents, the hierarchy) and its kernel time against
+the built-in sphere's in the same run.
 
-    python benchmarks/bench_preview.py [--size 1024] [--runs 9] [--device SPEC]
+    python benchmarks/bench_preview.py [--size 1024] [--runs 9] [--device SPEC] [--mesh-subdiv 8]
 """
 
 from __future__ import annotations
@@ -46,6 +49,8 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--runs", type=int, default=9)
     ap.add_argument("--device", default=None)
+    ap.add_argument("--mesh-subdiv", type=int, default=0, metavar="N",
+                    help="also preview a 20 * 4^N-triangle icosphere mesh (0: no mesh)")
     args = ap.parse_args()
     runs = max(args.runs, 7)
     rt = get_runtime(args.device)
@@ -81,6 +86,34 @@ def main() -> None:
     print(f"  numpy float64 quad shading (baseline) {numpy_ms:.0f} ms  "
           f"{npix / numpy_ms / 1e3:.1f} Mpix/s")
     print(f"  ratio numpy / kernel for the quad: {numpy_ms / results['quad']:.0f}x")
+    if args.mesh_subdiv:
+        mesh_preview(args, rt, packed, image, runs, results["sphere"])
+
+
+def mesh_preview(args, rt, packed, image, runs: int, sphere_ms: float) -> None:
+    """The preview on a displaced icosphere with spherical UVs, kernel time and preparation."""
+    import trimesh
+
+    from heightnorm.mesh.loading import TriangleMesh
+    from heightnorm.preview import mesh as pm
+    ico = trimesh.creation.icosphere(subdivisions=args.mesh_subdiv)
+    v = np.asarray(ico.vertices)
+    v = v * (1 + 0.02 * np.sin(9 * v[:, 0]) * np.sin(11 * v[:, 1]))[:, None]
+    uv = np.stack([np.arctan2(v[:, 1], v[:, 0]) / (2 * np.pi) + 0.5,
+                   np.arccos(np.clip(v[:, 2] / np.linalg.norm(v, axis=1), -1, 1)) / np.pi], 1)
+    mesh = TriangleMesh.from_arrays(v, ico.faces, uvs=uv)
+    size = (args.size, args.size)
+    t = time.perf_counter()
+    preview, bvh = pm._preview_mesh(mesh, args.device)
+    prepare = time.perf_counter() - t
+    settings, normal, tex, _ = pv._prepare(packed, image, True, "unit",
+                                           dict(shape="quad", size=size))
+    scene = pm._MeshScene(rt, settings, normal, tex, True, preview, bvh)
+    out = np.empty((args.size, args.size, 3), np.uint8)
+    ms = statistics.median(kernel_ms(scene, out, runs))
+    print(f"  mesh ({mesh.triangle_count} triangles) kernel {ms:7.2f} ms "
+          f"({ms / sphere_ms:.1f}x the built-in sphere's); preparing it {prepare:.2f} s "
+          f"(hierarchy {bvh.build_seconds:.2f} s, the rest MikkTSpace tangents)")
 
 
 if __name__ == "__main__":

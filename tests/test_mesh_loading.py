@@ -212,6 +212,7 @@ OBJ_VARIANTS = {
     "indented": "  v 0 0 0\n  v 1 0 0\n  v 1 1 0\n  f 1 2 3\n",
     "mixed corner forms": "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2 3\n",
     "scientific notation": "v 1e-3 -2.5E+2 .5\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
+    "carriage returns only": "v 0 0 0\rv 1 0 0\rv 1 1 0\rf 1 2 3\r",
 }
 
 
@@ -233,6 +234,9 @@ def test_obj_whole_buffer_reader_matches_the_line_reader(tmp_path, name):
     mesh = heightnorm.load_mesh(path)
     assert mesh.triangle_count >= 1
     assert np.isfinite(mesh.positions).all()
+    bom = tmp_path / "bom.obj"
+    bom.write_bytes(b"\xef\xbb\xbf" + raw)
+    np.testing.assert_array_equal(heightnorm.load_mesh(bom).positions, mesh.positions)
 
 
 def test_obj_whole_buffer_reader_takes_the_common_forms():

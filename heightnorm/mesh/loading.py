@@ -450,6 +450,8 @@ QUAD_SPLITS = ("fixed", "mikktspace")
 
 def _read_obj(path: Path, quads: str = "fixed") -> TriangleMesh:
     raw = path.read_bytes()
+    if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark some editors write
+        raw = raw[3:]
     parsed = _obj_arrays_fast(raw)
     if parsed is None:
         parsed = _obj_arrays_by_line(path, raw)

@@ -161,9 +161,18 @@ def quality(decoded: np.ndarray, packed: np.ndarray) -> tuple[float, float, floa
 
 
 def chain_encode(packed: np.ndarray, quality_name: str) -> list[bytes]:
-    """What write_texture does: unit normals, the box chain (on the device for power-of-two
-    sizes), every level encoded from float."""
+    """What write_texture does: the base level from the packed bytes, the box chain from the
+    packed texels (on the device for power-of-two sizes), the levels below encoded from float."""
     return texture_levels(packed, quality=quality_name)
+
+
+def previous_chain_encode(packed: np.ndarray, quality_name: str) -> list[bytes]:
+    """The chain as texture_levels made it before 3fa51bc: unpack the whole map to unit
+    normals, the box chain from those, every level (the base one too) encoded from float."""
+    from heightnorm.texture.mips import mips_of_unit, unit_normals_on_device
+    from heightnorm.texture.write import _encode_level
+    levels = mips_of_unit(unit_normals_on_device(packed), device=None)
+    return [_encode_level(level, "bc5", quality_name, None) for level in levels]
 
 
 def main() -> None:
@@ -184,6 +193,7 @@ def main() -> None:
     outputs = {name: fn() for name, fn in found.items()}  # warm-up (kernel builds)
     chains = {f"heightnorm {q} chain": (lambda q=q: chain_encode(packed, q))
               for q in ("fast", "normal")}
+    chains["heightnorm normal chain, previous"] = lambda: previous_chain_encode(packed, "normal")
     for fn in chains.values():
         fn()
     times: dict[str, list[float]] = {name: [] for name in [*found, *chains]}

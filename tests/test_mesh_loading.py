@@ -213,6 +213,8 @@ OBJ_VARIANTS = {
     "mixed corner forms": "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2 3\n",
     "scientific notation": "v 1e-3 -2.5E+2 .5\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
     "carriage returns only": "v 0 0 0\rv 1 0 0\rv 1 1 0\rf 1 2 3\r",
+    "blank lines between faces": "v 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nv 0 1 0\r\nv 2 0 0\r\n"
+                                 "f 1 2 3\r\n\r\n\nf 1 3 4\n\n\n\nf 2 5 3 1\nf 1 2 3\n",
 }
 
 
@@ -245,5 +247,5 @@ def test_obj_whole_buffer_reader_takes_the_common_forms():
     for name in ("plain", "crlf, no final newline", "tabs and blank lines",
                  "comments and groups", "vertex colours, w, 3-number vt",
                  "mixed triangles and quads", "negative indices", "interleaved keywords",
-                 "scientific notation"):
+                 "scientific notation", "blank lines between faces"):
         assert loading._obj_arrays_fast(OBJ_VARIANTS[name].encode()) is not None, name

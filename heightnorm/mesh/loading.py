@@ -346,9 +346,10 @@ def _obj_arrays_fast(raw: bytes):
     for lines, width in kinds.values():
         for k in range(width):
             text[starts[lines] + k] = 32
-    chunks = {}
+    chunks, run_of = {}, {}
     for code, name in enumerate(kinds, start=1):
         runs = np.flatnonzero(line_kind[run_first] == code)
+        run_of[name] = runs
         chunks[name] = b"\n".join(text[starts[run_first[r]]:ends[run_last[r]]].tobytes()
                                    for r in runs)
     arrays = {}
@@ -365,9 +366,14 @@ def _obj_arrays_fast(raw: bytes):
         return v, vt, vn, None
     if np.any(faces == ord("#")):
         return None
-    # corners per face line: starts of tokens (the lines' starts, one newline apart)
-    face_lengths = (ends - starts)[kinds["f"][0]]
-    line_at = np.concatenate([[0], np.cumsum(face_lengths + 1)[:-1]])
+    # each face line's offset in the chunk: its run's offset there (runs joined by one byte)
+    # plus its distance from the run's first line (blank lines between may lie in a run)
+    runs = run_of["f"]
+    run_start = starts[run_first[runs]]
+    run_offset = np.concatenate([[0], np.cumsum(ends[run_last[runs]] - run_start + 1)[:-1]])
+    face_line = np.flatnonzero(kinds["f"][0])
+    run = np.searchsorted(run_first[runs], face_line, side="right") - 1
+    line_at = run_offset[run] + starts[face_line] - run_start[run]
     blank = faces <= 32
     token = np.empty(faces.size, bool)
     token[0] = not blank[0]

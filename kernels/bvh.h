@@ -67,6 +67,35 @@ inline void bvh_leaf(global const float4 *tris, int first, int count, float3 o, 
 #define BVH_MAX4(a, b) ((a) > (b) ? (a) : (b))
 #define BVH_ABS4(a) ((a) < 0.0f ? -(a) : (a))
 
+/* bvh_leaf for four rays (float4 lanes) against each triangle in turn. */
+inline void bvh_leaf4(global const float4 *tris, int first, int count, float4 ox, float4 oy,
+                      float4 oz, float4 dx, float4 dy, float4 dz, float4 tmin, float4 tmax,
+                      float4 *best, float4 *best_t, float4 *best_u, float4 *best_v,
+                      int4 *best_tri)
+{
+    for (int k = first; k < first + count; ++k) {
+        float4 v0 = tris[3 * k], e1 = tris[3 * k + 1], e2 = tris[3 * k + 2];
+        float4 px = dy * e2.z - dz * e2.y, py = dz * e2.x - dx * e2.z;
+        float4 pz = dx * e2.y - dy * e2.x;
+        float4 det = e1.x * px + e1.y * py + e1.z * pz;
+        float4 inv = 1.0f / det;
+        float4 sx = ox - v0.x, sy = oy - v0.y, sz = oz - v0.z;
+        float4 u = (sx * px + sy * py + sz * pz) * inv;
+        float4 qx = sy * e1.z - sz * e1.y, qy = sz * e1.x - sx * e1.z;
+        float4 qz = sx * e1.y - sy * e1.x;
+        float4 v = (dx * qx + dy * qy + dz * qz) * inv;
+        float4 t = (e2.x * qx + e2.y * qy + e2.z * qz) * inv;
+        int4 hit = det != 0.0f && u >= -BVH_EDGE_SLACK && u <= 1.0f + BVH_EDGE_SLACK &&
+                   v >= -BVH_EDGE_SLACK && u + v <= 1.0f + BVH_EDGE_SLACK && t >= tmin &&
+                   t <= tmax && BVH_ABS4(t) < *best;
+        *best = hit ? BVH_ABS4(t) : *best;
+        *best_t = hit ? t : *best_t;
+        *best_u = hit ? u : *best_u;
+        *best_v = hit ? v : *best_v;
+        *best_tri = hit ? (int4)(k) : *best_tri;
+    }
+}
+
 /* Nearest hit to the origin, on either side of it, with tmin <= t <= tmax: the ray hits
  * triangle *tri (hierarchy order; -1 for none) at t = *t_out with barycentrics (1-u-v, u, v).
  * Returns 1 on a hit. */
@@ -142,4 +171,97 @@ inline int bvh_nearest(global const float4 *nodes, global const float4 *tris,
     }
     *t_out = best_t; *u_out = best_u; *v_out = best_v; *tri_out = best_tri;
     return best_tri >= 0;
+}
+
+/* Four rays at once, one per float4 lane (a texel's samples: nearly the same ray), in one walk
+ * of the tree: each lane gets what bvh_nearest gives it (a tie between two triangles may go
+ * the other way). A node is entered when any lane's box distance is below that lane's best hit;
+ * leaves test all four rays per triangle. Lanes with tmin > tmax take no part (-1 back).
+ * Returns the lanes' triangles (hierarchy slots, -1 for none). */
+inline int4 bvh_nearest4(global const float4 *nodes, global const float4 *tris,
+                         float4 ox, float4 oy, float4 oz, float4 dx, float4 dy, float4 dz,
+                         float4 tmin, float4 tmax, float4 *t_out, float4 *u_out, float4 *v_out)
+{
+    float4 sdx = BVH_ABS4(dx) < 1e-20f ? (dx < 0.0f ? (float4)(-1e-20f) : (float4)(1e-20f)) : dx;
+    float4 sdy = BVH_ABS4(dy) < 1e-20f ? (dy < 0.0f ? (float4)(-1e-20f) : (float4)(1e-20f)) : dy;
+    float4 sdz = BVH_ABS4(dz) < 1e-20f ? (dz < 0.0f ? (float4)(-1e-20f) : (float4)(1e-20f)) : dz;
+    float4 ix = 1.0f / sdx, iy = 1.0f / sdy, iz = 1.0f / sdz;
+    float4 oix = ox * ix, oiy = oy * iy, oiz = oz * iz;
+    float4 best = (float4)(INFINITY), best_t = (float4)(0.0f), best_u = (float4)(0.0f);
+    float4 best_v = (float4)(0.0f);
+    int4 best_tri = (int4)(-1);
+    int stack[BVH_STACK];
+    float4 stack_distance[BVH_STACK];
+    int top = 0;
+    int node = 0;
+    while (node >= 0) {
+        global const float4 *q = nodes + BVH_NODE_ROWS * node;
+        float4 lox = q[0], loy = q[1], loz = q[2], hix = q[3], hiy = q[4], hiz = q[5];
+        int4 child = as_int4(q[6]), count = as_int4(q[7]);
+        float4 nd[4];
+        int nc[4];
+        float key[4];
+        int m = 0;
+#define BVH_CHILD4(L)                                                                     \
+        if (count.L >= 0) {                                                               \
+            float4 ax = lox.L * ix - oix, bx = hix.L * ix - oix;                          \
+            float4 ay = loy.L * iy - oiy, by = hiy.L * iy - oiy;                          \
+            float4 az = loz.L * iz - oiz, bz = hiz.L * iz - oiz;                          \
+            float4 t0 = BVH_MAX4(BVH_MAX4(BVH_MIN4(ax, bx), BVH_MIN4(ay, by)),            \
+                                 BVH_MIN4(az, bz));                                       \
+            float4 t1 = BVH_MIN4(BVH_MIN4(BVH_MAX4(ax, bx), BVH_MAX4(ay, by)),            \
+                                 BVH_MAX4(az, bz));                                       \
+            t0 -= BVH_ABS4(t0) * 4.8e-7f + 1e-30f;                                        \
+            t1 += BVH_ABS4(t1) * 4.8e-7f + 1e-30f;                                        \
+            t0 = BVH_MAX4(t0, tmin);                                                      \
+            t1 = BVH_MIN4(t1, tmax);                                                      \
+            float4 dist = BVH_MIN4(BVH_ABS4(t0), BVH_ABS4(t1));                           \
+            dist = (t0 <= 0.0f && t1 >= 0.0f) ? (float4)(0.0f) : dist;                    \
+            dist = t0 <= t1 ? dist : (float4)(INFINITY);                                  \
+            int4 need = dist < best;                                                      \
+            if (need.x | need.y | need.z | need.w) {                                      \
+                if (count.L > 0) {                                                        \
+                    bvh_leaf4(tris, child.L, count.L, ox, oy, oz, dx, dy, dz, tmin, tmax, \
+                              &best, &best_t, &best_u, &best_v, &best_tri);               \
+                } else {                                                                  \
+                    nd[m] = dist;                                                         \
+                    nc[m] = child.L;                                                      \
+                    float4 kd = need ? dist : (float4)(INFINITY);                         \
+                    key[m++] = BVH_MIN(BVH_MIN(kd.x, kd.y), BVH_MIN(kd.z, kd.w));         \
+                }                                                                         \
+            }                                                                             \
+        }
+        BVH_CHILD4(s0) BVH_CHILD4(s1) BVH_CHILD4(s2) BVH_CHILD4(s3)
+#undef BVH_CHILD4
+        /* the inner children still needed by some lane, nearest (by the smallest lane
+         * distance) last; all but it wait on the stack */
+        int order[4] = {0, 1, 2, 3};
+        for (int a = 1; a < m; ++a) {
+            int j = a, o = order[a];
+            while (j > 0 && key[order[j - 1]] < key[o]) {
+                order[j] = order[j - 1];
+                --j;
+            }
+            order[j] = o;
+        }
+        int prev = -1;
+        for (int j = 0; j < m; ++j) {
+            int o = order[j];
+            int4 still = nd[o] < best;
+            if (!(still.x | still.y | still.z | still.w)) continue;
+            if (prev >= 0) {
+                stack[top] = nc[prev];
+                stack_distance[top++] = nd[prev];
+            }
+            prev = o;
+        }
+        node = prev >= 0 ? nc[prev] : -1;
+        while (node < 0 && top > 0) {
+            --top;
+            int4 still = stack_distance[top] < best;
+            if (still.x | still.y | still.z | still.w) node = stack[top];
+        }
+    }
+    *t_out = best_t; *u_out = best_u; *v_out = best_v;
+    return best_tri;
 }

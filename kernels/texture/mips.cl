@@ -8,11 +8,10 @@
  */
 #include "common.h"
 
-__kernel void mip_box(__global const float *src, __global float *dst, int width, int height,
-                      int out_width, int out_height)
+/* The four source texels (flat indices) of output texel (x, y), clamped inside. */
+inline void box_sources(int x, int y, int width, int height, int out_width, int out_height,
+                        size_t *a, size_t *b, size_t *c, size_t *d)
 {
-    int x = get_global_id(0);
-    int y = get_global_id(1);
     int inside = x < out_width && y < out_height;
     int xs = inside ? x : 0;
     int ys = inside ? y : 0;
@@ -22,10 +21,16 @@ __kernel void mip_box(__global const float *src, __global float *dst, int width,
     size_t r1 = (size_t)((ys << sy) + sy) * width;
     size_t c0 = (size_t)(xs << sx);
     size_t c1 = c0 + sx;
-    size_t a = (r0 + c0) * 3, b = (r0 + c1) * 3, c = (r1 + c0) * 3, d = (r1 + c1) * 3;
-    float nx = (src[a] + src[b]) + (src[c] + src[d]);
-    float ny = (src[a + 1] + src[b + 1]) + (src[c + 1] + src[d + 1]);
-    float nz = (src[a + 2] + src[b + 2]) + (src[c + 2] + src[d + 2]);
+    *a = r0 + c0;
+    *b = r0 + c1;
+    *c = r1 + c0;
+    *d = r1 + c1;
+}
+
+/* Stores the sum (nx, ny, nz) of four unit normals, renormalised, as output texel (x, y). */
+inline void store_box(__global float *dst, int x, int y, int out_width, int out_height,
+                      float nx, float ny, float nz)
+{
     float l2 = nx * nx + ny * ny + nz * nz;
     float len = HN_SQRT1(l2);
     int flat = nx == 0.0f && ny == 0.0f;
@@ -33,7 +38,7 @@ __kernel void mip_box(__global const float *src, __global float *dst, int width,
     float ox = flat ? 0.0f : nx * inv;
     float oy = flat ? 0.0f : ny * inv;
     float oz = flat ? (nz < 0.0f ? -1.0f : 1.0f) : nz * inv;
-    if (inside) {
+    if (x < out_width && y < out_height) {
         size_t o = ((size_t)y * out_width + x) * 3;
         dst[o] = ox;
         dst[o + 1] = oy;
@@ -41,8 +46,22 @@ __kernel void mip_box(__global const float *src, __global float *dst, int width,
     }
 }
 
+__kernel void mip_box(__global const float *src, __global float *dst, int width, int height,
+                      int out_width, int out_height)
+{
+    int x = get_global_id(0);
+    int y = get_global_id(1);
+    size_t a, b, c, d;
+    box_sources(x, y, width, height, out_width, out_height, &a, &b, &c, &d);
+    a *= 3; b *= 3; c *= 3; d *= 3;
+    float nx = (src[a] + src[b]) + (src[c] + src[d]);
+    float ny = (src[a + 1] + src[b + 1]) + (src[c + 1] + src[d + 1]);
+    float nz = (src[a + 2] + src[b + 2]) + (src[c + 2] + src[d + 2]);
+    store_box(dst, x, y, out_width, out_height, nx, ny, nz);
+}
+
 #ifdef SRC_T
-/* normalize(p * scale - 1) of the packed texel at src[s], as unpack_normals below computes it */
+/* normalize(p * scale - 1) of the packed texel at src[s]; a zero vector gives (0, 0, 1) */
 inline float3 unpacked(__global const SRC_T *src, size_t s, float scale)
 {
     float nx = (float)src[s] * scale - 1.0f;
@@ -63,35 +82,14 @@ __kernel void mip_box_packed(__global const SRC_T *src, __global float *dst, int
 {
     int x = get_global_id(0);
     int y = get_global_id(1);
-    int inside = x < out_width && y < out_height;
-    int xs = inside ? x : 0;
-    int ys = inside ? y : 0;
-    int sx = width == out_width ? 0 : 1;
-    int sy = height == out_height ? 0 : 1;
-    size_t r0 = (size_t)(ys << sy) * width;
-    size_t r1 = (size_t)((ys << sy) + sy) * width;
-    size_t c0 = (size_t)(xs << sx);
-    size_t c1 = c0 + sx;
-    float3 a = unpacked(src, (r0 + c0) * channels, scale);
-    float3 b = unpacked(src, (r0 + c1) * channels, scale);
-    float3 c = unpacked(src, (r1 + c0) * channels, scale);
-    float3 d = unpacked(src, (r1 + c1) * channels, scale);
-    float nx = (a.x + b.x) + (c.x + d.x);
-    float ny = (a.y + b.y) + (c.y + d.y);
-    float nz = (a.z + b.z) + (c.z + d.z);
-    float l2 = nx * nx + ny * ny + nz * nz;
-    float len = HN_SQRT1(l2);
-    int flat = nx == 0.0f && ny == 0.0f;
-    float inv = len > 0.0f ? 1.0f / len : 0.0f;
-    float ox = flat ? 0.0f : nx * inv;
-    float oy = flat ? 0.0f : ny * inv;
-    float oz = flat ? (nz < 0.0f ? -1.0f : 1.0f) : nz * inv;
-    if (inside) {
-        size_t o = ((size_t)y * out_width + x) * 3;
-        dst[o] = ox;
-        dst[o + 1] = oy;
-        dst[o + 2] = oz;
-    }
+    size_t ia, ib, ic, id;
+    box_sources(x, y, width, height, out_width, out_height, &ia, &ib, &ic, &id);
+    float3 a = unpacked(src, ia * channels, scale);
+    float3 b = unpacked(src, ib * channels, scale);
+    float3 c = unpacked(src, ic * channels, scale);
+    float3 d = unpacked(src, id * channels, scale);
+    store_box(dst, x, y, out_width, out_height, (a.x + b.x) + (c.x + d.x),
+              (a.y + b.y) + (c.y + d.y), (a.z + b.z) + (c.z + d.z));
 }
 #endif
 
@@ -104,19 +102,12 @@ __kernel void unpack_normals(__global const SRC_T *src, __global float *dst, int
 {
     int i = get_global_id(0);
     int inside = i < texels;
-    size_t s = (size_t)(inside ? i : 0) * channels;
-    float nx = (float)src[s] * scale - 1.0f;
-    float ny = (float)src[s + 1] * scale - 1.0f;
-    float nz = (float)src[s + 2] * scale - 1.0f;
-    float l2 = nx * nx + ny * ny + nz * nz;
-    float len = HN_SQRT1(l2);
-    int zero = !(len > 0.0f);
-    float inv = zero ? 0.0f : 1.0f / len;
+    float3 n = unpacked(src, (size_t)(inside ? i : 0) * channels, scale);
     if (inside) {
         size_t o = (size_t)i * 3;
-        dst[o] = nx * inv;
-        dst[o + 1] = ny * inv;
-        dst[o + 2] = zero ? 1.0f : nz * inv;
+        dst[o] = n.x;
+        dst[o + 1] = n.y;
+        dst[o + 2] = n.z;
     }
 }
 #endif

@@ -455,12 +455,12 @@ QUAD_SPLITS = ("fixed", "mikktspace")
 
 
 def _read_obj(path: Path, quads: str = "fixed") -> TriangleMesh:
-    raw = path.read_bytes()
-    if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark some editors write
-        raw = raw[3:]
-    parsed = _obj_arrays_fast(raw)
+    data = path.read_bytes()
+    if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark some editors write
+        data = data[3:]
+    parsed = _obj_arrays_fast(data)
     if parsed is None:
-        parsed = _obj_arrays_by_line(path, raw)
+        parsed = _obj_arrays_by_line(path, data)
     v, vt, vn, corners = parsed
     if corners is None:
         raise ValueError(f"{path}: no faces")

@@ -68,9 +68,7 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
     if texture in ("bc5", "bc5s") and _is_packed(normals):
         # a packed map is compressed as it is (its x, y bytes, as every BC5 encoder takes
         # them); the levels below come from its unit normals, the first straight from it
-        fmt = TEXTURE_FORMATS[texture]
-        array, scale, offset = _source(normals, 2, "normals", fmt.signed, "unit")
-        base = _encode(array, 2, fmt.signed, scale, offset, device, quality=quality)[0]
+        base = _encode_level(normals, texture, quality, device)
         below = mips_below_packed(normals, edge=edge, filter=mip_filter, device=device) \
             if mipmaps else []
         return [base] + [_encode_level(level, texture, quality, device) for level in below]

@@ -13,7 +13,7 @@ from __future__ import annotations
 __all__ = ["BVH_BIN_CLASSES", "BVH_LEAF_ALWAYS", "BVH_MAX_LEAF", "BVH_NODE_ROWS",
            "BVH_SAH_BINS",
            "BVH_TRAVERSAL_COST", "COLOUR_GROUP", "EDGES", "FILTERS", "FILTER_LANES",
-           "FOLDED_NORMS", "ITEM_ROWS",
+           "FOLDED_NORMS", "ITEM_ROWS", "MIP_LANES",
            "PREVIEW_LANES", "PROGRAM_CONSTANTS", "SCENE_LAYOUT", "VECTOR_GROUP",
            "program_constants", "program_defines", "scene_offsets"]
 
@@ -40,6 +40,11 @@ FOLDED_NORMS = {"central": 0.5, "sobel3": 1 / 8, "scharr3": 1 / 32, "sobel5": 1 
 
 #: Pixels per work-item of the ``*_interior`` blur and dequantize kernels (one float8).
 FILTER_LANES = 8
+
+# -- kernels/texture/mips.cl --------------------------------------------------------------------
+
+#: Output texels per work-item of ``mip_box_packed`` (one float8).
+MIP_LANES = 8
 
 # -- kernels/mesh/bvh_build.cl -------------------------------------------------------------------
 
@@ -109,6 +114,7 @@ PROGRAM_CONSTANTS: dict[str, dict[str, int]] = {
         **{f"FOLD_{name}": int(name in FOLDED_NORMS) for name in FILTERS},
     },
     "maps/filters": {"LANES": FILTER_LANES},
+    "texture/mips": {"MIP_LANES": MIP_LANES},
     "preview/preview": {"PV_LANES": PREVIEW_LANES, **scene_offsets()},
     "preview/mesh": {**scene_offsets(), "BVH_NODE_ROWS": BVH_NODE_ROWS},
     "mesh/bvh": {"BVH_NODE_ROWS": BVH_NODE_ROWS},

@@ -52,8 +52,11 @@ def _check_signed(signed) -> bool:
     return signed
 
 
-def _source(array, channels: int, name: str, signed: bool, float_kind: str):
-    """The contiguous source array, its channel count, and scale / offset onto the range."""
+def _source(array, channels: int, name: str, signed: bool, float_kind: str,
+            check_finite: bool = True):
+    """The contiguous source array, its channel count, and scale / offset onto the range.
+    ``check_finite=False`` for float levels the library made itself (finite by construction;
+    the check costs a third of encoding a level)."""
     if not isinstance(array, np.ndarray):
         raise TypeError(f"{name} must be a numpy array, not {type(array).__name__}")
     if array.ndim == 2:
@@ -65,7 +68,7 @@ def _source(array, channels: int, name: str, signed: bool, float_kind: str):
         full = float(np.iinfo(array.dtype).max)
         scale, offset = (254.0 / full, -127.0) if signed else (255.0 / full, 0.0)
     elif array.dtype.kind == "f":
-        if not np.isfinite(array[..., :channels]).all():
+        if check_finite and not np.isfinite(array[..., :channels]).all():
             raise ValueError(f"{name} contains NaN or infinite values")
         if float_kind == "unit":  # components in [-1, 1]
             scale, offset = (127.0, 0.0) if signed else (127.5, 127.5)
@@ -84,9 +87,19 @@ def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device
     blocks_x, blocks_y = -(-width // 4), -(-height // 4)
     lo, hi = _RANGES[signed]
     rt = get_runtime(device)
+    if array.dtype == np.uint16 and not signed:
+        wide = array[..., :nchan]
+        if not (wide % 257).any():  # 8-bit values widened (v * 257): the same texels
+            array, scale, offset = np.ascontiguousarray(wide // 257, np.uint8), 1.0, 0.0
+            height, width, channels = array.shape
+    # the search measures its candidates in 16-bit integer lanes (kernels/texture/bc.cl,
+    # BC_FIX): 8-bit UNORM texels are integers on the endpoints' scale, others quarter levels
+    integer_texels = array.dtype == np.uint8 and not signed and scale == 1.0 and offset == 0.0
+    fix = (search or {}).get("BC_FIX", 1 if integer_texels else 4)
     defines = (f"SRC_T={_SRC_TYPES[array.dtype]}", f"NCHAN={nchan}", f"VMIN={lo}", f"VMAX={hi}",
-               f"BC_LANES={_LANES}",
-               *(f"{k}={v}" for k, v in (search or BC_QUALITIES[quality]).items()))
+               f"BC_LANES={_LANES}", f"BC_FIX={fix}",
+               *(f"{k}={v}" for k, v in (search or BC_QUALITIES[quality]).items()
+                 if k != "BC_FIX"))
     kernel = rt.kernel("texture/bc", kernel_name, defines)
     out = np.empty(blocks_x * blocks_y * nchan, np.uint64)
     src = rt.input_buffer(array)

@@ -14,6 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..cl.constants import MIP_LANES
 from ..maps.pack import unpack_normals
 from ..validate import check_choice
 
@@ -264,7 +265,8 @@ def mips_below_packed(packed: np.ndarray, *, edge: str = "wrap", filter: str = "
     kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(packed.shape[2]), scale,
                     np.int32(mw), np.int32(mh))
     group = 8
-    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-mw // group) * group, mh),
+    items = -(-mw // MIP_LANES)
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // group) * group, mh),
                                        (group, 1))
     rt.read_into(first, dst, wait_for=[event])
     return _device_box_chain(first, sizes[1:], device)

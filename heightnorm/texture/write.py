@@ -38,10 +38,13 @@ TEXTURE_EXTENSIONS = {".dds": "dds", ".ktx2": "ktx2"}
 
 
 def _encode_level(level: np.ndarray, texture: str, quality: str, device) -> bytes:
-    """One level's bytes: float unit normals (h, w, 3) or values (h, w) in [0, 1]."""
+    """One level's bytes: float unit normals (h, w, 3) or values (h, w) in [0, 1]. Normal
+    levels come from :func:`texture_levels`, finite by construction (as_unit_normals checked
+    its input, or it was packed)."""
     fmt = TEXTURE_FORMATS[texture]
     if texture in ("bc5", "bc5s"):
-        array, scale, offset = _source(level, 2, "normals", fmt.signed, "unit")
+        array, scale, offset = _source(level, 2, "normals", fmt.signed, "unit",
+                                       check_finite=False)
         return _encode(array, 2, fmt.signed, scale, offset, device, quality=quality)[0]
     if texture == "bc4":
         array, scale, offset = _source(level, 1, "values", False, "value")

@@ -130,6 +130,110 @@ HN_INLINE void palette_error8x2(const lanes *t, lanes lo_a, lanes hi_a, lanes lo
     *err_b = d_b > 0.0f ? eb : (lanes)(HUGE_ERR);
 }
 
+/* The 8-value palette errors of two candidate pairs in 16-bit integer lanes (BC_FIX = 1 or 4):
+ * one short16 holds both pairs (lanes 0-7 the first pair's eight blocks, 8-15 the second's),
+ * twice the lanes of a float8 per instruction, and the decoder's rounding is exact integer
+ * arithmetic instead of the float rounding tricks. Texels are fixed point, F = BC_FIX units per
+ * level: 8-bit UNORM texels are integers (F = 1, exact); other sources (floats, 16 bits, SNORM)
+ * are rounded to quarter levels (F = 4) for measuring candidates only (their final indices
+ * and the 6-value mode use the texels as they are).
+ * With u the texel's distance above lo (in units) and c = u clamped to [0, F d] (d = hi - lo),
+ * the index is q = (c * m + 4096) >> 13 with m = round(7 * 8192 / (F d)), i.e. round(7 c / (F d))
+ * up to ties (c * m + 4096 <= 61,567 + F d / 2 fits 16 bits). The decoder's entry is
+ * lo + round(q d / 7) = lo + floor((q d + 3) / 7) = lo + ((q a + 128) >> 8) with
+ * a = round(256 d / 7) (q a + 128 <= 65,411; the rounding of a moves q a / 256 by at most
+ * 7 / 512, less than the 1 / 14 margin of the floor; checked for every d and q). F = 1 sums the
+ * squared errors (<= 255^2) with unsigned saturation: exact below 65,535, far above any pair
+ * the search keeps. F = 4 clamps the error to 255 units (64 levels) and sums its square in
+ * quarter levels^2 ((r * r) >> 2). Three multiplies per texel, the most one vector multiplier
+ * takes in the time of the other operations on a Zen 2. 1.4x the float search's speed for the
+ * whole encoder (benchmarks/RESULTS.md, "Round 13"). */
+#if !defined(BC_FIX)
+#error "BC_FIX: defined by the host (heightnorm/texture/bc.py): 0, 1 or 4"
+#endif
+#if BC_FIX
+#if BC_FIX != 1 && BC_FIX != 4
+#error "BC_FIX must be 0, 1 or 4"
+#endif
+typedef short16 wlanes;
+typedef ushort16 uwlanes;
+#if defined(__AVX2__) && defined(__clang__)
+typedef short hn_v16hi __attribute__((vector_size(32)));
+#define ADDS_U16(a, b)                                                                       \
+    as_ushort16(__builtin_ia32_paddusw256((hn_v16hi)as_short16(a), (hn_v16hi)as_short16(b)))
+#else
+#define ADDS_U16(a, b) add_sat((a), (b))
+#endif
+#if defined(__clang__)
+#define TO_SHORT8(v) __builtin_convertvector((v), short8)
+#define TO_FLOAT8(v) __builtin_convertvector((v), float8)
+#define TO_INT8(v) __builtin_convertvector((v), int8)
+#else
+#define TO_SHORT8(v) convert_short8(v)
+#define TO_FLOAT8(v) convert_float8(v)
+#define TO_INT8(v) convert_int8(v)
+#endif
+#define FIX_INDEX_ONE 8192
+#define FIX_INDEX_HALF 4096
+#define FIX_INDEX_SHIFT 13
+#define FIX_STEP_SHIFT 8
+#define FIX_STEP_HALF 128
+/* levels^2 per unit of the summed errors */
+#define FIX_ERR_UNIT (BC_FIX == 1 ? 1.0f : 0.25f)
+
+/* m = round(7 * 8192 / (F d)) for d > 0 (0 where d <= 0) */
+HN_INLINE lanes index_multiplier(lanes d)
+{
+    return d > 0.0f ? round_lanes((7.0f * FIX_INDEX_ONE) / (d * (float)BC_FIX)) : (lanes)(0.0f);
+}
+
+/* a texel in units */
+HN_INLINE lanes fix_units(lanes t)
+{
+    return BC_FIX == 1 ? t : round_lanes(t * (float)BC_FIX);
+}
+
+/* the texels in units as short16, each block's texel in lanes l and l + 8 */
+HN_INLINE void fix_texels(const lanes *t, wlanes *t2)
+{
+    for (int i = 0; i < 16; i++) {
+        short8 v = TO_SHORT8(fix_units(t[i]));
+        t2[i] = (wlanes)(v, v);
+    }
+}
+
+HN_INLINE void palette_error8x2_fix(const wlanes *t2, lanes lo_a, lanes hi_a, lanes lo_b,
+                                    lanes hi_b, lanes *err_a, lanes *err_b)
+{
+    lanes d_a = hi_a - lo_a, d_b = hi_b - lo_b;
+    short8 m_a = TO_SHORT8(index_multiplier(d_a)), m_b = TO_SHORT8(index_multiplier(d_b));
+    short8 a_a = TO_SHORT8(round_lanes(d_a * (256.0f / 7.0f)));
+    short8 a_b = TO_SHORT8(round_lanes(d_b * (256.0f / 7.0f)));
+    wlanes lo = (wlanes)(TO_SHORT8(lo_a), TO_SHORT8(lo_b)) * (short)BC_FIX;
+    wlanes d = (wlanes)(TO_SHORT8(d_a), TO_SHORT8(d_b)) * (short)BC_FIX;
+    uwlanes m = as_ushort16((wlanes)(m_a, m_b));
+    uwlanes a = as_ushort16((wlanes)(a_a, a_b));
+    uwlanes e = (uwlanes)(0);
+    for (int i = 0; i < 16; i++) {
+        wlanes u = t2[i] - lo;
+        wlanes c = u < (short)0 ? (wlanes)(0) : u;
+        c = c > d ? d : c;
+        uwlanes q = (as_ushort16(c) * m + (ushort)FIX_INDEX_HALF) >> (ushort)FIX_INDEX_SHIFT;
+        uwlanes off = (q * a + (ushort)FIX_STEP_HALF) >> (ushort)FIX_STEP_SHIFT;
+        wlanes r = u - as_short16(off) * (short)BC_FIX;
+#if BC_FIX == 1
+        e = ADDS_U16(e, as_ushort16(r * r));
+#else
+        r = r > (short)255 ? (wlanes)(255) : r;
+        r = r < (short)-255 ? (wlanes)(-255) : r;
+        e = ADDS_U16(e, as_ushort16(r * r) >> (ushort)2);
+#endif
+    }
+    *err_a = d_a > 0.0f ? TO_FLOAT8(e.lo) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);
+    *err_b = d_b > 0.0f ? TO_FLOAT8(e.hi) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);
+}
+#endif
+
 /* Least-squares endpoints for the indices (lo, hi) gives (with `extremes`, texels nearer an
  * extreme are left out), rounded and put in range; (lo, hi) where the system is singular. */
 HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int extremes)
@@ -178,10 +282,22 @@ HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int ex
     *phi = ok ? nhi : hi;
 }
 
+#if BC_FIX
+#define PALETTE_ERROR8(LO, HI)                                                        \
+    ({                                                                                \
+        lanes ea_, eb_;                                                               \
+        palette_error8x2_fix(t2, (LO), (HI), (LO), (HI), &ea_, &eb_);                 \
+        ea_;                                                                          \
+    })
+#define PALETTE_ERROR8X2(LA, HA, LB, HB, EA, EB) palette_error8x2_fix(t2, LA, HA, LB, HB, EA, EB)
+#else
+#define PALETTE_ERROR8(LO, HI) palette_error(t, (LO), (HI), 7.0f, 0)
+#define PALETTE_ERROR8X2(LA, HA, LB, HB, EA, EB) palette_error8x2(t, LA, HA, LB, HB, EA, EB)
+#endif
 #define TRY8(LO, HI)                                                                  \
     {                                                                                 \
         lanes tlo_ = (LO), thi_ = (HI);                                               \
-        lanes e_ = palette_error(t, tlo_, thi_, 7.0f, 0);                             \
+        lanes e_ = PALETTE_ERROR8(tlo_, thi_);                                        \
         ilanes b_ = e_ < best;                                                        \
         best = b_ ? e_ : best;                                                        \
         blo = b_ ? tlo_ : blo;                                                        \
@@ -199,7 +315,7 @@ HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int ex
     {                                                                                 \
         lanes la_ = (LO_A), ha_ = (HI_A), lb_ = (LO_B), hb_ = (HI_B);                 \
         lanes ea_, eb_;                                                               \
-        palette_error8x2(t, la_, ha_, lb_, hb_, &ea_, &eb_);                          \
+        PALETTE_ERROR8X2(la_, ha_, lb_, hb_, &ea_, &eb_);                             \
         ilanes ba_ = ea_ < best;                                                      \
         best = ba_ ? ea_ : best;                                                      \
         blo = ba_ ? la_ : blo;                                                        \
@@ -214,6 +330,10 @@ HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int ex
 /* Encode one channel of BC_LANES blocks: t[i] holds texel i of every lane's block. */
 HN_INLINE void encode_lanes(const lanes *t, ulong *out)
 {
+#if BC_FIX
+    wlanes t2[16];
+    fix_texels(t, t2);
+#endif
     lanes mn = t[0], mx = t[0];
     for (int i = 1; i < 16; i++) {
         mn = t[i] < mn ? t[i] : mn;
@@ -354,16 +474,28 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
      * as the search measured them; otherwise the nearest palette entry. */
     int any_six = six.s0 | six.s1 | six.s2 | six.s3 | six.s4 | six.s5 | six.s6 | six.s7;
     lanes d8 = bhi - blo;
+#if BC_FIX == 1
+    int8 id8 = TO_INT8(d8), im8 = TO_INT8(index_multiplier(d8)), ilo8 = TO_INT8(blo);
+#else
     lanes inv8 = d8 > 0.0f ? 7.0f / d8 : (lanes)(0.0f);
+#endif
     for (int i = 0; i < 16; i++) {
         int8 index;
         if (!any_six) {
+#if BC_FIX == 1
+            /* the index palette_error8x2_fix measured */
+            int8 c = TO_INT8(t[i]) - ilo8;
+            c = c < 0 ? (int8)(0) : c;
+            c = c > id8 ? id8 : c;
+            int8 r = (c * im8 + FIX_INDEX_HALF) >> FIX_INDEX_SHIFT;
+#else
             lanes x = (t[i] - blo) * inv8;
             x = x < 0.0f ? (lanes)(0.0f) : x;
             x = x > 7.0f ? (lanes)(7.0f) : x;
             /* round(x) as an integer without a call: x + 2^23 holds it in its low mantissa
              * bits (0 <= x <= 7); these are the steps above e1 = lo */
             int8 r = as_int8(x + 8388608.0f) - (int8)(0x4B000000);
+#endif
             index = r == 0 ? (int8)(1) : (r == 7 ? (int8)(0) : (int8)(8) - r);
         } else {
             lanes bestd = (t[i] - pal[0]) * (t[i] - pal[0]);

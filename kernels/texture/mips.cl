@@ -75,21 +75,90 @@ inline float3 unpacked(__global const SRC_T *src, size_t s, float scale)
 }
 
 /* mip_box of the unit normals of a packed map (unpack_normals, then mip_box, in one pass: the
- * same values, without writing and reading back the full-size float level). */
+ * same values, without writing and reading back the full-size float level). Each work-item
+ * computes MIP_LANES (8) horizontally adjacent output texels of row y, one per float8 lane, so
+ * the square roots and divisions of the 32 unpacked texels run as vector operations (a texel
+ * per work-item left them scalar: 12.5 ms for a 2048^2 map's first level, 5x this). */
+#if !defined(MIP_LANES)
+#error "MIP_LANES: defined by the host (heightnorm/cl/constants.py)"
+#elif MIP_LANES != 8
+#error "MIP_LANES: defined by the host (heightnorm/cl/constants.py), written out for 8 lanes"
+#endif
+typedef float8 mip_lanes;
+
+/* the texel at flat index i + k * step of every lane k, as floats */
+#define MIP_GATHER(p, i, step)                                                                  \
+    ((mip_lanes)((float)(p)[(i)], (float)(p)[(i) + (step)], (float)(p)[(i) + 2 * (step)],       \
+                 (float)(p)[(i) + 3 * (step)], (float)(p)[(i) + 4 * (step)],                    \
+                 (float)(p)[(i) + 5 * (step)], (float)(p)[(i) + 6 * (step)],                    \
+                 (float)(p)[(i) + 7 * (step)]))
+
+/* unpacked() of the texels at s, s + step, ... (8 lanes) */
+inline void unpacked8(__global const SRC_T *src, size_t s, size_t step, float scale,
+                      mip_lanes *ox, mip_lanes *oy, mip_lanes *oz)
+{
+    mip_lanes nx = MIP_GATHER(src, s, step) * scale - 1.0f;
+    mip_lanes ny = MIP_GATHER(src, s + 1, step) * scale - 1.0f;
+    mip_lanes nz = MIP_GATHER(src, s + 2, step) * scale - 1.0f;
+    mip_lanes l2 = nx * nx + ny * ny + nz * nz;
+    mip_lanes len = (mip_lanes)(HN_SQRT1(l2.s0), HN_SQRT1(l2.s1), HN_SQRT1(l2.s2),
+                                HN_SQRT1(l2.s3), HN_SQRT1(l2.s4), HN_SQRT1(l2.s5),
+                                HN_SQRT1(l2.s6), HN_SQRT1(l2.s7));
+    int8 zero = !(len > 0.0f);
+    mip_lanes inv = zero ? (mip_lanes)(0.0f) : 1.0f / len;
+    *ox = nx * inv;
+    *oy = ny * inv;
+    *oz = zero ? (mip_lanes)(1.0f) : nz * inv;
+}
+
 __kernel void mip_box_packed(__global const SRC_T *src, __global float *dst, int width,
                              int height, int channels, float scale, int out_width,
                              int out_height)
 {
-    int x = get_global_id(0);
+    int x0 = get_global_id(0) * MIP_LANES;
     int y = get_global_id(1);
-    size_t ia, ib, ic, id;
-    box_sources(x, y, width, height, out_width, out_height, &ia, &ib, &ic, &id);
-    float3 a = unpacked(src, ia * channels, scale);
-    float3 b = unpacked(src, ib * channels, scale);
-    float3 c = unpacked(src, ic * channels, scale);
-    float3 d = unpacked(src, id * channels, scale);
-    store_box(dst, x, y, out_width, out_height, (a.x + b.x) + (c.x + d.x),
-              (a.y + b.y) + (c.y + d.y), (a.z + b.z) + (c.z + d.z));
+    if (x0 + MIP_LANES <= out_width && y < out_height && width == 2 * out_width) {
+        int sy = height == out_height ? 0 : 1;
+        size_t r0 = (size_t)(y << sy) * width, r1 = (size_t)((y << sy) + sy) * width;
+        size_t step = (size_t)2 * channels;
+        mip_lanes ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz;
+        unpacked8(src, (r0 + 2 * x0) * channels, step, scale, &ax, &ay, &az);
+        unpacked8(src, (r0 + 2 * x0 + 1) * channels, step, scale, &bx, &by, &bz);
+        unpacked8(src, (r1 + 2 * x0) * channels, step, scale, &cx, &cy, &cz);
+        unpacked8(src, (r1 + 2 * x0 + 1) * channels, step, scale, &dx, &dy, &dz);
+        /* store_box, lane by lane, of the sums in mip_box's order */
+        mip_lanes nx = (ax + bx) + (cx + dx), ny = (ay + by) + (cy + dy);
+        mip_lanes nz = (az + bz) + (cz + dz);
+        mip_lanes l2 = nx * nx + ny * ny + nz * nz;
+        mip_lanes len = (mip_lanes)(HN_SQRT1(l2.s0), HN_SQRT1(l2.s1), HN_SQRT1(l2.s2),
+                                    HN_SQRT1(l2.s3), HN_SQRT1(l2.s4), HN_SQRT1(l2.s5),
+                                    HN_SQRT1(l2.s6), HN_SQRT1(l2.s7));
+        int8 flat = nx == 0.0f && ny == 0.0f;
+        mip_lanes inv = len > 0.0f ? 1.0f / len : (mip_lanes)(0.0f);
+        float ox[MIP_LANES], oy[MIP_LANES], oz[MIP_LANES];
+        vstore8(flat ? (mip_lanes)(0.0f) : nx * inv, 0, ox);
+        vstore8(flat ? (mip_lanes)(0.0f) : ny * inv, 0, oy);
+        vstore8(flat ? (nz < 0.0f ? (mip_lanes)(-1.0f) : (mip_lanes)(1.0f)) : nz * inv, 0, oz);
+        __global float *o = dst + ((size_t)y * out_width + x0) * 3;
+        for (int k = 0; k < MIP_LANES; k++) {
+            o[3 * k] = ox[k];
+            o[3 * k + 1] = oy[k];
+            o[3 * k + 2] = oz[k];
+        }
+        return;
+    }
+    /* the last work-items of a row, and 1-texel-wide levels: texel by texel */
+    for (int k = 0; k < MIP_LANES; k++) {
+        int x = x0 + k;
+        size_t ia, ib, ic, id;
+        box_sources(x, y, width, height, out_width, out_height, &ia, &ib, &ic, &id);
+        float3 a = unpacked(src, ia * channels, scale);
+        float3 b = unpacked(src, ib * channels, scale);
+        float3 c = unpacked(src, ic * channels, scale);
+        float3 d = unpacked(src, id * channels, scale);
+        store_box(dst, x, y, out_width, out_height, (a.x + b.x) + (c.x + d.x),
+                  (a.y + b.y) + (c.y + d.y), (a.z + b.z) + (c.z + d.z));
+    }
 }
 #endif
 

@@ -195,3 +195,37 @@ def test_default_within_two_percent_of_the_optimum(packed):
     high = rmse(heightnorm.decode_bc5(heightnorm.encode_bc5(crop, quality="high"), 32, 32),
                 crop[..., :2])
     assert optimum <= high <= ours <= 1.02 * optimum
+
+
+@pytest.mark.parametrize("fix", [0, 1, 4])
+def test_every_search_arithmetic_near_the_optimum(packed, fix):
+    # the search measured in floats (BC_FIX=0), in integer texels (1, the 8-bit UNORM path)
+    # and in quarter levels (4, the path of float and 16-bit input), forced on one crop
+    from heightnorm.texture.bc import BC_QUALITIES, _encode, _source
+    crop = np.ascontiguousarray(packed[16:48, 16:48])
+    optimum = np.sqrt(exhaustive_bc(crop)[1].mean() / 16)
+    array, scale, offset = _source(crop, 2, "normals", False, "unit")
+    search = {**BC_QUALITIES["normal"], "BC_FIX": fix}
+    data = _encode(array, 2, False, scale, offset, None, search=search)[0]
+    ours = rmse(heightnorm.decode_bc5(data, 32, 32), crop[..., :2])
+    assert optimum <= ours <= 1.025 * optimum
+    # blocks of one or two values stay exact on every path
+    two = np.where(np.indices((8, 8)).sum(0) % 3 == 0, 200, 31).astype(np.uint8)
+    two = np.ascontiguousarray(np.stack([two, two[::-1], two], -1))
+    array, scale, offset = _source(two, 2, "normals", False, "unit")
+    data = _encode(array, 2, False, scale, offset, None, search=search)[0]
+    assert (heightnorm.decode_bc5(data, 8, 8) == two[..., :2]).all()
+
+
+def test_integer_search_measures_the_decoders_palette():
+    # BC_FIX=1 measures candidates with the decoder's own rounding: on 8-bit input it is at
+    # least as close as the float search, which approximates that rounding
+    from heightnorm.texture.bc import BC_QUALITIES, _encode, _source
+    crop = heightnorm.pack_normals(fbm_normals(64, seed=5))
+    array, scale, offset = _source(crop, 2, "normals", False, "unit")
+    errors = {}
+    for fix in (0, 1):
+        data = _encode(array, 2, False, scale, offset, None,
+                       search={**BC_QUALITIES["normal"], "BC_FIX": fix})[0]
+        errors[fix] = rmse(heightnorm.decode_bc5(data, 64, 64), crop[..., :2])
+    assert errors[1] <= errors[0] * 1.003

@@ -68,7 +68,9 @@ def _source(array, channels: int, name: str, signed: bool, float_kind: str,
         full = float(np.iinfo(array.dtype).max)
         scale, offset = (254.0 / full, -127.0) if signed else (255.0 / full, 0.0)
     elif array.dtype.kind == "f":
-        if check_finite and not np.isfinite(array[..., :channels]).all():
+        # the whole array first (contiguous: 5x faster), the channels used only if that fails
+        if check_finite and not (np.isfinite(array).all()
+                                 or np.isfinite(array[..., :channels]).all()):
             raise ValueError(f"{name} contains NaN or infinite values")
         if float_kind == "unit":  # components in [-1, 1]
             scale, offset = (127.0, 0.0) if signed else (127.5, 127.5)
@@ -89,7 +91,9 @@ def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device
     rt = get_runtime(device)
     if array.dtype == np.uint16 and not signed:
         wide = array[..., :nchan]
-        if not (wide % 257).any():  # 8-bit values widened (v * 257): the same texels
+        # 8-bit values widened (v * 257) are the same texels (the first row rules out most
+        # true 16-bit maps at once)
+        if not (wide[:1] % 257).any() and not (wide % 257).any():
             array, scale, offset = np.ascontiguousarray(wide // 257, np.uint8), 1.0, 0.0
             height, width, channels = array.shape
     # the search measures its candidates in 16-bit integer lanes (kernels/texture/bc.cl,

@@ -23,8 +23,9 @@
  *
  * Build-time defines (heightnorm/texture/bc.py): SRC_T (uchar, ushort or float), NCHAN, VMIN and
  * VMAX (0, 255 for UNORM; -127, 127 for SNORM), BC_STARTS, BC_REFITS, BC_ROUNDS, BC_MAX_STEP,
- * BC_COMPASS, BC_FLOOR_CEIL, BC_PAIRS (optional) and BC_LANES, which must be 8 (the width of
- * `lanes`).
+ * BC_COMPASS, BC_FLOOR_CEIL, BC_PAIRS (optional), BC_FIX (how the 8-value candidates are
+ * measured: 0 in floats, 1 in integer texels, 4 in quarter levels; below) and BC_LANES, which
+ * must be 8 (the width of `lanes`).
  * Runtime arguments: the source's channel count and first channel, and scale / offset that map
  * a source element onto [VMIN, VMAX].
  *

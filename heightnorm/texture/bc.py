@@ -142,7 +142,7 @@ def encode_bc5(normals, *, signed: bool = False, quality: str = DEFAULT_BC_QUALI
     quality : {"fast", "normal", "high"}
         Encoder effort (see :data:`BC_QUALITIES`); on fBm normal maps "normal" (default) comes
         within about 2% of the best possible RMSE, "high" within about 1.5%, "fast" within
-        about 6% at about 3x the speed of "normal".
+        about 6% at about twice the speed of "normal".
     device : optional
         OpenCL device (see :func:`heightnorm.list_devices`).
 

@@ -205,3 +205,21 @@ def test_texture_levels_compress_a_packed_map_as_it_is():
         decoded = decode_bc5(data, w, h).astype(np.float64) / 127.5 - 1
         assert np.abs(decoded - level[..., :2]).max() < 0.05
     assert len(texture_levels(packed, mipmaps=False)) == 1
+
+
+@pytest.mark.parametrize("dtype,channels,signed", [(np.uint8, 3, False), (np.uint8, 4, True),
+                                                   (np.uint16, 3, False)])
+def test_pipelined_chain_equals_level_by_level(dtype, channels, signed, rng):
+    """texture_levels keeps a packed map's box chain on the device and waits once; its bytes
+    are those of encoding each level of mips_below_packed on its own."""
+    from heightnorm.texture.mips import mips_below_packed
+    from heightnorm.texture.write import _encode_level, texture_levels
+    top = np.iinfo(dtype).max
+    packed = rng.integers(0, top + 1, size=(64, 32, channels)).astype(dtype)
+    texture = "bc5s" if signed else "bc5"
+    levels = texture_levels(packed, texture=texture)
+    assert levels[0] == heightnorm.encode_bc5(packed, signed=signed)
+    below = mips_below_packed(packed)
+    assert len(levels) == len(below) + 1 == 7
+    for data, level in zip(levels[1:], below, strict=True):
+        assert data == _encode_level(level, texture, "normal", None)

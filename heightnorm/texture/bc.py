@@ -52,6 +52,11 @@ def _check_signed(signed) -> bool:
     return signed
 
 
+def _unit_scale(signed: bool) -> tuple[float, float]:
+    """scale, offset from unit-normal components in [-1, 1] onto the endpoints' range."""
+    return (127.0, 0.0) if signed else (127.5, 127.5)
+
+
 def _source(array, channels: int, name: str, signed: bool, float_kind: str,
             check_finite: bool = True):
     """The contiguous source array, its channel count, and scale / offset onto the range.
@@ -73,7 +78,7 @@ def _source(array, channels: int, name: str, signed: bool, float_kind: str,
                                  or np.isfinite(array[..., :channels]).all()):
             raise ValueError(f"{name} contains NaN or infinite values")
         if float_kind == "unit":  # components in [-1, 1]
-            scale, offset = (127.0, 0.0) if signed else (127.5, 127.5)
+            scale, offset = _unit_scale(signed)
         else:  # values in [0, 1] (or [-1, 1] for SNORM)
             scale, offset = (127.0, 0.0) if signed else (255.0, 0.0)
         array = array.astype(np.float32, copy=False)
@@ -82,47 +87,75 @@ def _source(array, channels: int, name: str, signed: bool, float_kind: str,
     return np.ascontiguousarray(array), scale, offset
 
 
+def _prepare(array, nchan: int, signed: bool, scale: float, offset: float):
+    """The array the encoder reads, with its scale / offset: widened 8-bit uint16 maps
+    (v * 257) become the 8-bit map they hold (the same texels, and the integer search)."""
+    if array.dtype == np.uint16 and not signed:
+        wide = array[..., :nchan]
+        # the first row rules out most true 16-bit maps at once
+        if not (wide[:1] % 257).any() and not (wide % 257).any():
+            return np.ascontiguousarray(wide // 257, np.uint8), 1.0, 0.0
+    return array, scale, offset
+
+
+def _kernel(rt, dtype, nchan: int, signed: bool, scale: float, offset: float,
+            kernel_name: str = "bc_encode", quality: str = DEFAULT_BC_QUALITY,
+            search: dict | None = None):
+    lo, hi = _RANGES[signed]
+    # the search measures its candidates in 16-bit integer lanes (kernels/texture/bc.cl,
+    # BC_FIX): 8-bit UNORM texels are integers on the endpoints' scale, others quarter levels
+    integer_texels = dtype == np.uint8 and not signed and scale == 1.0 and offset == 0.0
+    fix = (search or {}).get("BC_FIX", 1 if integer_texels else 4)
+    defines = (f"SRC_T={_SRC_TYPES[np.dtype(dtype)]}", f"NCHAN={nchan}", f"VMIN={lo}",
+               f"VMAX={hi}", f"BC_LANES={_LANES}", f"BC_FIX={fix}",
+               *(f"{k}={v}" for k, v in (search or BC_QUALITIES[quality]).items()
+                 if k != "BC_FIX"))
+    return rt.kernel("texture/bc", kernel_name, defines)
+
+
+def _enqueue_encode(rt, src, height: int, width: int, channels: int, dtype, nchan: int,
+                    signed: bool, scale: float, offset: float, quality: str = DEFAULT_BC_QUALITY,
+                    search: dict | None = None, wait_for=None):
+    """Enqueue bc_encode of the (height, width, channels) image in buffer ``src``; returns
+    (blocks array, its buffer, event): read the array with ``rt.read_into`` after the event."""
+    kernel = _kernel(rt, dtype, nchan, signed, scale, offset, quality=quality, search=search)
+    blocks_x, blocks_y = -(-width // 4), -(-height // 4)
+    out = np.empty(blocks_x * blocks_y * nchan, np.uint64)
+    dst = rt.output_buffer(out)
+    kernel.set_args(src, dst, np.int32(width), np.int32(height), np.int32(channels),
+                    np.int32(0), np.float32(scale), np.float32(offset), np.int32(blocks_x),
+                    np.int32(blocks_y))
+    items = -(-blocks_x // _LANES)
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // _GROUP) * _GROUP,
+                                                          blocks_y), (_GROUP, 1),
+                                       wait_for=wait_for)
+    return out, dst, event
+
+
 def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device,
             kernel_name: str = "bc_encode", quality: str = DEFAULT_BC_QUALITY,
             search: dict | None = None):
-    height, width, channels = array.shape
-    blocks_x, blocks_y = -(-width // 4), -(-height // 4)
-    lo, hi = _RANGES[signed]
     rt = get_runtime(device)
-    if array.dtype == np.uint16 and not signed:
-        wide = array[..., :nchan]
-        # 8-bit values widened (v * 257) are the same texels (the first row rules out most
-        # true 16-bit maps at once)
-        if not (wide[:1] % 257).any() and not (wide % 257).any():
-            array, scale, offset = np.ascontiguousarray(wide // 257, np.uint8), 1.0, 0.0
-            height, width, channels = array.shape
-    # the search measures its candidates in 16-bit integer lanes (kernels/texture/bc.cl,
-    # BC_FIX): 8-bit UNORM texels are integers on the endpoints' scale, others quarter levels
-    integer_texels = array.dtype == np.uint8 and not signed and scale == 1.0 and offset == 0.0
-    fix = (search or {}).get("BC_FIX", 1 if integer_texels else 4)
-    defines = (f"SRC_T={_SRC_TYPES[array.dtype]}", f"NCHAN={nchan}", f"VMIN={lo}", f"VMAX={hi}",
-               f"BC_LANES={_LANES}", f"BC_FIX={fix}",
-               *(f"{k}={v}" for k, v in (search or BC_QUALITIES[quality]).items()
-                 if k != "BC_FIX"))
-    kernel = rt.kernel("texture/bc", kernel_name, defines)
-    out = np.empty(blocks_x * blocks_y * nchan, np.uint64)
+    array, scale, offset = _prepare(array, nchan, signed, scale, offset)
+    height, width, channels = array.shape
     src = rt.input_buffer(array)
-    dst = rt.output_buffer(out)
-    common = (np.int32(width), np.int32(height), np.int32(channels), np.int32(0),
-              np.float32(scale), np.float32(offset), np.int32(blocks_x), np.int32(blocks_y))
-    group = _GROUP
     if kernel_name == "bc_encode":
-        items = -(-blocks_x // _LANES)
-        kernel.set_args(src, dst, *common)
-        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // group) * group,
-                                                              blocks_y), (group, 1))
+        out, dst, event = _enqueue_encode(rt, src, height, width, channels, array.dtype, nchan,
+                                          signed, scale, offset, quality, search)
         rt.read_into(out, dst, wait_for=[event])
         return out.tobytes(), None
-    gx = -(-blocks_x // group) * group
+    kernel = _kernel(rt, array.dtype, nchan, signed, scale, offset, kernel_name, quality,
+                     search)
+    blocks_x, blocks_y = -(-width // 4), -(-height // 4)
+    out = np.empty(blocks_x * blocks_y * nchan, np.uint64)
+    dst = rt.output_buffer(out)
     err = np.empty(out.shape, np.float32)
     err_buf = rt.output_buffer(err)
-    kernel.set_args(src, dst, err_buf, *common)
-    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (gx, blocks_y, nchan), (group, 1, 1))
+    kernel.set_args(src, dst, err_buf, np.int32(width), np.int32(height), np.int32(channels),
+                    np.int32(0), np.float32(scale), np.float32(offset), np.int32(blocks_x),
+                    np.int32(blocks_y))
+    gx = -(-blocks_x // _GROUP) * _GROUP
+    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (gx, blocks_y, nchan), (_GROUP, 1, 1))
     rt.read_into(out, dst, wait_for=[event])
     rt.read_into(err, err_buf, wait_for=[event])
     return out.tobytes(), err

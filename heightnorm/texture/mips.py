@@ -237,39 +237,70 @@ def _is_packed(normals) -> bool:
             and normals.dtype in (np.uint8, np.uint16) and normals.shape[2] in (3, 4))
 
 
+def box_chain_on_device(packed: np.ndarray, rt):
+    """Enqueue levels 1, 2, ... of the box chain of a packed uint8 / uint16 (H, W, 3-4) map
+    whose sizes halve exactly (see :func:`mips_below_packed`), without waiting.
+
+    Returns (levels, source): levels is a list of (level array, its buffer, event); keep
+    ``source`` (the packed map's buffer) until the first event has completed. The first level
+    comes straight from the packed texels (``mip_box_packed`` in kernels/texture/mips.cl: the
+    same values as unpacking first, without the full-size float level), each next one from the
+    level above on the device. Read a level with ``rt.read_into(array, buffer,
+    wait_for=[event])``, or pass its buffer to a kernel."""
+    import pyopencl as cl
+    sizes = mip_sizes(*packed.shape[:2])
+    src_type = "uchar" if packed.dtype == np.uint8 else "ushort"
+    first_kernel = rt.kernel("texture/mips", "mip_box_packed", (f"SRC_T={src_type}",))
+    kernel = rt.kernel("texture/mips", "mip_box")
+    src_array = np.ascontiguousarray(packed)
+    src = rt.input_buffer(src_array)
+    group = 8
+    levels = []
+    for (h, w), (mh, mw) in zip(sizes[:-1], sizes[1:], strict=True):
+        out = np.empty((mh, mw, 3), np.float32)
+        dst = rt.output_buffer(out, device_reads=True)
+        if not levels:
+            scale = np.float32(2.0 / np.iinfo(packed.dtype).max)
+            first_kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(packed.shape[2]),
+                                  scale, np.int32(mw), np.int32(mh))
+            items = -(-mw // MIP_LANES)
+            event = cl.enqueue_nd_range_kernel(rt.queue, first_kernel,
+                                               (-(-items // group) * group, mh), (group, 1))
+        else:
+            kernel.set_args(levels[-1][1], dst, np.int32(w), np.int32(h), np.int32(mw),
+                            np.int32(mh))
+            event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-mw // group) * group, mh),
+                                               (group, 1), wait_for=[levels[-1][2]])
+        levels.append((out, dst, event))
+    return levels, (src, src_array)
+
+
 def mips_below_packed(packed: np.ndarray, *, edge: str = "wrap", filter: str = "box",
                       device=None) -> list[np.ndarray]:
     """Levels 1, 2, ... of :func:`normal_mips` of a packed uint8 / uint16 (H, W, 3-4) map:
-    for the box chain of sizes that halve exactly, the first level straight from the packed
-    texels (``mip_box_packed`` in kernels/texture/mips.cl: the same values as unpacking first,
-    without the full-size float level), the rest on the device too."""
+    for the box chain of sizes that halve exactly, on the device (:func:`box_chain_on_device`),
+    the first level straight from the packed texels."""
     if not _is_packed(packed):
         raise ValueError("mips_below_packed takes a packed uint8 / uint16 (H, W, 3-4) map")
     sizes = mip_sizes(*packed.shape[:2])
     if len(sizes) == 1:
         return []
-    if filter != "box" or not _halving(sizes) or device is False:
+    if not box_chain_fits(packed, filter=filter, device=device):
         unit = unit_normals_on_device(packed, None if device is False else device)
         return mips_of_unit(unit, edge=edge, filter=filter, device=device)[1:]
-    import pyopencl as cl
-
     from ..cl.runtime import get_runtime
     rt = get_runtime(device)
-    src_type = "uchar" if packed.dtype == np.uint8 else "ushort"
-    kernel = rt.kernel("texture/mips", "mip_box_packed", (f"SRC_T={src_type}",))
-    src_array = np.ascontiguousarray(packed)
-    (h, w), (mh, mw) = sizes[0], sizes[1]
-    first = np.empty((mh, mw, 3), np.float32)
-    src, dst = rt.input_buffer(src_array), rt.output_buffer(first)
-    scale = np.float32(2.0 / np.iinfo(packed.dtype).max)
-    kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(packed.shape[2]), scale,
-                    np.int32(mw), np.int32(mh))
-    group = 8
-    items = -(-mw // MIP_LANES)
-    event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // group) * group, mh),
-                                       (group, 1))
-    rt.read_into(first, dst, wait_for=[event])
-    return _device_box_chain(first, sizes[1:], device)
+    levels, source = box_chain_on_device(packed, rt)
+    for out, dst, event in levels:
+        rt.read_into(out, dst, wait_for=[event])
+    return [out for out, _, _ in levels]
+
+
+def box_chain_fits(packed: np.ndarray, *, filter: str, device) -> bool:
+    """Whether :func:`box_chain_on_device` makes this packed map's chain (box filter, sizes
+    that halve exactly, more than one level, an OpenCL device)."""
+    sizes = mip_sizes(*packed.shape[:2])
+    return len(sizes) > 1 and filter == "box" and _halving(sizes) and device is not False
 
 
 def _device_box_chain(unit: np.ndarray, sizes, device) -> list[np.ndarray]:

@@ -13,12 +13,14 @@ from ..formats.ktx2 import ktx2_bytes
 from ..formats.texformats import TEXTURE_FORMATS
 from ..maps.pack import pack_normals
 from ..validate import check_choice
-from .bc import DEFAULT_BC_QUALITY, _encode, _source
+from .bc import DEFAULT_BC_QUALITY, _encode, _enqueue_encode, _prepare, _source, _unit_scale
 from .mips import (
     MIP_EDGES,
     MIP_FILTERS,
     _is_packed,
     as_unit_normals,
+    box_chain_fits,
+    box_chain_on_device,
     mips_below_packed,
     mips_of_unit,
     unit_normals_on_device,
@@ -59,6 +61,32 @@ def _encode_level(level: np.ndarray, texture: str, quality: str, device) -> byte
                                                         else np.uint8).tobytes()
 
 
+def _bc5_box_chain(packed: np.ndarray, texture: str, quality: str, device) -> list[bytes]:
+    """texture_levels of a packed map's BC5 box chain, every kernel enqueued before the first
+    wait: the base level from the map's bytes, the levels below from the float levels of
+    :func:`box_chain_on_device`, which stay on the device (at 512^2 the waits between ~20
+    launches cost as much as encoding; benchmarks/RESULTS.md, "Round 13")."""
+    from ..cl.runtime import get_runtime
+    rt = get_runtime(device)
+    signed = TEXTURE_FORMATS[texture].signed
+    array, scale, offset = _source(packed, 2, "normals", signed, "unit")
+    array, scale, offset = _prepare(array, 2, signed, scale, offset)
+    base_src = rt.input_buffer(array)
+    encodes = [_enqueue_encode(rt, base_src, *array.shape, array.dtype, 2, signed, scale, offset,
+                               quality)]
+    levels, source = box_chain_on_device(packed, rt)
+    scale, offset = _unit_scale(signed)
+    for level, buffer, event in levels:
+        encodes.append(_enqueue_encode(rt, buffer, *level.shape, np.float32, 2, signed, scale,
+                                       offset, quality, wait_for=[event]))
+    result = []
+    for out, dst, event in encodes:
+        rt.read_into(out, dst, wait_for=[event])
+        result.append(out.tobytes())
+    del base_src, source
+    return result
+
+
 def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
                    mip_filter: str = "box", edge: str = "wrap",
                    quality: str = DEFAULT_BC_QUALITY, device=None) -> list[bytes]:
@@ -68,6 +96,9 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
         raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
     check_choice("mip_filter", mip_filter, MIP_FILTERS)
     check_choice("edge", edge, MIP_EDGES)
+    if texture in ("bc5", "bc5s") and _is_packed(normals) and mipmaps \
+            and box_chain_fits(normals, filter=mip_filter, device=device):
+        return _bc5_box_chain(normals, texture, quality, device)
     if texture in ("bc5", "bc5s") and _is_packed(normals):
         # a packed map is compressed as it is (its x, y bytes, as every BC5 encoder takes
         # them); the levels below come from its unit normals, the first straight from it

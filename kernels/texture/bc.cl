@@ -373,9 +373,16 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
 #if BC_COMPASS
     /* compass search with a step per lane: the eight neighbours of the best pair at the lane's
      * step; a lane whose best pair did not move halves its step, down to 1, then stops (step
-     * 0: its candidates are its best pair, which never wins a strict comparison) */
-    lanes step = (lanes)((float)BC_MAX_STEP);
+     * 0: its candidates are its best pair, which never wins a strict comparison); a lane whose
+     * best pair is already exact (no error: flat and narrow blocks, common in real maps) starts
+     * done, and the work-item stops when all its lanes are */
+    lanes step = best > 0.0f ? (lanes)((float)BC_MAX_STEP) : (lanes)(0.0f);
     for (int round = 0; round < BC_ROUNDS; round++) {
+        ilanes live = step > 0.0f;
+        int any_live = live.s0 | live.s1 | live.s2 | live.s3 | live.s4 | live.s5 | live.s6 |
+                       live.s7;
+        if (!any_live)
+            break;
         lanes slo = blo, shi = bhi;
         lanes dn_lo = clamp_range(slo - step), up_lo = clamp_range(slo + step);
         lanes dn_hi = clamp_range(shi - step), up_hi = clamp_range(shi + step);
@@ -388,11 +395,6 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
         ilanes moved = blo != slo || bhi != shi;
         lanes halved = step > 1.0f ? step * 0.5f : (lanes)(0.0f);
         step = moved ? step : halved;
-        ilanes live = step > 0.0f;
-        int any_live = live.s0 | live.s1 | live.s2 | live.s3 | live.s4 | live.s5 | live.s6 |
-                       live.s7;
-        if (!any_live)
-            break;
     }
 #else
     for (int round = 0; round < BC_ROUNDS; round++) {

@@ -223,3 +223,14 @@ def test_pipelined_chain_equals_level_by_level(dtype, channels, signed, rng):
     assert len(levels) == len(below) + 1 == 7
     for data, level in zip(levels[1:], below, strict=True):
         assert data == _encode_level(level, texture, "normal", None)
+
+
+def test_pipelined_chain_of_float_normals_equals_level_by_level():
+    from heightnorm.texture.mips import mips_of_unit, unit_normals_on_device
+    from heightnorm.texture.write import _encode_level, texture_levels
+    normals = fbm_normals(32, seed=6) * np.float32(1.5)  # not unit: renormalised first
+    levels = texture_levels(normals)
+    unit = unit_normals_on_device(normals)
+    np.testing.assert_array_equal(unit, heightnorm.texture.mips.as_unit_normals(normals))
+    want = [_encode_level(level, "bc5", "normal", None) for level in mips_of_unit(unit)]
+    assert levels == want

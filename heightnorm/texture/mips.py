@@ -155,11 +155,15 @@ def as_unit_normals(normals, name: str = "normals") -> np.ndarray:
     if normals.dtype.kind != "f":
         raise TypeError(f"{name} must be float unit normals or uint8/uint16 packed, not "
                         f"{normals.dtype}")
+    _check_float_normals(normals, name)
+    return _normalise(normals)[0]
+
+
+def _check_float_normals(normals: np.ndarray, name: str) -> None:
     if normals.shape[2] != 3:
         raise ValueError(f"{name}: float normals must be (H, W, 3), not shape {normals.shape}")
     if not np.isfinite(normals).all():
         raise ValueError(f"{name} contains NaN or infinite values")
-    return _normalise(normals)[0]
 
 
 def normal_mips(normals, *, edge: str = "wrap", filter: str = "box",
@@ -237,40 +241,44 @@ def _is_packed(normals) -> bool:
             and normals.dtype in (np.uint8, np.uint16) and normals.shape[2] in (3, 4))
 
 
-def box_chain_on_device(packed: np.ndarray, rt):
-    """Enqueue levels 1, 2, ... of the box chain of a packed uint8 / uint16 (H, W, 3-4) map
-    whose sizes halve exactly (see :func:`mips_below_packed`), without waiting.
+def box_chain_on_device(top: np.ndarray, rt):
+    """Enqueue levels 1, 2, ... of the box chain of a packed uint8 / uint16 (H, W, 3-4) map or
+    of float32 unit normals (H, W, 3) whose sizes halve exactly (see
+    :func:`mips_below_packed`), without waiting.
 
     Returns (levels, source): levels is a list of (level array, its buffer, event); keep
-    ``source`` (the packed map's buffer) until the first event has completed. The first level
-    comes straight from the packed texels (``mip_box_packed`` in kernels/texture/mips.cl: the
-    same values as unpacking first, without the full-size float level), each next one from the
-    level above on the device. Read a level with ``rt.read_into(array, buffer,
+    ``source`` (the top level's buffer) until the first event has completed. A packed map's
+    first level comes straight from its texels (``mip_box_packed`` in kernels/texture/mips.cl:
+    the same values as unpacking first, without the full-size float level), each next one from
+    the level above on the device. Read a level with ``rt.read_into(array, buffer,
     wait_for=[event])``, or pass its buffer to a kernel."""
     import pyopencl as cl
-    sizes = mip_sizes(*packed.shape[:2])
-    src_type = "uchar" if packed.dtype == np.uint8 else "ushort"
-    first_kernel = rt.kernel("texture/mips", "mip_box_packed", (f"SRC_T={src_type}",))
+    sizes = mip_sizes(*top.shape[:2])
+    packed = _is_packed(top)
+    if packed:
+        src_type = "uchar" if top.dtype == np.uint8 else "ushort"
+        first_kernel = rt.kernel("texture/mips", "mip_box_packed", (f"SRC_T={src_type}",))
     kernel = rt.kernel("texture/mips", "mip_box")
-    src_array = np.ascontiguousarray(packed)
+    src_array = np.ascontiguousarray(top)
     src = rt.input_buffer(src_array)
     group = 8
     levels = []
     for (h, w), (mh, mw) in zip(sizes[:-1], sizes[1:], strict=True):
         out = np.empty((mh, mw, 3), np.float32)
         dst = rt.output_buffer(out, device_reads=True)
-        if not levels:
-            scale = np.float32(2.0 / np.iinfo(packed.dtype).max)
-            first_kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(packed.shape[2]),
+        above = levels[-1][1] if levels else src
+        if packed and not levels:
+            scale = np.float32(2.0 / np.iinfo(top.dtype).max)
+            first_kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(top.shape[2]),
                                   scale, np.int32(mw), np.int32(mh))
             items = -(-mw // MIP_LANES)
             event = cl.enqueue_nd_range_kernel(rt.queue, first_kernel,
                                                (-(-items // group) * group, mh), (group, 1))
         else:
-            kernel.set_args(levels[-1][1], dst, np.int32(w), np.int32(h), np.int32(mw),
-                            np.int32(mh))
+            kernel.set_args(above, dst, np.int32(w), np.int32(h), np.int32(mw), np.int32(mh))
             event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-mw // group) * group, mh),
-                                               (group, 1), wait_for=[levels[-1][2]])
+                                               (group, 1),
+                                               wait_for=[levels[-1][2]] if levels else None)
         levels.append((out, dst, event))
     return levels, (src, src_array)
 
@@ -296,10 +304,10 @@ def mips_below_packed(packed: np.ndarray, *, edge: str = "wrap", filter: str = "
     return [out for out, _, _ in levels]
 
 
-def box_chain_fits(packed: np.ndarray, *, filter: str, device) -> bool:
-    """Whether :func:`box_chain_on_device` makes this packed map's chain (box filter, sizes
-    that halve exactly, more than one level, an OpenCL device)."""
-    sizes = mip_sizes(*packed.shape[:2])
+def box_chain_fits(top: np.ndarray, *, filter: str, device) -> bool:
+    """Whether :func:`box_chain_on_device` makes this map's chain (box filter, sizes that
+    halve exactly, more than one level, an OpenCL device)."""
+    sizes = mip_sizes(*top.shape[:2])
     return len(sizes) > 1 and filter == "box" and _halving(sizes) and device is not False
 
 
@@ -325,14 +333,30 @@ def _device_box_chain(unit: np.ndarray, sizes, device) -> list[np.ndarray]:
 
 
 def unit_normals_on_device(normals: np.ndarray, device=None) -> np.ndarray:
-    """:func:`as_unit_normals` of a packed uint8 / uint16 map with 3 or 4 channels, computed by
-    kernels/texture/mips.cl (the same values within float rounding); other inputs go to
-    :func:`as_unit_normals`."""
-    if not _is_packed(normals):
-        return as_unit_normals(normals)
+    """:func:`as_unit_normals` of a packed uint8 / uint16 map with 3 or 4 channels or of float
+    (H, W, 3) normals, computed by kernels/texture/mips.cl (packed maps: the same values within
+    float rounding; floats: the same bits on CPUs, twice numpy's speed at 2048^2); other
+    inputs go to :func:`as_unit_normals`."""
     import pyopencl as cl
 
     from ..cl.runtime import get_runtime
+    if isinstance(normals, np.ndarray) and normals.ndim == 3 and 0 not in normals.shape \
+            and normals.dtype.kind == "f" and device is not False:
+        _check_float_normals(normals, "normals")
+        rt = get_runtime(device)
+        floats = np.ascontiguousarray(normals, np.float32)
+        out = np.empty(floats.shape, np.float32)
+        src, dst = rt.input_buffer(floats), rt.output_buffer(out)
+        kernel = rt.kernel("texture/mips", "normalise_normals")
+        texels = floats.shape[0] * floats.shape[1]
+        kernel.set_args(src, dst, np.int32(texels))
+        group = 64
+        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-texels // group) * group,),
+                                           (group,))
+        rt.read_into(out, dst, wait_for=[event])
+        return out
+    if not _is_packed(normals):
+        return as_unit_normals(normals)
     rt = get_runtime(device)
     src_type = "uchar" if normals.dtype == np.uint8 else "ushort"
     kernel = rt.kernel("texture/mips", "unpack_normals", (f"SRC_T={src_type}",))

@@ -18,7 +18,6 @@ from .mips import (
     MIP_EDGES,
     MIP_FILTERS,
     _is_packed,
-    as_unit_normals,
     box_chain_fits,
     box_chain_on_device,
     mips_below_packed,
@@ -61,20 +60,20 @@ def _encode_level(level: np.ndarray, texture: str, quality: str, device) -> byte
                                                         else np.uint8).tobytes()
 
 
-def _bc5_box_chain(packed: np.ndarray, texture: str, quality: str, device) -> list[bytes]:
-    """texture_levels of a packed map's BC5 box chain, every kernel enqueued before the first
-    wait: the base level from the map's bytes, the levels below from the float levels of
-    :func:`box_chain_on_device`, which stay on the device (at 512^2 the waits between ~20
-    launches cost as much as encoding; benchmarks/RESULTS.md, "Round 13")."""
+def _bc5_box_chain(top: np.ndarray, texture: str, quality: str, device) -> list[bytes]:
+    """texture_levels of a BC5 box chain, every kernel enqueued before the first wait: the
+    base level from a packed map's bytes (or from float unit normals), the levels below from
+    the float levels of :func:`box_chain_on_device`, which stay on the device (at 512^2 the
+    waits between ~20 launches cost as much as encoding; benchmarks/RESULTS.md, "Round 13")."""
     from ..cl.runtime import get_runtime
     rt = get_runtime(device)
     signed = TEXTURE_FORMATS[texture].signed
-    array, scale, offset = _source(packed, 2, "normals", signed, "unit")
+    array, scale, offset = _source(top, 2, "normals", signed, "unit", check_finite=False)
     array, scale, offset = _prepare(array, 2, signed, scale, offset)
     base_src = rt.input_buffer(array)
     encodes = [_enqueue_encode(rt, base_src, *array.shape, array.dtype, 2, signed, scale, offset,
                                quality)]
-    levels, source = box_chain_on_device(packed, rt)
+    levels, source = box_chain_on_device(top, rt)
     scale, offset = _unit_scale(signed)
     for level, buffer, event in levels:
         encodes.append(_enqueue_encode(rt, buffer, *level.shape, np.float32, 2, signed, scale,
@@ -96,10 +95,11 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
         raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
     check_choice("mip_filter", mip_filter, MIP_FILTERS)
     check_choice("edge", edge, MIP_EDGES)
-    if texture in ("bc5", "bc5s") and _is_packed(normals) and mipmaps \
+    bc5 = texture in ("bc5", "bc5s")
+    if bc5 and _is_packed(normals) and mipmaps \
             and box_chain_fits(normals, filter=mip_filter, device=device):
         return _bc5_box_chain(normals, texture, quality, device)
-    if texture in ("bc5", "bc5s") and _is_packed(normals):
+    if bc5 and _is_packed(normals):
         # a packed map is compressed as it is (its x, y bytes, as every BC5 encoder takes
         # them); the levels below come from its unit normals, the first straight from it
         base = _encode_level(normals, texture, quality, device)
@@ -107,6 +107,8 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
             if mipmaps else []
         return [base] + [_encode_level(level, texture, quality, device) for level in below]
     unit = unit_normals_on_device(normals, device)
+    if bc5 and mipmaps and box_chain_fits(unit, filter=mip_filter, device=device):
+        return _bc5_box_chain(unit, texture, quality, device)
     levels = mips_of_unit(unit, edge=edge, filter=mip_filter, device=device) if mipmaps \
         else [unit]
     return [_encode_level(level, texture, quality, device) for level in levels]
@@ -276,7 +278,7 @@ def write_texture_set(output_path, normals, *, overwrite: bool = False, device=N
         _container(str(target), None)
         if target.exists() and not overwrite:
             raise FileExistsError(f"{target}: already exists (use --overwrite to replace it)")
-    unit = as_unit_normals(normals)
+    unit = unit_normals_on_device(normals, device)
     base_roughness = _read_roughness(roughness, unit.shape[:2]) if roughness is not None \
         else None
     write_texture(output_path, unit, texture=texture, mipmaps=mipmaps, mip_filter=mip_filter,

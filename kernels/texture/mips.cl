@@ -180,3 +180,23 @@ __kernel void unpack_normals(__global const SRC_T *src, __global float *dst, int
     }
 }
 #endif
+
+/* Unit normals from float normals (texels * 3 floats): v / |v| with |v| = sqrt((x x + y y) + z z),
+ * each operation rounded once, as heightnorm.texture.mips.as_unit_normals computes it in numpy
+ * (the same bits where division and square root are correctly rounded, as on CPUs); a zero
+ * vector gives (0, 0, 1). */
+__kernel void normalise_normals(__global const float *src, __global float *dst, int texels)
+{
+    int i = get_global_id(0);
+    int inside = i < texels;
+    size_t s = (size_t)(inside ? i : 0) * 3;
+    float x = src[s], y = src[s + 1], z = src[s + 2];
+    float len = HN_SQRT1(x * x + y * y + z * z);
+    int zero = len == 0.0f;
+    float d = zero ? 1.0f : len;
+    if (inside) {
+        dst[s] = zero ? 0.0f : x / d;
+        dst[s + 1] = zero ? 0.0f : y / d;
+        dst[s + 2] = zero ? 1.0f : z / d;
+    }
+}

@@ -194,6 +194,8 @@ def main() -> None:
     chains = {f"heightnorm {q} chain": (lambda q=q: chain_encode(packed, q))
               for q in ("fast", "normal")}
     chains["heightnorm normal chain, previous"] = lambda: previous_chain_encode(packed, "normal")
+    # what the CLI writes from the normals it computes: float unit normals in
+    chains["heightnorm normal chain, float in"] = lambda: texture_levels(normals)
     for fn in chains.values():
         fn()
     times: dict[str, list[float]] = {name: [] for name in [*found, *chains]}

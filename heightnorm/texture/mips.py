@@ -253,6 +253,8 @@ def box_chain_on_device(top: np.ndarray, rt):
     the level above on the device. Read a level with ``rt.read_into(array, buffer,
     wait_for=[event])``, or pass its buffer to a kernel."""
     import pyopencl as cl
+
+    from ..cl.runtime import host_empty
     sizes = mip_sizes(*top.shape[:2])
     packed = _is_packed(top)
     if packed:
@@ -264,7 +266,7 @@ def box_chain_on_device(top: np.ndarray, rt):
     group = 8
     levels = []
     for (h, w), (mh, mw) in zip(sizes[:-1], sizes[1:], strict=True):
-        out = np.empty((mh, mw, 3), np.float32)
+        out = host_empty((mh, mw, 3), np.float32)
         dst = rt.output_buffer(out, device_reads=True)
         above = levels[-1][1] if levels else src
         if packed and not levels:
@@ -339,19 +341,20 @@ def unit_normals_on_device(normals: np.ndarray, device=None) -> np.ndarray:
     inputs go to :func:`as_unit_normals`."""
     import pyopencl as cl
 
-    from ..cl.runtime import get_runtime
+    from ..cl.runtime import get_runtime, host_empty
     if isinstance(normals, np.ndarray) and normals.ndim == 3 and 0 not in normals.shape \
             and normals.dtype.kind == "f" and device is not False:
         _check_float_normals(normals, "normals")
         rt = get_runtime(device)
         floats = np.ascontiguousarray(normals, np.float32)
-        out = np.empty(floats.shape, np.float32)
+        out = host_empty(floats.shape, np.float32)
         src, dst = rt.input_buffer(floats), rt.output_buffer(out)
         kernel = rt.kernel("texture/mips", "normalise_normals")
         texels = floats.shape[0] * floats.shape[1]
         kernel.set_args(src, dst, np.int32(texels))
-        group = 64
-        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-texels // group) * group,),
+        group = 8
+        items = -(-texels // MIP_LANES)
+        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // group) * group,),
                                            (group,))
         rt.read_into(out, dst, wait_for=[event])
         return out

@@ -184,17 +184,39 @@ __kernel void unpack_normals(__global const SRC_T *src, __global float *dst, int
 /* Unit normals from float normals (texels * 3 floats): v / |v| with |v| = sqrt((x x + y y) + z z),
  * each operation rounded once, as heightnorm.texture.mips.as_unit_normals computes it in numpy
  * (the same bits where division and square root are correctly rounded, as on CPUs); a zero
- * vector gives (0, 0, 1). */
+ * vector gives (0, 0, 1). Each work-item normalises MIP_LANES (8) texels in float8 lanes (the
+ * square root and the three divisions as vector operations: 3x one texel per work-item). */
 __kernel void normalise_normals(__global const float *src, __global float *dst, int texels)
 {
-    int i = get_global_id(0);
-    int inside = i < texels;
-    size_t s = (size_t)(inside ? i : 0) * 3;
-    float x = src[s], y = src[s + 1], z = src[s + 2];
-    float len = HN_SQRT1(x * x + y * y + z * z);
-    int zero = len == 0.0f;
-    float d = zero ? 1.0f : len;
-    if (inside) {
+    int first = get_global_id(0) * MIP_LANES;
+    if (first + MIP_LANES <= texels) {
+        __global const float *p = src + (size_t)first * 3;
+        float8 x = (float8)(p[0], p[3], p[6], p[9], p[12], p[15], p[18], p[21]);
+        float8 y = (float8)(p[1], p[4], p[7], p[10], p[13], p[16], p[19], p[22]);
+        float8 z = (float8)(p[2], p[5], p[8], p[11], p[14], p[17], p[20], p[23]);
+        float8 l2 = x * x + y * y + z * z;
+        float8 len = (float8)(HN_SQRT1(l2.s0), HN_SQRT1(l2.s1), HN_SQRT1(l2.s2),
+                              HN_SQRT1(l2.s3), HN_SQRT1(l2.s4), HN_SQRT1(l2.s5),
+                              HN_SQRT1(l2.s6), HN_SQRT1(l2.s7));
+        int8 zero = len == 0.0f;
+        float8 d = zero ? (float8)(1.0f) : len;
+        float8 ox = zero ? (float8)(0.0f) : x / d;
+        float8 oy = zero ? (float8)(0.0f) : y / d;
+        float8 oz = zero ? (float8)(1.0f) : z / d;
+        __global float *o = dst + (size_t)first * 3;
+        for (int k = 0; k < MIP_LANES; k++) {
+            o[3 * k] = ox[k];
+            o[3 * k + 1] = oy[k];
+            o[3 * k + 2] = oz[k];
+        }
+        return;
+    }
+    for (int i = first; i < first + MIP_LANES && i < texels; i++) {
+        size_t s = (size_t)i * 3;
+        float x = src[s], y = src[s + 1], z = src[s + 2];
+        float len = HN_SQRT1(x * x + y * y + z * z);
+        int zero = len == 0.0f;
+        float d = zero ? 1.0f : len;
         dst[s] = zero ? 0.0f : x / d;
         dst[s + 1] = zero ? 0.0f : y / d;
         dst[s + 2] = zero ? 1.0f : z / d;

@@ -217,7 +217,7 @@ def mips_of_unit(unit: np.ndarray, *, edge: str = "wrap", filter: str = "box",
     """
     sizes = mip_sizes(*unit.shape[:2])
     if filter == "box" and not return_lengths and device is not False and _halving(sizes):
-        return _device_box_chain(unit, sizes, device)
+        return _device_box_chain(unit, device)
     levels = [unit]
     lengths = [np.ones(unit.shape[:2], np.float32)]
     mean = unit.astype(np.float64) if return_lengths else None
@@ -300,7 +300,7 @@ def mips_below_packed(packed: np.ndarray, *, edge: str = "wrap", filter: str = "
         return mips_of_unit(unit, edge=edge, filter=filter, device=device)[1:]
     from ..cl.runtime import get_runtime
     rt = get_runtime(device)
-    levels, source = box_chain_on_device(packed, rt)
+    levels, source = box_chain_on_device(packed, rt)  # source: alive until the reads are done
     for out, dst, event in levels:
         rt.read_into(out, dst, wait_for=[event])
     return [out for out, _, _ in levels]
@@ -313,25 +313,17 @@ def box_chain_fits(top: np.ndarray, *, filter: str, device) -> bool:
     return len(sizes) > 1 and filter == "box" and _halving(sizes) and device is not False
 
 
-def _device_box_chain(unit: np.ndarray, sizes, device) -> list[np.ndarray]:
-    """The box mip chain on an OpenCL device, level by level (see kernels/texture/mips.cl)."""
-    import pyopencl as cl
-
+def _device_box_chain(unit: np.ndarray, device) -> list[np.ndarray]:
+    """The box mip chain on an OpenCL device (:func:`box_chain_on_device`), read back."""
     from ..cl.runtime import get_runtime
     rt = get_runtime(device)
-    kernel = rt.kernel("texture/mips", "mip_box")
-    levels = [np.ascontiguousarray(unit, np.float32)]
-    group = 8
-    for (h, w), (mh, mw) in zip(sizes[:-1], sizes[1:], strict=True):
-        out = np.empty((mh, mw, 3), np.float32)
-        src = rt.input_buffer(levels[-1])
-        dst = rt.output_buffer(out)
-        kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(mw), np.int32(mh))
-        event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-mw // group) * group, mh),
-                                           (group, 1))
+    top = np.ascontiguousarray(unit, np.float32)
+    if len(mip_sizes(*top.shape[:2])) == 1:
+        return [top]
+    levels, source = box_chain_on_device(top, rt)  # source: alive until the reads are done
+    for out, dst, event in levels:
         rt.read_into(out, dst, wait_for=[event])
-        levels.append(out)
-    return levels
+    return [top] + [out for out, _, _ in levels]
 
 
 def unit_normals_on_device(normals: np.ndarray, device=None) -> np.ndarray:

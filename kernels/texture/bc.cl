@@ -146,9 +146,9 @@ HN_INLINE void palette_error8x2(const lanes *t, lanes lo_a, lanes hi_a, lanes lo
  * 7 / 512, less than the 1 / 14 margin of the floor; checked for every d and q). F = 1 sums the
  * squared errors (<= 255^2) with unsigned saturation: exact below 65,535, far above any pair
  * the search keeps. F = 4 clamps the error to 255 units (64 levels) and sums its square in
- * quarter levels^2 ((r * r) >> 2). Three multiplies per texel, the most one vector multiplier
- * takes in the time of the other operations on a Zen 2. 1.4x the float search's speed for the
- * whole encoder (benchmarks/RESULTS.md, "Round 13"). */
+ * quarter levels^2 ((r * r) >> 2). 12 operations per texel for 16 lanes (F = 1; 15 for F = 4)
+ * against the float search's 12 for 8: 1.4x the whole encoder's speed on 8-bit input
+ * (benchmarks/RESULTS.md, "Round 13"). */
 #if !defined(BC_FIX)
 #error "BC_FIX: defined by the host (heightnorm/texture/bc.py): 0, 1 or 4"
 #endif
@@ -222,13 +222,13 @@ HN_INLINE void palette_error8x2_fix(const wlanes *t2, lanes lo_a, lanes hi_a, la
         uwlanes q = (as_ushort16(c) * m + (ushort)FIX_INDEX_HALF) >> (ushort)FIX_INDEX_SHIFT;
         uwlanes off = (q * a + (ushort)FIX_STEP_HALF) >> (ushort)FIX_STEP_SHIFT;
         wlanes r = u - as_short16(off) * (short)BC_FIX;
-#if BC_FIX == 1
-        e = ADDS_U16(e, as_ushort16(r * r));
-#else
+#if BC_FIX != 1
         r = r > (short)255 ? (wlanes)(255) : r;
         r = r < (short)-255 ? (wlanes)(-255) : r;
-        e = ADDS_U16(e, as_ushort16(r * r) >> (ushort)2);
 #endif
+        /* r * r as unsigned 16-bit (<= 65,025; wrapping unsigned arithmetic is defined) */
+        uwlanes r2 = as_ushort16(r) * as_ushort16(r);
+        e = ADDS_U16(e, BC_FIX == 1 ? r2 : r2 >> (ushort)2);
     }
     *err_a = d_a > 0.0f ? TO_FLOAT8(e.lo) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);
     *err_b = d_b > 0.0f ? TO_FLOAT8(e.hi) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);

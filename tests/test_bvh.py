@@ -44,7 +44,8 @@ def check_against_brute_force(positions, triangles, origins, directions, tmin, t
     ref_t, ref_tri, ref_u, ref_v, sorted_dist = brute_force(positions, triangles, origins,
                                                             directions, tmin, tmax)
     # a near tie (two hits within float32 noise, or a hit grazing an edge) may go either way
-    tie = (sorted_dist[:, 1] - sorted_dist[:, 0]) < 1e-4
+    with np.errstate(invalid="ignore"):  # rays that miss: inf - inf, not a tie
+        tie = (sorted_dist[:, 1] - sorted_dist[:, 0]) < 1e-4
     clear = ~tie
     assert (tri[clear] == ref_tri[clear]).mean() > 0.998
     same = clear & (tri == ref_tri) & (ref_tri >= 0)

@@ -241,13 +241,14 @@ def _is_packed(normals) -> bool:
             and normals.dtype in (np.uint8, np.uint16) and normals.shape[2] in (3, 4))
 
 
-def box_chain_on_device(top: np.ndarray, rt):
+def box_chain_on_device(top: np.ndarray, rt, source=None):
     """Enqueue levels 1, 2, ... of the box chain of a packed uint8 / uint16 (H, W, 3-4) map or
     of float32 unit normals (H, W, 3) whose sizes halve exactly (see
     :func:`mips_below_packed`), without waiting.
 
-    Returns (levels, source): levels is a list of (level array, its buffer, event); keep
-    ``source`` (the top level's buffer) until the first event has completed. A packed map's
+    ``source``: a buffer already holding ``top`` (C-contiguous), else one is made. Returns
+    (levels, source): levels is a list of (level array, its buffer, event); keep ``source``
+    (the top level's buffer) until the first event has completed. A packed map's
     first level comes straight from its texels (``mip_box_packed`` in kernels/texture/mips.cl:
     the same values as unpacking first, without the full-size float level), each next one from
     the level above on the device. Read a level with ``rt.read_into(array, buffer,
@@ -262,7 +263,7 @@ def box_chain_on_device(top: np.ndarray, rt):
         first_kernel = rt.kernel("texture/mips", "mip_box_packed", (f"SRC_T={src_type}",))
     kernel = rt.kernel("texture/mips", "mip_box")
     src_array = np.ascontiguousarray(top)
-    src = rt.input_buffer(src_array)
+    src = source if source is not None else rt.input_buffer(src_array)
     group = 8
     levels = []
     for (h, w), (mh, mw) in zip(sizes[:-1], sizes[1:], strict=True):

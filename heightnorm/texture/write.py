@@ -73,7 +73,8 @@ def _bc5_box_chain(top: np.ndarray, texture: str, quality: str, device) -> list[
     base_src = rt.input_buffer(array)
     encodes = [_enqueue_encode(rt, base_src, *array.shape, array.dtype, 2, signed, scale, offset,
                                quality)]
-    levels, source = box_chain_on_device(top, rt)
+    # the chain reads the base level's buffer where that holds the map as it is
+    levels, source = box_chain_on_device(top, rt, base_src if array is top else None)
     scale, offset = _unit_scale(signed)
     for level, buffer, event in levels:
         encodes.append(_enqueue_encode(rt, buffer, *level.shape, np.float32, 2, signed, scale,

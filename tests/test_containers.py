@@ -240,3 +240,56 @@ def test_cli_texture_option_errors(sample, tmp_path, capsys, extra, words):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
     assert sorted(os.listdir(tmp_path)) == ["gravel.png"]  # nothing written
+
+
+@pytest.mark.parametrize("container", ["dds", "ktx2"])
+@pytest.mark.parametrize("texture", ["bc5", "bc5s", "rg8", "rg16", "rgba8"])
+def test_read_texture_gives_the_base_level_back(normals, tmp_path, container, texture):
+    """heightnorm reads its own textures (KTX2, which OpenImageIO cannot, and DDS): the base
+    level decoded, as read_image returns it and `heightnorm check` reports on it."""
+    from heightnorm.texture.read import read_texture
+    path = tmp_path / f"n.{container}"
+    heightnorm.write_texture(path, normals, texture=texture)
+    image = read_texture(path)
+    assert np.array_equal(heightnorm.read_image(path), image)
+    h, w = normals.shape[:2]
+    fmt = TEXTURE_FORMATS[texture]
+    assert image.shape == (h, w, fmt.channels)
+    if fmt.signed:
+        want, got = normals[..., :2], image
+        tolerance = 1.5 / 127
+    else:
+        top = 65535.0 if texture == "rg16" else 255.0
+        want, got = (normals + 1) / 2 * top, image[..., :3].astype(np.float64)
+        want = want[..., :got.shape[2]]
+        tolerance = 1.5 if fmt.compressed else 0.5 + 1e-9 * top
+    error = np.abs(got - want[..., :got.shape[2]])
+    assert error.mean() < tolerance and error.max() < 8 * tolerance
+
+
+def test_read_texture_roughness_and_errors(normals, tmp_path, capsys):
+    from heightnorm.texture.read import read_texture
+    rough = tmp_path / "r.ktx2"
+    heightnorm.write_roughness_texture(rough, normals, 0.5)
+    values = read_texture(rough)
+    assert values.shape == normals.shape[:2] + (1,) and values.dtype == np.uint8
+    assert abs(int(values[0, 0, 0]) - 128) <= 1  # base level: the roughness itself
+    bad = tmp_path / "bad.ktx2"
+    bad.write_bytes(b"\xabKTX 20\xbb\r\n\x1a\n" + b"\0" * 20)
+    with pytest.raises(OSError, match="bad.ktx2"):
+        read_texture(bad)
+    (tmp_path / "png.ktx2").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\0" * 100)
+    assert main(["check", str(tmp_path / "png.ktx2")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "png.ktx2: not a readable KTX2 texture" in err[0]
+
+
+def test_cli_check_reads_dds_and_ktx2(sample, tmp_path, capsys):
+    for name in ("n.dds", "n.ktx2"):
+        assert main(["normal", str(sample), "-o", str(tmp_path / name), "-q"]) == 0
+    capsys.readouterr()
+    assert main(["check", str(tmp_path / "n.dds"), str(tmp_path / "n.ktx2")]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2
+    for line in lines:
+        assert "opengl" in line and "unit length" in line and "no heightnorm settings" in line

@@ -184,7 +184,8 @@ def read_image(path, *, max_bytes: int = MAX_READ_BYTES) -> np.ndarray:
     ----------
     path : str or os.PathLike
         A PNG, TIFF, EXR, TGA, JPEG or BMP file (or any other format OpenImageIO reads), 1 to 4
-        channels (more are kept).
+        channels (more are kept), or a DDS / KTX2 texture (its base level; see
+        :func:`heightnorm.texture.read.read_texture`).
     max_bytes : int
         Refuse images whose decoded pixels would take more than this many bytes.
 
@@ -208,6 +209,13 @@ def read_image(path, *, max_bytes: int = MAX_READ_BYTES) -> np.ndarray:
     >>> heightnorm.read_image(path).shape
     (4, 6, 1)
     """
+    if Path(os.fspath(path)).suffix.lower() in (".dds", ".ktx2") and os.path.isfile(path):
+        # heightnorm's own textures (BC5, BC4, RG8, RG16, RGBA8, R8): decoded by its reader,
+        # KTX2 always (OpenImageIO reads none); other DDS formats go to OpenImageIO
+        from ..texture.read import read_texture
+        image = read_texture(path, max_bytes=max_bytes)
+        if image is not None:
+            return image
     with ImageReader(path) as reader:
         if reader.nbytes > max_bytes:
             raise OSError(f"{reader.path}: {reader.width}x{reader.height} with "

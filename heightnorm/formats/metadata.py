@@ -84,6 +84,8 @@ def read_settings(path) -> dict | None:
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path}: no such file")
+    if path.lower().endswith((".dds", ".ktx2")):
+        return None  # GPU textures carry no recorded settings
     image = oiio.ImageInput.open(path)
     if image is None:
         raise OSError(f"{path}: not a readable image ({oiio.geterror().strip()})")

@@ -78,6 +78,9 @@ def read_texture(path, *, max_bytes: int | None = None) -> np.ndarray | None:
         pass
     try:
         info = read_ktx2(data) if kind == ".ktx2" else read_dds(data)
+    except ImportError:
+        raise OSError(f"{name}: a Zstd-compressed KTX2 texture; reading it needs the zstandard "
+                      "package (pip install zstandard)") from None
     except errors as exc:
         raise OSError(f"{name}: not a readable {kind[1:].upper()} texture ({exc})") from None
     if info["format"] is None:

@@ -15,6 +15,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from ..validate import check_int, check_real
+from .texformats import is_texture_path
 
 __all__ = ["READ_EXTENSIONS", "WRITE_BITS", "ImageReader", "ImageWriter", "image_extension_ok",
            "read_image", "write_animation", "write_image"]
@@ -209,7 +210,7 @@ def read_image(path, *, max_bytes: int = MAX_READ_BYTES) -> np.ndarray:
     >>> heightnorm.read_image(path).shape
     (4, 6, 1)
     """
-    if Path(os.fspath(path)).suffix.lower() in (".dds", ".ktx2") and os.path.isfile(path):
+    if is_texture_path(path) and os.path.isfile(path):
         # heightnorm's own textures (BC5, BC4, RG8, RG16, RGBA8, R8): decoded by its reader,
         # KTX2 always (OpenImageIO reads none); other DDS formats go to OpenImageIO
         from ..texture.read import read_texture

@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import os
 
+from .texformats import is_texture_path
+
 __all__ = ["METADATA_ATTRIBUTE", "read_settings", "settings_metadata"]
 
 #: OpenImageIO attribute that carries the settings.
@@ -84,7 +86,7 @@ def read_settings(path) -> dict | None:
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path}: no such file")
-    if path.lower().endswith((".dds", ".ktx2")):
+    if is_texture_path(path):
         return None  # GPU textures carry no recorded settings
     image = oiio.ImageInput.open(path)
     if image is None:

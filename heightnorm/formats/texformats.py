@@ -4,7 +4,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["TEXTURE_FORMATS", "TextureFormat", "level_bytes"]
+__all__ = ["TEXTURE_CONTAINERS", "TEXTURE_FORMATS", "TextureFormat", "is_texture_path",
+           "level_bytes"]
+
+#: File extension -> texture container (what heightnorm writes and reads back).
+TEXTURE_CONTAINERS = {".dds": "dds", ".ktx2": "ktx2"}
+
+
+def is_texture_path(path) -> bool:
+    """Whether ``path`` names a DDS or KTX2 texture (by its extension, any case).
+
+    Examples
+    --------
+    >>> is_texture_path("rock_n.KTX2"), is_texture_path("rock_n.png")
+    (True, False)
+    """
+    import os
+    return os.path.splitext(os.fspath(path))[1].lower() in TEXTURE_CONTAINERS
 
 
 @dataclass(frozen=True)

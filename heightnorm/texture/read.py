@@ -11,10 +11,7 @@ import numpy as np
 from ..formats.texformats import TEXTURE_FORMATS
 from .bc import decode_bc4, decode_bc5
 
-__all__ = ["TEXTURE_SUFFIXES", "read_texture"]
-
-#: Containers :func:`read_texture` parses (and heightnorm writes).
-TEXTURE_SUFFIXES = (".dds", ".ktx2")
+__all__ = ["read_texture"]
 
 
 def _decode(fmt, data: bytes, width: int, height: int) -> np.ndarray:

@@ -10,7 +10,7 @@ import numpy as np
 from ..formats.dds import dds_bytes
 from ..formats.images import _move_into_place, _remove, _temporary_target
 from ..formats.ktx2 import ktx2_bytes
-from ..formats.texformats import TEXTURE_FORMATS
+from ..formats.texformats import TEXTURE_CONTAINERS, TEXTURE_FORMATS
 from ..maps.pack import pack_normals
 from ..validate import check_choice
 from .bc import DEFAULT_BC_QUALITY, _encode, _enqueue_encode, _prepare, _source, _unit_scale
@@ -35,7 +35,7 @@ NORMAL_TEXTURES = ("bc5", "bc5s", "rg8", "rg16", "rgba8")
 #: Texture formats for one-channel maps (roughness): BC4 UNORM, or R8 uncompressed.
 ROUGHNESS_TEXTURES = ("bc4", "r8")
 #: File extensions -> container.
-TEXTURE_EXTENSIONS = {".dds": "dds", ".ktx2": "ktx2"}
+TEXTURE_EXTENSIONS = TEXTURE_CONTAINERS
 
 
 def _encode_level(level: np.ndarray, texture: str, quality: str, device) -> bytes:

@@ -145,9 +145,14 @@ HN_INLINE void palette_error8x2(const lanes *t, lanes lo_a, lanes hi_a, lanes lo
  * a = round(256 d / 7) (q a + 128 <= 65,411; the rounding of a moves q a / 256 by at most
  * 7 / 512, less than the 1 / 14 margin of the floor; checked for every d and q). F = 1 sums the
  * squared errors (<= 255^2) with unsigned saturation: exact below 65,535, far above any pair
- * the search keeps. F = 4 clamps the error to 255 units (64 levels) and sums its square in
- * quarter levels^2 ((r * r) >> 2). 12 operations per texel for 16 lanes (F = 1; 15 for F = 4)
- * against the float search's 12 for 8: 1.4x the whole encoder's speed on 8-bit input
+ * the search keeps. F = 4 sums the squares in quarter levels^2 ((r * r) >> 2); |r| <= 255 units
+ * (so r * r fits 16 bits) because a candidate counts only if lo <= min + 63 and hi >= max - 63
+ * levels (lo_max, hi_min; others get HUGE_ERR): a texel outside [lo, hi] is then at most 63
+ * levels and a rounding from its end, one inside at most half a step (<= 19 levels) from its
+ * entry. A pair so far inside the block costs one texel 63^2 levels^2 or more, beyond what the
+ * search could keep (this rule replaced a clamp of r per texel: the same blocks, 1.12x the
+ * float encoder; RESULTS "Round 14"). 12 operations per texel for 16 lanes (F = 1; 14 for
+ * F = 4) against the float search's 12 for 8: 1.4x the whole encoder's speed on 8-bit input
  * (benchmarks/RESULTS.md, "Round 13"). */
 #if !defined(BC_FIX)
 #error "BC_FIX: defined by the host (heightnorm/texture/bc.py): 0, 1 or 4"
@@ -204,7 +209,8 @@ HN_INLINE void fix_texels(const lanes *t, wlanes *t2)
 }
 
 HN_INLINE void palette_error8x2_fix(const wlanes *t2, lanes lo_a, lanes hi_a, lanes lo_b,
-                                    lanes hi_b, lanes *err_a, lanes *err_b)
+                                    lanes hi_b, lanes lo_max, lanes hi_min, lanes *err_a,
+                                    lanes *err_b)
 {
     lanes d_a = hi_a - lo_a, d_b = hi_b - lo_b;
     short8 m_a = TO_SHORT8(index_multiplier(d_a)), m_b = TO_SHORT8(index_multiplier(d_b));
@@ -222,16 +228,19 @@ HN_INLINE void palette_error8x2_fix(const wlanes *t2, lanes lo_a, lanes hi_a, la
         uwlanes q = (as_ushort16(c) * m + (ushort)FIX_INDEX_HALF) >> (ushort)FIX_INDEX_SHIFT;
         uwlanes off = (q * a + (ushort)FIX_STEP_HALF) >> (ushort)FIX_STEP_SHIFT;
         wlanes r = u - as_short16(off) * (short)BC_FIX;
-#if BC_FIX != 1
-        r = r > (short)255 ? (wlanes)(255) : r;
-        r = r < (short)-255 ? (wlanes)(-255) : r;
-#endif
+
         /* r * r as unsigned 16-bit (<= 65,025; wrapping unsigned arithmetic is defined) */
         uwlanes r2 = as_ushort16(r) * as_ushort16(r);
         e = ADDS_U16(e, BC_FIX == 1 ? r2 : r2 >> (ushort)2);
     }
-    *err_a = d_a > 0.0f ? TO_FLOAT8(e.lo) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);
-    *err_b = d_b > 0.0f ? TO_FLOAT8(e.hi) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);
+#if BC_FIX == 1
+    ilanes ok_a = d_a > 0.0f, ok_b = d_b > 0.0f;
+#else
+    ilanes ok_a = d_a > 0.0f && lo_a <= lo_max && hi_a >= hi_min;
+    ilanes ok_b = d_b > 0.0f && lo_b <= lo_max && hi_b >= hi_min;
+#endif
+    *err_a = ok_a ? TO_FLOAT8(e.lo) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);
+    *err_b = ok_b ? TO_FLOAT8(e.hi) * FIX_ERR_UNIT : (lanes)(HUGE_ERR);
 }
 #endif
 
@@ -287,10 +296,11 @@ HN_INLINE void refit(const lanes *t, lanes *plo, lanes *phi, float steps, int ex
 #define PALETTE_ERROR8(LO, HI)                                                        \
     ({                                                                                \
         lanes ea_, eb_;                                                               \
-        palette_error8x2_fix(t2, (LO), (HI), (LO), (HI), &ea_, &eb_);                 \
+        palette_error8x2_fix(t2, (LO), (HI), (LO), (HI), fix_lo_max, fix_hi_min, &ea_, &eb_); \
         ea_;                                                                          \
     })
-#define PALETTE_ERROR8X2(LA, HA, LB, HB, EA, EB) palette_error8x2_fix(t2, LA, HA, LB, HB, EA, EB)
+#define PALETTE_ERROR8X2(LA, HA, LB, HB, EA, EB)                                      \
+    palette_error8x2_fix(t2, LA, HA, LB, HB, fix_lo_max, fix_hi_min, EA, EB)
 #else
 #define PALETTE_ERROR8(LO, HI) palette_error(t, (LO), (HI), 7.0f, 0)
 #define PALETTE_ERROR8X2(LA, HA, LB, HB, EA, EB) palette_error8x2(t, LA, HA, LB, HB, EA, EB)
@@ -342,6 +352,9 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
     }
     lanes lo = clamp_range(round_lanes(mn));
     lanes hi = clamp_range(round_lanes(mx));
+#if BC_FIX
+    lanes fix_lo_max = mn + 63.0f, fix_hi_min = mx - 63.0f;
+#endif
 
     /* 8-value mode */
     lanes best = (lanes)(HUGE_ERR);

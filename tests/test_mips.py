@@ -146,7 +146,7 @@ def test_bad_arguments():
         heightnorm.roughness_mips(flat, np.zeros((3, 4)))
 
 
-@pytest.mark.parametrize("shape", [(64, 64), (32, 8), (1, 16)])
+@pytest.mark.parametrize("shape", [(64, 64), (32, 8), (1, 16), (4, 40)])
 def test_device_box_chain_equals_numpy(shape):
     from heightnorm.texture.mips import as_unit_normals, mips_of_unit
     n = as_unit_normals(fbm_normals(64, seed=2)[:shape[0], :shape[1]])
@@ -234,3 +234,22 @@ def test_pipelined_chain_of_float_normals_equals_level_by_level():
     np.testing.assert_array_equal(unit, heightnorm.texture.mips.as_unit_normals(normals))
     want = [_encode_level(level, "bc5", "normal", None) for level in mips_of_unit(unit)]
     assert levels == want
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("where", [(5, 5, 0), (6, 8, 2), (6, 2, 1), (2, 2, 1)])
+def test_device_renormalising_refuses_non_finite_normals(bad, where):
+    """The kernel's own check (normalise_normals' nonfinite flag), in the vector lanes and the
+    texels past the last whole group of eight; large finite values are not refused."""
+    from heightnorm.texture.mips import unit_normals_on_device
+    from heightnorm.texture.write import texture_levels
+    n = np.zeros((7, 9, 3), np.float32)  # 63 texels: 7 groups of eight, then 7
+    n[..., 2] = 1
+    bent = n.copy()
+    bent[where] = bad
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        unit_normals_on_device(bent)
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        texture_levels(bent)
+    n[0, 0] = [3e38, 0, 0]
+    assert (unit_normals_on_device(n)[1:] == np.float32([0, 0, 1])).all()

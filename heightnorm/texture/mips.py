@@ -270,17 +270,17 @@ def box_chain_on_device(top: np.ndarray, rt, source=None):
         out = host_empty((mh, mw, 3), np.float32)
         dst = rt.output_buffer(out, device_reads=True)
         above = levels[-1][1] if levels else src
+        # each work-item makes MIP_LANES texels of a row
+        items = -(-mw // MIP_LANES)
+        size = (-(-items // group) * group, mh)
         if packed and not levels:
             scale = np.float32(2.0 / np.iinfo(top.dtype).max)
             first_kernel.set_args(src, dst, np.int32(w), np.int32(h), np.int32(top.shape[2]),
                                   scale, np.int32(mw), np.int32(mh))
-            items = -(-mw // MIP_LANES)
-            event = cl.enqueue_nd_range_kernel(rt.queue, first_kernel,
-                                               (-(-items // group) * group, mh), (group, 1))
+            event = cl.enqueue_nd_range_kernel(rt.queue, first_kernel, size, (group, 1))
         else:
             kernel.set_args(above, dst, np.int32(w), np.int32(h), np.int32(mw), np.int32(mh))
-            event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-mw // group) * group, mh),
-                                               (group, 1),
+            event = cl.enqueue_nd_range_kernel(rt.queue, kernel, size, (group, 1),
                                                wait_for=[levels[-1][2]] if levels else None)
         levels.append((out, dst, event))
     return levels, (src, src_array)
@@ -337,19 +337,27 @@ def unit_normals_on_device(normals: np.ndarray, device=None) -> np.ndarray:
     from ..cl.runtime import get_runtime, host_empty
     if isinstance(normals, np.ndarray) and normals.ndim == 3 and 0 not in normals.shape \
             and normals.dtype.kind == "f" and device is not False:
-        _check_float_normals(normals, "normals")
+        if normals.shape[2] != 3:
+            _check_float_normals(normals, "normals")  # the shape error
         rt = get_runtime(device)
         floats = np.ascontiguousarray(normals, np.float32)
         out = host_empty(floats.shape, np.float32)
         src, dst = rt.input_buffer(floats), rt.output_buffer(out)
+        # the finite check is the kernel's (nonfinite), in the same pass over the texels
+        flag = rt.reusable_buffer("normalise-nonfinite", 4)
+        cleared = cl.enqueue_fill_buffer(rt.queue, flag, np.int32(0), 0, 4)
         kernel = rt.kernel("texture/mips", "normalise_normals")
         texels = floats.shape[0] * floats.shape[1]
-        kernel.set_args(src, dst, np.int32(texels))
-        group = 8
+        kernel.set_args(src, dst, np.int32(texels), flag)
+        group = 64
         items = -(-texels // MIP_LANES)
         event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // group) * group,),
-                                           (group,))
+                                           (group,), wait_for=[cleared])
         rt.read_into(out, dst, wait_for=[event])
+        nonfinite = np.zeros(1, np.int32)
+        cl.enqueue_copy(rt.queue, nonfinite, flag, is_blocking=True)
+        if nonfinite[0]:
+            raise ValueError("normals contains NaN or infinite values")
         return out
     if not _is_packed(normals):
         return as_unit_normals(normals)

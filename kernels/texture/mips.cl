@@ -8,6 +8,23 @@
  */
 #include "common.h"
 
+#if !defined(MIP_LANES)
+#error "MIP_LANES: defined by the host (heightnorm/cl/constants.py)"
+#elif MIP_LANES != 8
+#error "MIP_LANES: defined by the host (heightnorm/cl/constants.py), written out for 8 lanes"
+#endif
+typedef float8 mip_lanes;
+
+/* 8 texels' (x, y, z) from lanes to 24 consecutive floats: three 8-float stores (24 scalar
+ * stores were a quarter of normalise_normals' time, 8.0 -> 6.1 ms at 2048^2) */
+inline __attribute__((always_inline)) void store_interleaved(__global float *o, mip_lanes x,
+                                                            mip_lanes y, mip_lanes z)
+{
+    vstore8((float8)(x.s0, y.s0, z.s0, x.s1, y.s1, z.s1, x.s2, y.s2), 0, o);
+    vstore8((float8)(z.s2, x.s3, y.s3, z.s3, x.s4, y.s4, z.s4, x.s5), 1, o);
+    vstore8((float8)(y.s5, z.s5, x.s6, y.s6, z.s6, x.s7, y.s7, z.s7), 2, o);
+}
+
 /* The four source texels (flat indices) of output texel (x, y), clamped inside. */
 inline void box_sources(int x, int y, int width, int height, int out_width, int out_height,
                         size_t *a, size_t *b, size_t *c, size_t *d)
@@ -46,18 +63,62 @@ inline void store_box(__global float *dst, int x, int y, int out_width, int out_
     }
 }
 
+/* store_box of 8 adjacent output texels at o, one per lane (all inside the level) */
+inline __attribute__((always_inline)) void store_box8(__global float *o, mip_lanes nx,
+                                                     mip_lanes ny, mip_lanes nz)
+{
+    mip_lanes l2 = nx * nx + ny * ny + nz * nz;
+    mip_lanes len = (mip_lanes)(HN_SQRT1(l2.s0), HN_SQRT1(l2.s1), HN_SQRT1(l2.s2),
+                                HN_SQRT1(l2.s3), HN_SQRT1(l2.s4), HN_SQRT1(l2.s5),
+                                HN_SQRT1(l2.s6), HN_SQRT1(l2.s7));
+    int8 flat = nx == 0.0f && ny == 0.0f;
+    mip_lanes inv = len > 0.0f ? 1.0f / len : (mip_lanes)(0.0f);
+    mip_lanes ox = flat ? (mip_lanes)(0.0f) : nx * inv;
+    mip_lanes oy = flat ? (mip_lanes)(0.0f) : ny * inv;
+    mip_lanes oz = flat ? (nz < 0.0f ? (mip_lanes)(-1.0f) : (mip_lanes)(1.0f)) : nz * inv;
+    store_interleaved(o, ox, oy, oz);
+}
+
+/* Each work-item computes MIP_LANES (8) horizontally adjacent output texels of row y, one per
+ * float8 lane: the same operations as texel by texel (the same bits), the square root and
+ * division as vector operations and the stores as three 8-float stores (one texel per
+ * work-item: 5.0 ms for a 2048^2 map's first level, against 3.4). */
 __kernel void mip_box(__global const float *src, __global float *dst, int width, int height,
                       int out_width, int out_height)
 {
-    int x = get_global_id(0);
+    int x0 = get_global_id(0) * MIP_LANES;
     int y = get_global_id(1);
-    size_t a, b, c, d;
-    box_sources(x, y, width, height, out_width, out_height, &a, &b, &c, &d);
-    a *= 3; b *= 3; c *= 3; d *= 3;
-    float nx = (src[a] + src[b]) + (src[c] + src[d]);
-    float ny = (src[a + 1] + src[b + 1]) + (src[c + 1] + src[d + 1]);
-    float nz = (src[a + 2] + src[b + 2]) + (src[c + 2] + src[d + 2]);
-    store_box(dst, x, y, out_width, out_height, nx, ny, nz);
+    if (x0 + MIP_LANES <= out_width && y < out_height && width == 2 * out_width) {
+        int sy = height == out_height ? 0 : 1;
+        __global const float *r0 = src + ((size_t)(y << sy) * width + 2 * x0) * 3;
+        __global const float *r1 = src + ((size_t)((y << sy) + sy) * width + 2 * x0) * 3;
+        mip_lanes n[3];
+        for (int ch = 0; ch < 3; ch++) {
+            /* lane k: texels 2k and 2k + 1 of both rows, summed as in store_box's caller */
+            mip_lanes a = (mip_lanes)(r0[ch], r0[ch + 6], r0[ch + 12], r0[ch + 18], r0[ch + 24],
+                                      r0[ch + 30], r0[ch + 36], r0[ch + 42]);
+            mip_lanes b = (mip_lanes)(r0[ch + 3], r0[ch + 9], r0[ch + 15], r0[ch + 21],
+                                      r0[ch + 27], r0[ch + 33], r0[ch + 39], r0[ch + 45]);
+            mip_lanes c = (mip_lanes)(r1[ch], r1[ch + 6], r1[ch + 12], r1[ch + 18], r1[ch + 24],
+                                      r1[ch + 30], r1[ch + 36], r1[ch + 42]);
+            mip_lanes d = (mip_lanes)(r1[ch + 3], r1[ch + 9], r1[ch + 15], r1[ch + 21],
+                                      r1[ch + 27], r1[ch + 33], r1[ch + 39], r1[ch + 45]);
+            n[ch] = (a + b) + (c + d);
+        }
+        store_box8(dst + ((size_t)y * out_width + x0) * 3, n[0], n[1], n[2]);
+        return;
+    }
+    /* the last work-items of a row, and 1-texel-wide levels: texel by texel */
+    for (int k = 0; k < MIP_LANES; k++) {
+        int x = x0 + k;
+        size_t a, b, c, d;
+        box_sources(x, y, width, height, out_width, out_height, &a, &b, &c, &d);
+        a *= 3; b *= 3; c *= 3; d *= 3;
+        float nx = (src[a] + src[b]) + (src[c] + src[d]);
+        float ny = (src[a + 1] + src[b + 1]) + (src[c + 1] + src[d + 1]);
+        float nz = (src[a + 2] + src[b + 2]) + (src[c + 2] + src[d + 2]);
+        store_box(dst, x, y, out_width, out_height, nx, ny, nz);
+    }
 }
 
 #ifdef SRC_T
@@ -79,13 +140,6 @@ inline float3 unpacked(__global const SRC_T *src, size_t s, float scale)
  * computes MIP_LANES (8) horizontally adjacent output texels of row y, one per float8 lane, so
  * the square roots and divisions of the 32 unpacked texels run as vector operations (a texel
  * per work-item left them scalar: 12.5 ms for a 2048^2 map's first level, 5x this). */
-#if !defined(MIP_LANES)
-#error "MIP_LANES: defined by the host (heightnorm/cl/constants.py)"
-#elif MIP_LANES != 8
-#error "MIP_LANES: defined by the host (heightnorm/cl/constants.py), written out for 8 lanes"
-#endif
-typedef float8 mip_lanes;
-
 /* the texel at flat index i + k * step of every lane k, as floats */
 #define MIP_GATHER(p, i, step)                                                                  \
     ((mip_lanes)((float)(p)[(i)], (float)(p)[(i) + (step)], (float)(p)[(i) + 2 * (step)],       \
@@ -152,23 +206,8 @@ __kernel void mip_box_packed(__global const SRC_T *src, __global float *dst, int
         unpacked8(src, (r1 + 2 * x0) * channels, step, scale, &cx, &cy, &cz);
         unpacked8(src, (r1 + 2 * x0 + 1) * channels, step, scale, &dx, &dy, &dz);
         /* store_box, lane by lane, of the sums in mip_box's order */
-        mip_lanes nx = (ax + bx) + (cx + dx), ny = (ay + by) + (cy + dy);
-        mip_lanes nz = (az + bz) + (cz + dz);
-        mip_lanes l2 = nx * nx + ny * ny + nz * nz;
-        mip_lanes len = (mip_lanes)(HN_SQRT1(l2.s0), HN_SQRT1(l2.s1), HN_SQRT1(l2.s2),
-                                    HN_SQRT1(l2.s3), HN_SQRT1(l2.s4), HN_SQRT1(l2.s5),
-                                    HN_SQRT1(l2.s6), HN_SQRT1(l2.s7));
-        int8 flat = nx == 0.0f && ny == 0.0f;
-        mip_lanes inv = len > 0.0f ? 1.0f / len : (mip_lanes)(0.0f);
-        mip_lanes ox = flat ? (mip_lanes)(0.0f) : nx * inv;
-        mip_lanes oy = flat ? (mip_lanes)(0.0f) : ny * inv;
-        mip_lanes oz = flat ? (nz < 0.0f ? (mip_lanes)(-1.0f) : (mip_lanes)(1.0f)) : nz * inv;
-        __global float *o = dst + ((size_t)y * out_width + x0) * 3;
-        for (int k = 0; k < MIP_LANES; k++) {
-            o[3 * k] = ox[k];
-            o[3 * k + 1] = oy[k];
-            o[3 * k + 2] = oz[k];
-        }
+        store_box8(dst + ((size_t)y * out_width + x0) * 3, (ax + bx) + (cx + dx),
+                   (ay + by) + (cy + dy), (az + bz) + (cz + dz));
         return;
     }
     /* the last work-items of a row, and 1-texel-wide levels: texel by texel */
@@ -209,8 +248,11 @@ __kernel void unpack_normals(__global const SRC_T *src, __global float *dst, int
  * each operation rounded once, as heightnorm.texture.mips.as_unit_normals computes it in numpy
  * (the same bits where division and square root are correctly rounded, as on CPUs); a zero
  * vector gives (0, 0, 1). Each work-item normalises MIP_LANES (8) texels in float8 lanes (the
- * square root and the three divisions as vector operations: 3x one texel per work-item). */
-__kernel void normalise_normals(__global const float *src, __global float *dst, int texels)
+ * square root and the three divisions as vector operations: 3x one texel per work-item).
+ * A texel with a NaN or infinite component sets nonfinite[0] to 1 (the host's check, in the
+ * same pass: numpy's isfinite over the array cost half as much as this kernel). */
+__kernel void normalise_normals(__global const float *src, __global float *dst, int texels,
+                                __global int *nonfinite)
 {
     int first = get_global_id(0) * MIP_LANES;
     if (first + MIP_LANES <= texels) {
@@ -218,6 +260,11 @@ __kernel void normalise_normals(__global const float *src, __global float *dst, 
         float8 x = (float8)(p[0], p[3], p[6], p[9], p[12], p[15], p[18], p[21]);
         float8 y = (float8)(p[1], p[4], p[7], p[10], p[13], p[16], p[19], p[22]);
         float8 z = (float8)(p[2], p[5], p[8], p[11], p[14], p[17], p[20], p[23]);
+        /* v - v is 0 for finite v, NaN otherwise */
+        float8 f = (x - x) + (y - y) + (z - z);
+        int8 bad = f != 0.0f;
+        if (bad.s0 | bad.s1 | bad.s2 | bad.s3 | bad.s4 | bad.s5 | bad.s6 | bad.s7)
+            nonfinite[0] = 1;
         float8 l2 = x * x + y * y + z * z;
         float8 len = (float8)(HN_SQRT1(l2.s0), HN_SQRT1(l2.s1), HN_SQRT1(l2.s2),
                               HN_SQRT1(l2.s3), HN_SQRT1(l2.s4), HN_SQRT1(l2.s5),
@@ -227,17 +274,14 @@ __kernel void normalise_normals(__global const float *src, __global float *dst, 
         float8 ox = zero ? (float8)(0.0f) : x / d;
         float8 oy = zero ? (float8)(0.0f) : y / d;
         float8 oz = zero ? (float8)(1.0f) : z / d;
-        __global float *o = dst + (size_t)first * 3;
-        for (int k = 0; k < MIP_LANES; k++) {
-            o[3 * k] = ox[k];
-            o[3 * k + 1] = oy[k];
-            o[3 * k + 2] = oz[k];
-        }
+        store_interleaved(dst + (size_t)first * 3, ox, oy, oz);
         return;
     }
     for (int i = first; i < first + MIP_LANES && i < texels; i++) {
         size_t s = (size_t)i * 3;
         float x = src[s], y = src[s + 1], z = src[s + 2];
+        if ((x - x) + (y - y) + (z - z) != 0.0f)
+            nonfinite[0] = 1;
         float len = HN_SQRT1(x * x + y * y + z * z);
         int zero = len == 0.0f;
         float d = zero ? 1.0f : len;

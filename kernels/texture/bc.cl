@@ -360,7 +360,12 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
     lanes best = (lanes)(HUGE_ERR);
     lanes blo = hi > lo ? lo : (lo >= VRANGE_MAX ? (lanes)(VRANGE_MAX - 1.0f) : lo);
     lanes bhi = hi > lo ? hi : blo + 1.0f;
+    /* the start pair is measured with its first refit, in one pass (the same comparisons in
+     * the same order), where there is one */
+#define BC_MERGE_START (!BC_FLOOR_CEIL && BC_REFITS > 0)
+#if !BC_MERGE_START
     TRY8(blo, bhi);
+#endif
     for (int s = 0; s < BC_STARTS; s++) {
         lanes inset = (float)s * (mx - mn) * (1.0f / 14.0f);
         lanes clo = clamp_range(round_lanes(mn + inset));
@@ -379,7 +384,13 @@ HN_INLINE void encode_lanes(const lanes *t, ulong *out)
             clo = blo;
             chi = bhi;
 #else
-            TRY8(clo, chi);
+#if BC_MERGE_START
+            if (s == 0 && it == 0) {
+                lanes slo = blo, shi = bhi;
+                TRY8X2(slo, shi, clo, chi);
+            } else
+#endif
+                TRY8(clo, chi);
 #endif
         }
     }

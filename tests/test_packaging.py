@@ -56,3 +56,17 @@ def test_a_broken_build_fails_rather_than_skips():
     Run.stderr = "ERROR: No matching distribution found for setuptools>=68"
     with pytest.raises(pytest.skip.Exception, match="no build backend"):
         _skip_or_fail(Run())
+
+
+def test_importing_the_package_and_cli_loads_no_heavy_optional_modules():
+    """Every CLI run pays for what ``import heightnorm.cli`` loads: scipy (~0.3 s, used only by
+    baking and MikkTSpace tangents), trimesh, scikit-image and dask are imported where used."""
+    code = ("import sys, heightnorm, heightnorm.cli; "
+            "print(sorted({m.split('.')[0] for m in sys.modules} "
+            "& {'scipy', 'trimesh', 'skimage', 'dask', 'pygltflib'}))")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "[]"

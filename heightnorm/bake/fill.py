@@ -8,7 +8,6 @@ Known texels are never changed.
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
 
 __all__ = ["dilate_mask", "fill_fronts"]
 
@@ -29,6 +28,8 @@ def dilate_mask(mask: np.ndarray, steps: int) -> np.ndarray:
     steps = int(steps)
     if steps <= 0 or not mask.any():
         return mask.copy()
+    # imported here: scipy.ndimage costs ~0.2 s, and importing heightnorm should not pay it
+    from scipy.ndimage import maximum_filter1d
     size = 2 * steps + 1
     out = maximum_filter1d(mask.view(np.uint8), size, axis=0, mode="constant", cval=0)
     out = maximum_filter1d(out, size, axis=1, mode="constant", cval=0)

@@ -26,8 +26,6 @@ triangle index rather than the C code's depth-first order; the arithmetic is flo
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 __all__ = ["mikktspace_tangents"]
 
@@ -59,6 +57,9 @@ def _components(a: np.ndarray, b: np.ndarray, count: int) -> np.ndarray:
     """Connected-component labels of ``count`` nodes and edges a-b (scipy's union-find)."""
     if not len(a):
         return np.arange(count)
+    # imported here: scipy.sparse costs ~0.1 s, and importing heightnorm should not pay it
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
     graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(count, count))
     return connected_components(graph, directed=False)[1]
 

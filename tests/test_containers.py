@@ -6,6 +6,7 @@ import struct
 
 import numpy as np
 import pytest
+from conftest import bpy_python, needs_bpy
 from texture_maps import fbm_normals
 
 import heightnorm
@@ -293,3 +294,29 @@ def test_cli_check_reads_dds_and_ktx2(sample, tmp_path, capsys):
     assert len(lines) == 2
     for line in lines:
         assert "opengl" in line and "unit length" in line and "no heightnorm settings" in line
+
+
+@needs_bpy
+@pytest.mark.parametrize("legacy", [False, True])
+def test_blender_reads_the_bc5_dds_within_a_level_and_rebuilds_z(tmp_path, legacy):
+    """Blender 5 (the bpy wheel; its DDS reader is OpenImageIO's) loads a BC5 UNORM DDS, DX10
+    or legacy ATI2, with red and green within one level of heightnorm's decoder (decoders round
+    the interpolated values differently) and blue the rebuilt z."""
+    import subprocess
+    from pathlib import Path
+
+    from heightnorm.texture.read import read_texture
+    normals = fbm_normals(128, seed=3, tilt=20)
+    path, out = tmp_path / "n.dds", tmp_path / "pixels.npy"
+    heightnorm.write_texture(path, normals, legacy_dds=legacy)
+    script = Path(__file__).parent / "blender" / "read_image.py"
+    done = subprocess.run([bpy_python(), str(script), str(path), str(out)], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    theirs = np.load(out).astype(np.float64)
+    ours = read_texture(str(path)).astype(np.float64)
+    assert theirs.shape == (128, 128, 4)
+    assert np.abs(np.round(theirs[..., :2] * 255) - ours).max() <= 1
+    x, y = theirs[..., 0] * 2 - 1, theirs[..., 1] * 2 - 1
+    z = np.sqrt(np.clip(1 - x * x - y * y, 0, 1))
+    assert np.abs(theirs[..., 2] * 2 - 1 - z).max() < 0.01

@@ -217,6 +217,28 @@ def test_every_search_arithmetic_near_the_optimum(packed, fix):
     assert (heightnorm.decode_bc5(data, 8, 8) == two[..., :2]).all()
 
 
+def test_integer_searches_hold_on_high_contrast_blocks():
+    """Uniform noise and blocks with single 0 / 255 spikes, the largest distances the 16-bit
+    searches meet (whose squares must not wrap): each is as close to the optimum as the float
+    search."""
+    from heightnorm.texture.bc import BC_QUALITIES, _encode, _source
+    gen = np.random.default_rng(3)
+    noise = gen.integers(0, 256, (32, 32, 3)).astype(np.uint8)
+    spikes = np.full((32, 32, 3), 128, np.uint8)
+    spikes[..., :2] = gen.integers(120, 136, (32, 32, 2))
+    spikes[::4, ::4, :2] = gen.choice([0, 255], (8, 8, 2))
+    for crop in (noise, spikes):
+        optimum = np.sqrt(exhaustive_bc(crop)[1].mean() / 16)
+        array, scale, offset = _source(crop, 2, "normals", False, "unit")
+        errors = {}
+        for fix in (0, 1, 4):
+            data = _encode(array, 2, False, scale, offset, None,
+                           search={**BC_QUALITIES["normal"], "BC_FIX": fix})[0]
+            errors[fix] = rmse(heightnorm.decode_bc5(data, 32, 32), crop[..., :2])
+        assert optimum <= errors[0] <= 1.1 * optimum
+        assert errors[1] <= errors[0] * 1.005 and errors[4] <= errors[0] * 1.005
+
+
 def test_integer_search_measures_the_decoders_palette():
     # BC_FIX=1 measures candidates with the decoder's own rounding: on 8-bit input it is at
     # least as close as the float search, which approximates that rounding

@@ -814,6 +814,52 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
     FAST_ROW4_R2(FILT, OUT, T, SRC, LD, 0, 1, 2, 3, 0, 1, 2, 3, 4, 5, 6, 7)                     \
     FAST_ROW4_R2(FILT, OUT, T, SRC, LD, 4, 5, 6, 7, 4, 5, 6, 7, 8, 9, 10, 11)
 
+/* Grey images (u8, u16): all eight rows in one group. Their taps are loaded and converted
+ * (zero-extended, scaled, maybe inverted: six operations per 16 pixels where a float tap is
+ * one load), so the rows that two groups share were converted twice; one group converts each
+ * tap row once (10 or 12 rows, against 16). Same bits; 1.14-1.18x for every radius-1 filter,
+ * 8 and 16 bits, 1024^2 to 8192^2, and sobel5 1.18x, prewitt5 (16-bit) 1.07x
+ * (benchmarks/RESULTS.md, round 14b). Float heights keep the groups above, where a shared row
+ * is only reloaded. */
+#define FAST_STORES8(OUT, T, SRC)                                                               \
+    FAST_STORE(OUT, T, SRC, 0) FAST_STORE(OUT, T, SRC, 1) FAST_STORE(OUT, T, SRC, 2)            \
+    FAST_STORE(OUT, T, SRC, 3) FAST_STORE(OUT, T, SRC, 4) FAST_STORE(OUT, T, SRC, 5)            \
+    FAST_STORE(OUT, T, SRC, 6) FAST_STORE(OUT, T, SRC, 7)
+#define FAST_ROWS8_R1(FILT, OUT, T, SRC, LD)                                                    \
+    {                                                                                           \
+        HN_FRESH(xs);                                                                           \
+        FAST_GRAD(FILT, OUT, LD, 0, 0, 1, 2)                                                    \
+        FAST_GRAD(FILT, OUT, LD, 1, 1, 2, 3)                                                    \
+        FAST_GRAD(FILT, OUT, LD, 2, 2, 3, 4)                                                    \
+        FAST_GRAD(FILT, OUT, LD, 3, 3, 4, 5)                                                    \
+        FAST_GRAD(FILT, OUT, LD, 4, 4, 5, 6)                                                    \
+        FAST_GRAD(FILT, OUT, LD, 5, 5, 6, 7)                                                    \
+        FAST_GRAD(FILT, OUT, LD, 6, 6, 7, 8)                                                    \
+        FAST_GRAD(FILT, OUT, LD, 7, 7, 8, 9)                                                    \
+        HN_SUM_NOW(sum_l2)                                                                      \
+        FAST_STORES8(OUT, T, SRC)                                                               \
+    }
+#define FAST_ROWS8_R2(FILT, OUT, T, SRC, LD)                                                    \
+    {                                                                                           \
+        HN_FRESH(xs);                                                                           \
+        FAST_GRAD(FILT, OUT, LD, 0, 0, 1, 2, 3, 4)                                              \
+        FAST_GRAD(FILT, OUT, LD, 1, 1, 2, 3, 4, 5)                                              \
+        FAST_GRAD(FILT, OUT, LD, 2, 2, 3, 4, 5, 6)                                              \
+        FAST_GRAD(FILT, OUT, LD, 3, 3, 4, 5, 6, 7)                                              \
+        FAST_GRAD(FILT, OUT, LD, 4, 4, 5, 6, 7, 8)                                              \
+        FAST_GRAD(FILT, OUT, LD, 5, 5, 6, 7, 8, 9)                                              \
+        FAST_GRAD(FILT, OUT, LD, 6, 6, 7, 8, 9, 10)                                             \
+        FAST_GRAD(FILT, OUT, LD, 7, 7, 8, 9, 10, 11)                                            \
+        HN_SUM_NOW(sum_l2)                                                                      \
+        FAST_STORES8(OUT, T, SRC)                                                               \
+    }
+#if defined(HN_SOURCE_u8) || defined(HN_SOURCE_u16)
+#undef FAST_ROWS_R1
+#undef FAST_ROWS_R2
+#define FAST_ROWS_R1 FAST_ROWS8_R1
+#define FAST_ROWS_R2 FAST_ROWS8_R2
+#endif
+
 /* Before each output row's store, a work-item prefetches for writing the lines of that row
  * which the work-item STORE_AHEAD chunks to its right will store (with the work-group sizes of
  * these kernels, one its thread runs soon after). A store to a line not in the cache waits for

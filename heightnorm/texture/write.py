@@ -91,11 +91,7 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
                    mip_filter: str = "box", edge: str = "wrap",
                    quality: str = DEFAULT_BC_QUALITY, device=None) -> list[bytes]:
     """The encoded levels of a normal map, base level first (see :func:`write_texture`)."""
-    check_choice("texture", texture, NORMAL_TEXTURES)
-    if not isinstance(mipmaps, bool):
-        raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
-    check_choice("mip_filter", mip_filter, MIP_FILTERS)
-    check_choice("edge", edge, MIP_EDGES)
+    _check_level_options(texture, mipmaps, mip_filter, edge)
     bc5 = texture in ("bc5", "bc5s")
     if bc5 and _is_packed(normals) and mipmaps \
             and box_chain_fits(normals, filter=mip_filter, device=device):
@@ -107,8 +103,23 @@ def texture_levels(normals, *, texture: str = "bc5", mipmaps: bool = True,
         below = mips_below_packed(normals, edge=edge, filter=mip_filter, device=device) \
             if mipmaps else []
         return [base] + [_encode_level(level, texture, quality, device) for level in below]
-    unit = unit_normals_on_device(normals, device)
-    if bc5 and mipmaps and box_chain_fits(unit, filter=mip_filter, device=device):
+    return _levels_of_unit(unit_normals_on_device(normals, device), texture, mipmaps,
+                           mip_filter, edge, quality, device)
+
+
+def _check_level_options(texture: str, mipmaps, mip_filter: str, edge: str) -> None:
+    check_choice("texture", texture, NORMAL_TEXTURES)
+    if not isinstance(mipmaps, bool):
+        raise TypeError(f"mipmaps must be True or False, not {mipmaps!r}")
+    check_choice("mip_filter", mip_filter, MIP_FILTERS)
+    check_choice("edge", edge, MIP_EDGES)
+
+
+def _levels_of_unit(unit: np.ndarray, texture: str, mipmaps: bool, mip_filter: str, edge: str,
+                    quality: str, device) -> list[bytes]:
+    """texture_levels of float unit normals (as :func:`unit_normals_on_device` gives them)."""
+    if texture in ("bc5", "bc5s") and mipmaps \
+            and box_chain_fits(unit, filter=mip_filter, device=device):
         return _bc5_box_chain(unit, texture, quality, device)
     levels = mips_of_unit(unit, edge=edge, filter=mip_filter, device=device) if mipmaps \
         else [unit]
@@ -275,16 +286,19 @@ def write_texture_set(output_path, normals, *, overwrite: bool = False, device=N
                        roughness_output_path(output_path))
         if targets[1].resolve() == output_path.resolve():
             raise ValueError(f"{targets[1]}: --roughness-out is the normal texture")
+    kind = _container(str(output_path), None)
     for target in targets:
         _container(str(target), None)
         if target.exists() and not overwrite:
             raise FileExistsError(f"{target}: already exists (use --overwrite to replace it)")
+    _check_level_options(texture, mipmaps, mip_filter, mip_edge)
+    # normalised once: the normal texture's levels and the roughness both start from it
     unit = unit_normals_on_device(normals, device)
     base_roughness = _read_roughness(roughness, unit.shape[:2]) if roughness is not None \
         else None
-    write_texture(output_path, unit, texture=texture, mipmaps=mipmaps, mip_filter=mip_filter,
-                  edge=mip_edge, quality=quality, legacy_dds=legacy_dds, zstd=zstd,
-                  overwrite=overwrite, device=device)
+    levels = _levels_of_unit(unit, texture, mipmaps, mip_filter, mip_edge, quality, device)
+    _write_file(str(output_path), levels, unit.shape[1], unit.shape[0], texture, kind,
+                legacy_dds, zstd, overwrite)
     if roughness is not None:
         write_roughness_texture(targets[1], unit, base_roughness, method=roughness_method,
                                 mipmaps=mipmaps, mip_filter=mip_filter, edge=mip_edge,

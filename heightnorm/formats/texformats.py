@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 __all__ = ["TEXTURE_CONTAINERS", "TEXTURE_FORMATS", "TextureFormat", "is_texture_path",
@@ -19,7 +20,6 @@ def is_texture_path(path) -> bool:
     >>> is_texture_path("rock_n.KTX2"), is_texture_path("rock_n.png")
     (True, False)
     """
-    import os
     return os.path.splitext(os.fspath(path))[1].lower() in TEXTURE_CONTAINERS
 
 

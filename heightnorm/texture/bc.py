@@ -113,6 +113,13 @@ def _kernel(rt, dtype, nchan: int, signed: bool, scale: float, offset: float,
     return rt.kernel("texture/bc", kernel_name, defines)
 
 
+def _image_args(width: int, height: int, channels: int, scale: float, offset: float) -> tuple:
+    """The arguments bc_encode and bc_exhaustive share after their buffers (first channel 0)."""
+    return (np.int32(width), np.int32(height), np.int32(channels), np.int32(0),
+            np.float32(scale), np.float32(offset), np.int32(-(-width // 4)),
+            np.int32(-(-height // 4)))
+
+
 def _enqueue_encode(rt, src, height: int, width: int, channels: int, dtype, nchan: int,
                     signed: bool, scale: float, offset: float, quality: str = DEFAULT_BC_QUALITY,
                     search: dict | None = None, wait_for=None):
@@ -122,9 +129,7 @@ def _enqueue_encode(rt, src, height: int, width: int, channels: int, dtype, ncha
     blocks_x, blocks_y = -(-width // 4), -(-height // 4)
     out = np.empty(blocks_x * blocks_y * nchan, np.uint64)
     dst = rt.output_buffer(out)
-    kernel.set_args(src, dst, np.int32(width), np.int32(height), np.int32(channels),
-                    np.int32(0), np.float32(scale), np.float32(offset), np.int32(blocks_x),
-                    np.int32(blocks_y))
+    kernel.set_args(src, dst, *_image_args(width, height, channels, scale, offset))
     items = -(-blocks_x // _LANES)
     event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (-(-items // _GROUP) * _GROUP,
                                                           blocks_y), (_GROUP, 1),
@@ -151,9 +156,7 @@ def _encode(array, nchan: int, signed: bool, scale: float, offset: float, device
     dst = rt.output_buffer(out)
     err = np.empty(out.shape, np.float32)
     err_buf = rt.output_buffer(err)
-    kernel.set_args(src, dst, err_buf, np.int32(width), np.int32(height), np.int32(channels),
-                    np.int32(0), np.float32(scale), np.float32(offset), np.int32(blocks_x),
-                    np.int32(blocks_y))
+    kernel.set_args(src, dst, err_buf, *_image_args(width, height, channels, scale, offset))
     gx = -(-blocks_x // _GROUP) * _GROUP
     event = cl.enqueue_nd_range_kernel(rt.queue, kernel, (gx, blocks_y, nchan), (_GROUP, 1, 1))
     rt.read_into(out, dst, wait_for=[event])

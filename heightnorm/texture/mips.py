@@ -155,15 +155,15 @@ def as_unit_normals(normals, name: str = "normals") -> np.ndarray:
     if normals.dtype.kind != "f":
         raise TypeError(f"{name} must be float unit normals or uint8/uint16 packed, not "
                         f"{normals.dtype}")
-    _check_float_normals(normals, name)
+    _check_float_shape(normals, name)
+    if not np.isfinite(normals).all():
+        raise ValueError(f"{name} contains NaN or infinite values")
     return _normalise(normals)[0]
 
 
-def _check_float_normals(normals: np.ndarray, name: str) -> None:
+def _check_float_shape(normals: np.ndarray, name: str) -> None:
     if normals.shape[2] != 3:
         raise ValueError(f"{name}: float normals must be (H, W, 3), not shape {normals.shape}")
-    if not np.isfinite(normals).all():
-        raise ValueError(f"{name} contains NaN or infinite values")
 
 
 def normal_mips(normals, *, edge: str = "wrap", filter: str = "box",
@@ -337,8 +337,7 @@ def unit_normals_on_device(normals: np.ndarray, device=None) -> np.ndarray:
     from ..cl.runtime import get_runtime, host_empty
     if isinstance(normals, np.ndarray) and normals.ndim == 3 and 0 not in normals.shape \
             and normals.dtype.kind == "f" and device is not False:
-        if normals.shape[2] != 3:
-            _check_float_normals(normals, "normals")  # the shape error
+        _check_float_shape(normals, "normals")  # finite: the kernel checks (below)
         rt = get_runtime(device)
         floats = np.ascontiguousarray(normals, np.float32)
         out = host_empty(floats.shape, np.float32)

@@ -141,6 +141,42 @@ def test_program_binaries_cached_between_processes(tmp_path, pocl_cache):
     assert probe("plain") == "binary"
 
 
+def test_pocl_defaults_leave_the_users_settings(monkeypatch):
+    monkeypatch.delenv("POCL_WORK_GROUP_SPECIALIZATION", raising=False)
+    runtime._platforms()
+    assert os.environ["POCL_WORK_GROUP_SPECIALIZATION"] == "0"
+    monkeypatch.setenv("POCL_WORK_GROUP_SPECIALIZATION", "1")
+    runtime._platforms()
+    assert os.environ["POCL_WORK_GROUP_SPECIALIZATION"] == "1"
+
+
+_ONE_COMPILE_PROBE = """
+import numpy as np, heightnorm as hn
+rgb = np.zeros((40, 48, 3), np.uint8)
+rgb[10:30, 12:36] = 200
+hn.normal_map(rgb, filter="central")
+"""
+
+
+def test_first_run_compiles_each_kernel_once(tmp_path):
+    """A first run (empty caches) compiles one work-group function per kernel: the generic one,
+    which its launches use and which the stored program binary needs, not also one for the
+    work-group size (POCL_DEFAULTS in heightnorm/cl/runtime.py)."""
+    import subprocess
+    import sys
+    env = {k: v for k, v in os.environ.items() if k != "POCL_WORK_GROUP_SPECIALIZATION"}
+    env.update(HEIGHTNORM_CACHE_DIR=str(tmp_path / "cache"), POCL_CACHE_DIR=str(tmp_path / "pocl"))
+    run = subprocess.run([sys.executable, "-c", _ONE_COMPILE_PROBE], capture_output=True,
+                         text=True, env=env, timeout=300)
+    assert run.returncode == 0, run.stderr
+    # PoCL's kernel cache: <program>/<kernel>/<work-group size>/<kernel>.so (none where the
+    # device is not PoCL's)
+    functions = sorted((tmp_path / "pocl").rglob("*.so"))
+    if functions:
+        assert {f.parent.name for f in functions} == {"0-0-0"}, functions
+    assert len(list((tmp_path / "cache").iterdir())) == 1  # the program's binary
+
+
 def test_binary_cache_dir_settings(monkeypatch):
     monkeypatch.delenv("PYOPENCL_NO_CACHE", raising=False)
     monkeypatch.setenv("HEIGHTNORM_CACHE_DIR", "off")

@@ -15,6 +15,7 @@ process, with the same buffers, the spread of the per-round ratios is a few perc
     python benchmarks/ab_normals.py /tmp/base . --rounds 15
     python benchmarks/ab_normals.py /tmp/base . --source u16 --size 2048
     python benchmarks/ab_normals.py . . --vector-group 16 --vector-group 64   # launch shapes
+    python benchmarks/ab_normals.py . . --source rgb8 --colour-group 16x2 --colour-group 8x4
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import bench_normals as bn  # noqa: E402
 import numpy as np  # noqa: E402
 import pyopencl as cl  # noqa: E402
 
-from heightnorm.cl import launch, runtime  # noqa: E402
+from heightnorm.cl import constants, launch, runtime  # noqa: E402
 from heightnorm.maps import normals_launch, pipeline  # noqa: E402
 from heightnorm.settings import MapSettings, NormalSettings  # noqa: E402
 
@@ -79,11 +80,22 @@ def main(argv=None) -> int:
     parser.add_argument("--vector-group", type=int, action="append",
                         help="work-group size of the float/grey kernels per variant (repeat, "
                              "one per tree)")
+    parser.add_argument("--colour-group", action="append", metavar="CHUNKSxBLOCKS",
+                        help="work-group (tile) shape of the fused colour kernels per variant "
+                             "(repeat, one per tree), e.g. 16x2")
     args = parser.parse_args(argv)
     trees = [t.resolve() for t in args.trees]
     groups = args.vector_group or [normals_launch.VECTOR_GROUP] * len(trees)
     if len(groups) != len(trees):
         parser.error("give --vector-group once per tree, or not at all")
+    try:
+        colour_groups = ([tuple(int(n) for n in g.lower().split("x", 1))
+                          for g in args.colour_group or []]
+                         or [normals_launch.COLOUR_GROUP] * len(trees))
+    except ValueError:
+        parser.error("--colour-group takes CHUNKSxBLOCKS, e.g. 16x2")
+    if len(colour_groups) != len(trees) or any(len(g) != 2 for g in colour_groups):
+        parser.error("give --colour-group CHUNKSxBLOCKS once per tree, or not at all")
     variants = list(range(len(trees)))
     current = {"variant": 0}
 
@@ -125,6 +137,9 @@ def main(argv=None) -> int:
     def launch_ms(variant: int) -> float:
         current["variant"] = variant
         normals_launch.VECTOR_GROUP = groups[variant]
+        normals_launch.COLOUR_GROUP = colour_groups[variant]
+        tiles = constants.PROGRAM_CONSTANTS[PROGRAM]
+        tiles["TILE_CHUNKS"], tiles["TILE_BLOCKS"] = colour_groups[variant]
         events = run()
         cl.wait_for_events(events)
         return sum(e.profile.end - e.profile.start for e in events) * 1e-6
@@ -142,7 +157,8 @@ def main(argv=None) -> int:
     for v in variants:
         ratios = sorted(b / t for b, t in zip(times[0], times[v], strict=True))
         q1, q3 = ratios[len(ratios) // 4], ratios[(3 * len(ratios)) // 4]
-        label = f"{trees[v]}" + (f" (group {groups[v]})" if args.vector_group else "")
+        label = f"{trees[v]}" + (f" (group {groups[v]})" if args.vector_group else "") + (
+            " (tile {}x{})".format(*colour_groups[v]) if args.colour_group else "")
         print(f"{label:40s} best {min(times[v]):7.2f} ms  median {statistics.median(times[v]):7.2f}"
               f" ms  speed-up {statistics.median(ratios):.3f}x (quartiles {q1:.2f}-{q3:.2f})"
               f"  md5 {digests[v]}")

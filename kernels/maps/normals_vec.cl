@@ -74,14 +74,41 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define TO_INT(x) ((int)(x))
 #define TO_UINT(x) ((uint)(x))
 #define TO_UCHAR(x) ((uchar)(x))
+#define TO_USHORT(x) ((ushort)(x))
+/* v converted lane by lane to the 16-lane type T, as the scalar cast F does: with clang one
+ * vector conversion (the same conversion of each lane: same bits); LANES(F, v) spells v out 16
+ * times, which compiles to the same code, more slowly (benchmarks/RESULTS.md, round 15). */
+#if defined(__clang__)
+#define HN_CVT16(T, F, v) __builtin_convertvector((v), T)
+#else
+#define HN_CVT16(T, F, v) ((T)(LANES(F, v)))
+#endif
 
 /* Helpers that take or give 16-lane vectors are macros (statement expressions, which clang
  * and GCC accept), not functions: a float16 passed by value to a function, even one inlined,
  * makes clang warn once per call that it "changes the ABI" without AVX-512 (hundreds of lines
  * per build on AVX2 CPUs). The generated code is the same. */
 
-/* HN_MUL_ADD (common.h) on 16 lanes. */
-#ifdef HN_FMA_BUILTIN
+/* HN_MUL_ADD (common.h) on 16 lanes. On the x86 paths, whole-vector FMA builtins (the same
+ * per-lane fused operation, the same bits): written lane by lane, each use is 16 scalar calls
+ * that the compiler has to put back together, and the AVX2 grey program's source grew to 2.7 MB
+ * after preprocessing, most of its ~4.5 s first build (benchmarks/RESULTS.md, round 15). */
+#if defined(HN_FMA_BUILTIN) && defined(HN_AVX2) /* clang, AVX2 + FMA (common.h) */
+#define hn_mul_add16(x, y, z) /* x * y + z */                                                  \
+    ({                                                                                          \
+        float16 a_ = (x), b_ = (y), c_ = (z);                                                   \
+        (float16)(__builtin_ia32_vfmaddps256(a_.lo, b_.lo, c_.lo),                              \
+                  __builtin_ia32_vfmaddps256(a_.hi, b_.hi, c_.hi));                             \
+    })
+#define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
+#elif defined(HN_FMA_BUILTIN) && defined(HN_AVX512) /* clang, AVX-512 F */
+#define hn_mul_add16(x, y, z) /* x * y + z; 4: the current rounding mode */                    \
+    ({                                                                                          \
+        float16 a_ = (x), b_ = (y), c_ = (z);                                                   \
+        __builtin_astype(__builtin_ia32_vfmaddps512_mask(a_, b_, c_, (ushort)0xffff, 4), float16); \
+    })
+#define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
+#elif defined(HN_FMA_BUILTIN)
 #define HN_FMA_LANE(i) __builtin_fmaf(a_.s##i, b_.s##i, c_.s##i)
 #define hn_mul_add16(x, y, z) /* x * y + z; not a, b, c: those are lane names below */      \
     ({                                                                                          \
@@ -117,9 +144,9 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
  * inversion. */
 #define HLOAD16_f32(p) LD_PACKED(hn_float16_p, p)
 #define HLOAD16_u8(p)                                                                           \
-    hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_uchar16_p, p))), scale, invert)
+    hn_height16(HN_CVT16(uint16, TO_UINT, LD_PACKED(hn_uchar16_p, p)), scale, invert)
 #define HLOAD16_u16(p)                                                                          \
-    hn_height16((uint16)(LANES(TO_UINT, LD_PACKED(hn_ushort16_p, p))), scale, invert)
+    hn_height16(HN_CVT16(uint16, TO_UINT, LD_PACKED(hn_ushort16_p, p)), scale, invert)
 
 /* v * s, rounded once, for 16 integers 0 <= v < 2^23: with a fused multiply-add, as
  * (2^23 + v) * s - 2^23 * s, whose first factor is v's bits under the exponent of 2^23 (an
@@ -131,7 +158,7 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define HN_SCALED16_MAGIC(m, s) hn_mul_add16(m, s, -HN_TWO23 * (s))
 #define HN_SCALED16(u, s) HN_SCALED16_MAGIC(as_float16((u) | 0x4B000000u), s)
 #else
-#define HN_SCALED16(u, s) ((float16)(LANES(TO_FLOAT, u)) * (s))
+#define HN_SCALED16(u, s) (HN_CVT16(float16, TO_FLOAT, u) * (s))
 #endif
 
 /* One height at p (edge kernels). */
@@ -146,7 +173,7 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define CHECK16_DONE_f32                                                                        \
     {                                                                                           \
         int16 finite = sum_s < INFINITY;                                                        \
-        ulong2 bytes = as_ulong2((uchar16)(LANES(TO_UCHAR, finite)));                            \
+        ulong2 bytes = as_ulong2(HN_CVT16(uchar16, TO_UCHAR, finite));                            \
         if ((bytes.s0 & bytes.s1) != ~(ulong)0)                                                 \
             atomic_or(nonfinite, 1);                                                            \
     }
@@ -490,9 +517,9 @@ typedef char hn_v32qi __attribute__((vector_size(32)));
 #define STOREV_u8(q, nx, ny, nz, l2, skip, finite)                                              \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f, finite);                                       \
-        int16 xi_ = (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f)));                       \
-        int16 yi_ = (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f)));                       \
-        int16 zi_ = (int16)(LANES(TO_INT, HN_MUL_ADD16(nz, s_, 128.0f)));                       \
+        int16 xi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nx, s_, 128.0f));                       \
+        int16 yi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(ny, s_, 128.0f));                       \
+        int16 zi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nz, s_, 128.0f));                       \
         /* lanes of xy0: x0-3 y0-3 | x4-7 y4-7 (words); z: z0-3 z8-11 | z4-7 z12-15 */          \
         hn_v16hi xy0_ = HN_PACKS32(xi_.lo, yi_.lo), xy1_ = HN_PACKS32(xi_.hi, yi_.hi);          \
         hn_v16hi z_ = HN_PACKS32(zi_.lo, zi_.hi);                                               \
@@ -519,9 +546,9 @@ typedef char hn_v32qi __attribute__((vector_size(32)));
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f, finite);                                       \
         uint16 packed = hn_interleave_bytes(                                                    \
-            (int16)(LANES(TO_INT, HN_MUL_ADD16(nx, s_, 128.0f))),                               \
-            (int16)(LANES(TO_INT, HN_MUL_ADD16(ny, s_, 128.0f))),                               \
-            (int16)(LANES(TO_INT, HN_MUL_ADD16(nz, s_, 128.0f))));                              \
+            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nx, s_, 128.0f)),                               \
+            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(ny, s_, 128.0f)),                               \
+            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nz, s_, 128.0f)));                              \
         if (skip == 0) {                                                                        \
             ST_PACKED(hn_uint8_p, q, packed.lo);                                                \
             ST_PACKED(hn_uint4_p, (q) + 32, packed.s89ab);                                      \
@@ -556,7 +583,6 @@ typedef char hn_v32qi __attribute__((vector_size(32)));
         STORE_NEW(q, tail.e, skip)                                                              \
     }
 
-#define TO_USHORT(x) ((ushort)(x))
 /* PACK_UNORM_SCALED and PACK_FLOAT_SCALED of common.h, 16 lanes; the offsets are
  * half_max + 0.5 (128, 32768) and 0.5.
  * With clang's vector extensions the three vectors are interleaved by two-source shuffles, as
@@ -577,8 +603,8 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define HN_STORE_U16(q, FX, FY, FZ, skip)                                                       \
     {                                                                                           \
         float16 fx_ = (FX), fy_ = (FY), fz_ = (FZ);                                             \
-        int16 xi = (int16)(LANES(TO_INT, fx_)), yi = (int16)(LANES(TO_INT, fy_));               \
-        int16 zi = (int16)(LANES(TO_INT, fz_));                                                 \
+        int16 xi = HN_CVT16(int16, TO_INT, fx_), yi = HN_CVT16(int16, TO_INT, fy_);               \
+        int16 zi = HN_CVT16(int16, TO_INT, fz_);                                                 \
         hn_ushort32 xy_ = __builtin_astype((as_uint16(xi) & 0xffffu) | (as_uint16(yi) << 16),   \
                                            hn_ushort32);                                        \
         hn_ushort32 z_ = __builtin_astype(zi, hn_ushort32);                                     \
@@ -611,8 +637,8 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define HN_STORE_U16(q, FX, FY, FZ, skip)                                                       \
     {                                                                                           \
         float16 fx_ = (FX), fy_ = (FY), fz_ = (FZ);                                             \
-        ushort16 X = (ushort16)(LANES(TO_USHORT, fx_)), Y = (ushort16)(LANES(TO_USHORT, fy_));  \
-        ushort16 Z = (ushort16)(LANES(TO_USHORT, fz_));                                         \
+        ushort16 X = HN_CVT16(ushort16, TO_USHORT, fx_), Y = HN_CVT16(ushort16, TO_USHORT, fy_);  \
+        ushort16 Z = HN_CVT16(ushort16, TO_USHORT, fz_);                                         \
         INTERLEAVE3(ushort16, X, Y, Z)                                                          \
         STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                        \
     }
@@ -1295,7 +1321,7 @@ typedef struct __attribute__((packed)) { hn_wide64 v; } hn_wide64_p;
     HN_LANE(12, nc, k), HN_LANE(13, nc, k), HN_LANE(14, nc, k), HN_LANE(15, nc, k)
 #define HN_CHANNEL16_U(B, nc, k)                                                                \
     __builtin_astype(__builtin_shufflevector(B, (hn_wide64)0, HN_LANES(nc, k)), uint16)
-#define HN_CHANNEL16(B, nc, k) ((float16)(LANES(TO_FLOAT, HN_CHANNEL16_U(B, nc, k))))
+#define HN_CHANNEL16(B, nc, k) (HN_CVT16(float16, TO_FLOAT, HN_CHANNEL16_U(B, nc, k)))
 /* RGB with AVX-512 (VBMI for 8 bits): each channel is shuffled straight into the low bits of the
  * float 2^23 (0x4B000000) by one masked shuffle whose other bytes keep 2^23's, which gives
  * 2^23 + value exactly. Channel 0 goes into HN_SCALED16_MAGIC's multiply-add as it is;

@@ -98,12 +98,18 @@ def make_input(path: Path, size: int) -> None:
 
 def run(cmd, env=None) -> float:
     start = time.perf_counter()
-    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=_WORK_DIR[0])
     elapsed = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"command failed ({done.returncode}): {' '.join(map(str, cmd))}\n"
                          f"{done.stderr}")
     return elapsed
+
+
+#: Where the measured processes run: ``python -c`` puts its working directory first on sys.path,
+#: so started from another checkout they would import (and measure) that checkout's package
+#: instead of ROOT's. main() points this at its temporary folder.
+_WORK_DIR = [None]
 
 
 def fresh_caches(env, tmp: Path, tag: str) -> dict:
@@ -131,8 +137,9 @@ def main(argv=None) -> int:
 
     sys.path.insert(0, str(ROOT))
     tmp = Path(tempfile.mkdtemp(prefix="heightnorm-bench-cli-"))
+    _WORK_DIR[0] = tmp
     try:
-        src = Path(args.input) if args.input else tmp / "input.png"
+        src = Path(args.input).resolve() if args.input else tmp / "input.png"
         if not args.input:
             make_input(src, args.size)
         out = tmp / "normal.png"
@@ -145,7 +152,7 @@ def main(argv=None) -> int:
         normals = tmp / "normals.npy"
         subprocess.run([sys.executable, "-c", "import sys, numpy, heightnorm as hn; "
                         "numpy.save(sys.argv[2], hn.read_image(sys.argv[1]))",
-                        str(out), str(normals)], env=env, check=True)
+                        str(out), str(normals)], env=env, check=True, cwd=tmp)
         from heightnorm.formats import images as hn_io  # the PNG settings the CLI writes with
         level = hn_io.PNG_COMPRESSION
         fast = getattr(hn_io, "PNG_FAST_FILTER_MAX_LEVEL", -1)
@@ -161,7 +168,7 @@ def main(argv=None) -> int:
         for _ in range(args.repeat):  # interleaved, so that load changes hit both alike
             cli_warm.append(run(cli, env))
             floor_warm.append(run(floor, env))
-        stage_runs = [json.loads(subprocess.run(stages, env=env, capture_output=True,
+        stage_runs = [json.loads(subprocess.run(stages, env=env, capture_output=True, cwd=tmp,
                                                 text=True, check=True).stdout)
                       for _ in range(3)]
         cli_cold, cold_stage_runs = [], []
@@ -169,7 +176,7 @@ def main(argv=None) -> int:
             cli_cold.append(run(cli, fresh_caches(env, tmp, f"cold{i}")))
             cold_stage_runs.append(json.loads(subprocess.run(
                 stages, env=fresh_caches(env, tmp, f"coldstages{i}"), capture_output=True,
-                text=True, check=True).stdout))
+                text=True, check=True, cwd=tmp).stdout))
         results["load_average_end"] = [round(x, 2) for x in os.getloadavg()]
 
         results["cli_warm_s"] = median(cli_warm)

@@ -91,8 +91,9 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 
 /* HN_MUL_ADD (common.h) on 16 lanes. On the x86 paths, whole-vector FMA builtins (the same
  * per-lane fused operation, the same bits): written lane by lane, each use is 16 scalar calls
- * that the compiler has to put back together, and the AVX2 grey program's source grew to 2.7 MB
- * after preprocessing, most of its ~4.5 s first build (benchmarks/RESULTS.md, round 15). */
+ * that the compiler has to put back together: the AVX2 grey program was 2.7 MB of C after
+ * preprocessing and took ~6.4 s to build, now 0.56 MB and ~2 s (benchmarks/RESULTS.md,
+ * round 15). */
 #if defined(HN_FMA_BUILTIN) && defined(HN_AVX2) /* clang, AVX2 + FMA (common.h) */
 #define hn_mul_add16(x, y, z) /* x * y + z */                                                  \
     ({                                                                                          \

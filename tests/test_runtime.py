@@ -142,11 +142,12 @@ def test_program_binaries_cached_between_processes(tmp_path, pocl_cache):
 
 
 def test_pocl_defaults_leave_the_users_settings(monkeypatch):
+    device = runtime.resolve_device()
     monkeypatch.delenv("POCL_WORK_GROUP_SPECIALIZATION", raising=False)
-    runtime._platforms()
+    runtime.Runtime(device)
     assert os.environ["POCL_WORK_GROUP_SPECIALIZATION"] == "0"
     monkeypatch.setenv("POCL_WORK_GROUP_SPECIALIZATION", "1")
-    runtime._platforms()
+    runtime.Runtime(device)
     assert os.environ["POCL_WORK_GROUP_SPECIALIZATION"] == "1"
 
 

@@ -61,19 +61,17 @@ class DeviceInfo:
                 f"{self.compute_units} compute units, {self.global_mem_mib} MiB)")
 
 
-#: PoCL settings heightnorm changes unless the user has set them (PoCL reads them at each
-#: launch). POCL_WORK_GROUP_SPECIALIZATION=0: launches use the one generic work-group function
-#: of each kernel instead of compiling another per work-group and grid size. The program binaries
-#: this module caches need that generic function anyway (fetching a binary compiles it), so with
-#: specialisation a first run compiled each kernel twice: for a colour image's normals 3.5 s for
-#: its work-group size and then 4 s for the binary. The kernels run as fast either way
-#: (benchmarks/RESULTS.md, round 15).
+#: PoCL settings heightnorm changes unless the user has set them, when it creates a
+#: :class:`Runtime` (PoCL reads them at each launch). POCL_WORK_GROUP_SPECIALIZATION=0:
+#: launches use the one generic work-group function of each kernel instead of compiling another
+#: per work-group and grid size. The program binaries this module caches need that generic
+#: function anyway (fetching a binary compiles it), so with specialisation a first run compiled
+#: each kernel twice: for a colour image's normals 3.5 s for its work-group size and then 4 s
+#: for the binary. The kernels run as fast either way (benchmarks/RESULTS.md, round 15).
 POCL_DEFAULTS = {"POCL_WORK_GROUP_SPECIALIZATION": "0"}
 
 
 def _platforms() -> list:
-    for name, value in POCL_DEFAULTS.items():
-        os.environ.setdefault(name, value)
     try:
         platforms = cl.get_platforms()
     except cl.Error as exc:  # CL_PLATFORM_NOT_FOUND_KHR and friends
@@ -358,6 +356,8 @@ class Runtime:
     """
 
     def __init__(self, device: cl.Device):
+        for name, value in POCL_DEFAULTS.items():
+            os.environ.setdefault(name, value)
         self.device = device
         self.context = cl.Context([device])
         #: True where device memory is host memory (PoCL CPU): buffers wrap numpy arrays.

@@ -95,7 +95,7 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
  * preprocessing and took ~6.4 s to build, now 0.56 MB and ~2 s (benchmarks/RESULTS.md,
  * round 15). */
 #if defined(HN_FMA_BUILTIN) && defined(HN_AVX2) /* clang, AVX2 + FMA (common.h) */
-#define hn_mul_add16(x, y, z) /* x * y + z */                                                  \
+#define hn_mul_add16(x, y, z) /* x * y + z */                                                   \
     ({                                                                                          \
         float16 a_ = (x), b_ = (y), c_ = (z);                                                   \
         (float16)(__builtin_ia32_vfmaddps256(a_.lo, b_.lo, c_.lo),                              \
@@ -103,10 +103,11 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
     })
 #define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
 #elif defined(HN_FMA_BUILTIN) && defined(HN_AVX512) /* clang, AVX-512 F */
-#define hn_mul_add16(x, y, z) /* x * y + z; 4: the current rounding mode */                    \
+#define hn_mul_add16(x, y, z) /* x * y + z; 4: the current rounding mode */                     \
     ({                                                                                          \
         float16 a_ = (x), b_ = (y), c_ = (z);                                                   \
-        __builtin_astype(__builtin_ia32_vfmaddps512_mask(a_, b_, c_, (ushort)0xffff, 4), float16); \
+        __builtin_astype(__builtin_ia32_vfmaddps512_mask(a_, b_, c_, (ushort)0xffff, 4),        \
+                         float16);                                                              \
     })
 #define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
 #elif defined(HN_FMA_BUILTIN)
@@ -174,7 +175,7 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
 #define CHECK16_DONE_f32                                                                        \
     {                                                                                           \
         int16 finite = sum_s < INFINITY;                                                        \
-        ulong2 bytes = as_ulong2(HN_CVT16(uchar16, TO_UCHAR, finite));                            \
+        ulong2 bytes = as_ulong2(HN_CVT16(uchar16, TO_UCHAR, finite));                          \
         if ((bytes.s0 & bytes.s1) != ~(ulong)0)                                                 \
             atomic_or(nonfinite, 1);                                                            \
     }
@@ -518,9 +519,9 @@ typedef char hn_v32qi __attribute__((vector_size(32)));
 #define STOREV_u8(q, nx, ny, nz, l2, skip, finite)                                              \
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f, finite);                                       \
-        int16 xi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nx, s_, 128.0f));                       \
-        int16 yi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(ny, s_, 128.0f));                       \
-        int16 zi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nz, s_, 128.0f));                       \
+        int16 xi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nx, s_, 128.0f));                      \
+        int16 yi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(ny, s_, 128.0f));                      \
+        int16 zi_ = HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nz, s_, 128.0f));                      \
         /* lanes of xy0: x0-3 y0-3 | x4-7 y4-7 (words); z: z0-3 z8-11 | z4-7 z12-15 */          \
         hn_v16hi xy0_ = HN_PACKS32(xi_.lo, yi_.lo), xy1_ = HN_PACKS32(xi_.hi, yi_.hi);          \
         hn_v16hi z_ = HN_PACKS32(zi_.lo, zi_.hi);                                               \
@@ -547,9 +548,9 @@ typedef char hn_v32qi __attribute__((vector_size(32)));
     {                                                                                           \
         float16 s_ = hn_inv_length16(l2, 127.5f, finite);                                       \
         uint16 packed = hn_interleave_bytes(                                                    \
-            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nx, s_, 128.0f)),                               \
-            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(ny, s_, 128.0f)),                               \
-            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nz, s_, 128.0f)));                              \
+            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nx, s_, 128.0f)),                              \
+            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(ny, s_, 128.0f)),                              \
+            HN_CVT16(int16, TO_INT, HN_MUL_ADD16(nz, s_, 128.0f)));                             \
         if (skip == 0) {                                                                        \
             ST_PACKED(hn_uint8_p, q, packed.lo);                                                \
             ST_PACKED(hn_uint4_p, (q) + 32, packed.s89ab);                                      \
@@ -604,8 +605,8 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define HN_STORE_U16(q, FX, FY, FZ, skip)                                                       \
     {                                                                                           \
         float16 fx_ = (FX), fy_ = (FY), fz_ = (FZ);                                             \
-        int16 xi = HN_CVT16(int16, TO_INT, fx_), yi = HN_CVT16(int16, TO_INT, fy_);               \
-        int16 zi = HN_CVT16(int16, TO_INT, fz_);                                                 \
+        int16 xi = HN_CVT16(int16, TO_INT, fx_), yi = HN_CVT16(int16, TO_INT, fy_);             \
+        int16 zi = HN_CVT16(int16, TO_INT, fz_);                                                \
         hn_ushort32 xy_ = __builtin_astype((as_uint16(xi) & 0xffffu) | (as_uint16(yi) << 16),   \
                                            hn_ushort32);                                        \
         hn_ushort32 z_ = __builtin_astype(zi, hn_ushort32);                                     \
@@ -638,8 +639,9 @@ typedef struct __attribute__((packed)) { hn_ushort32 v; } hn_ushort32_p;
 #define HN_STORE_U16(q, FX, FY, FZ, skip)                                                       \
     {                                                                                           \
         float16 fx_ = (FX), fy_ = (FY), fz_ = (FZ);                                             \
-        ushort16 X = HN_CVT16(ushort16, TO_USHORT, fx_), Y = HN_CVT16(ushort16, TO_USHORT, fy_);  \
-        ushort16 Z = HN_CVT16(ushort16, TO_USHORT, fz_);                                         \
+        ushort16 X = HN_CVT16(ushort16, TO_USHORT, fx_);                                        \
+        ushort16 Y = HN_CVT16(ushort16, TO_USHORT, fy_);                                        \
+        ushort16 Z = HN_CVT16(ushort16, TO_USHORT, fz_);                                        \
         INTERLEAVE3(ushort16, X, Y, Z)                                                          \
         STORE3(hn_ushort16_p, ushort16, ushort, q, skip)                                        \
     }

@@ -286,11 +286,12 @@ def write_texture_set(output_path, normals, *, overwrite: bool = False, device=N
                        roughness_output_path(output_path))
         if targets[1].resolve() == output_path.resolve():
             raise ValueError(f"{targets[1]}: --roughness-out is the normal texture")
-    kind = _container(str(output_path), None)
+    containers = []
     for target in targets:
-        _container(str(target), None)
+        containers.append(_container(str(target), None))
         if target.exists() and not overwrite:
             raise FileExistsError(f"{target}: already exists (use --overwrite to replace it)")
+    kind = containers[0]
     _check_level_options(texture, mipmaps, mip_filter, mip_edge)
     # normalised once: the normal texture's levels and the roughness both start from it
     unit = unit_normals_on_device(normals, device)

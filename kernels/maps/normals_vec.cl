@@ -101,7 +101,6 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
         (float16)(__builtin_ia32_vfmaddps256(a_.lo, b_.lo, c_.lo),                              \
                   __builtin_ia32_vfmaddps256(a_.hi, b_.hi, c_.hi));                             \
     })
-#define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
 #elif defined(HN_FMA_BUILTIN) && defined(HN_AVX512) /* clang, AVX-512 F */
 #define hn_mul_add16(x, y, z) /* x * y + z; 4: the current rounding mode */                     \
     ({                                                                                          \
@@ -109,7 +108,6 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
         __builtin_astype(__builtin_ia32_vfmaddps512_mask(a_, b_, c_, (ushort)0xffff, 4),        \
                          float16);                                                              \
     })
-#define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
 #elif defined(HN_FMA_BUILTIN)
 #define HN_FMA_LANE(i) __builtin_fmaf(a_.s##i, b_.s##i, c_.s##i)
 #define hn_mul_add16(x, y, z) /* x * y + z; not a, b, c: those are lane names below */      \
@@ -120,6 +118,8 @@ typedef struct __attribute__((packed)) { uint4 v; } hn_uint4_p;
                   HN_FMA_LANE(8), HN_FMA_LANE(9), HN_FMA_LANE(a), HN_FMA_LANE(b),               \
                   HN_FMA_LANE(c), HN_FMA_LANE(d), HN_FMA_LANE(e), HN_FMA_LANE(f));              \
     })
+#endif
+#ifdef hn_mul_add16
 #define HN_MUL_ADD16(a, b, c) hn_mul_add16(a, b, c)
 #else
 #define HN_MUL_ADD16(a, b, c) HN_MUL_ADD((float16)(a), (float16)(b), (float16)(c))
